@@ -1,0 +1,41 @@
+"""pinstt: learn, certify and follow spatiotemporal tubes for temporal reach-avoid-stay tasks.
+
+Public API (imported lazily, so ``import pinstt_cli`` does not load torch)::
+
+    spec = load_spec("specs/omnibot-dynamic.yaml")
+    result = train(spec)              # -> TrainResult with .tube
+    tube = load_tube("tube.pt")       # -> Tube with evaluate(t), derivative(t), spec
+    cert = verify(tube)               # -> Certificate
+    rollouts = simulate(tube, spec)   # -> Rollouts
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from ._version import __version__
+from .errors import ArtifactError, InputError, PinsttError, SpecError
+from .spec import Spec, load_spec
+
+__all__ = [
+    "__version__",
+    "ArtifactError",
+    "InputError",
+    "PinsttError",
+    "Spec",
+    "SpecError",
+    "load_spec",
+    "Tube",
+]
+
+# name -> module that defines it; loaded on first access (PEP 562)
+_LAZY = {
+    "Tube": "tube",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module 'pinstt_cli' has no attribute '{name}'")

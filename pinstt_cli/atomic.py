@@ -1,0 +1,85 @@
+"""Atomic artifact writes: a temporary file in the same folder, flushed, fsynced, renamed.
+
+An interrupted run (SIGKILL, Ctrl-C, a crash) therefore never leaves a partial file under the
+final name, and a previous artifact of that name stays intact until the new one is complete.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO
+
+from .errors import InputError
+
+
+def prepare_output(path: str | os.PathLike[str]) -> Path:
+    """Check an output path before long work starts; create missing parent folders.
+
+    Raises InputError when the path is an existing directory or its folder is not writable.
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"{p}: output path is an existing directory")
+    parent = p.parent if str(p.parent) else Path(".")
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{p}: cannot create folder {parent}: {exc.strerror or exc}") from None
+    if not parent.is_dir():
+        raise InputError(f"{p}: {parent} is not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"{p}: folder {parent} is not writable")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise InputError(f"{p}: file exists and is not writable")
+    return p
+
+
+@contextlib.contextmanager
+def atomic_open(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO]:
+    """Open a temporary sibling of ``path`` for writing; on success rename it onto ``path``.
+
+    On any exception (KeyboardInterrupt included) the temporary file is removed and the
+    previous content of ``path``, if any, is untouched.
+    """
+    if mode not in ("wb", "w"):
+        raise ValueError("atomic_open writes only ('w' or 'wb')")
+    p = prepare_output(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    try:
+        with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, p)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    _fsync_dir(p.parent)
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
+    with atomic_open(path, "wb") as fh:
+        fh.write(data)
+    return Path(path)
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
+    return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def _fsync_dir(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)

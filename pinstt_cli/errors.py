@@ -1,0 +1,44 @@
+"""Errors that reach the user, and the exit codes they map to.
+
+Exit codes (docs/errors.md): 0 success, 1 the task failed honestly (not certified, T-RAS
+violated, training budget spent), 2 bad input (spec, checkpoint, paths), 130 interrupted.
+The library raises these; only the CLI turns them into exit codes.
+"""
+
+from __future__ import annotations
+
+EXIT_OK = 0
+EXIT_TASK_FAILED = 1
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+
+
+class PinsttError(Exception):
+    """Base class of every error pinstt reports to a user (never with a traceback)."""
+
+    exit_code = EXIT_BAD_INPUT
+
+
+class InputError(PinsttError):
+    """Bad input: a path, an option, a file that cannot be read."""
+
+
+class SpecError(InputError):
+    """A spec failed to parse or validate. Holds every problem found, not just the first.
+
+    Each problem is (file, line, field_path, message) and prints as
+    ``file:line: field.path: message``.
+    """
+
+    def __init__(self, problems: list[tuple[str, int | None, str, str]]):
+        self.problems = list(problems)
+        super().__init__("\n".join(self.format_problem(*p) for p in self.problems))
+
+    @staticmethod
+    def format_problem(file: str, line: int | None, field: str, message: str) -> str:
+        where = f"{file}:{line}" if line is not None else file
+        return f"{where}: {field}: {message}" if field else f"{where}: {message}"
+
+
+class ArtifactError(InputError):
+    """A checkpoint, certificate or log that is corrupt, mismatched or of an unknown version."""

@@ -1,0 +1,290 @@
+"""Sets and obstacle motion: distances, workspace margins, offsets and their exact ranges.
+
+Every obstacle is stored in one vectorized form, a box with half-widths ``half`` inflated by a
+radius ``radius`` (a ball is a box with zero half-widths; a box has zero radius), translated by
+its motion's offset(t). Its signed distance from a point x is
+
+    q = |x - o(t)| - half,        sd = ||max(q, 0)|| + min(max_i q_i, 0) - radius,
+
+which is the exact Euclidean point-to-set distance outside the set and negative inside it (so a
+center inside a box still has a gradient that pushes it out). ``sd`` is nondecreasing in every
+q_i, which is what makes the interval lower bound of :func:`signed_distance_lower` valid.
+
+Functions taking arrays work on numpy arrays and torch tensors alike (the same formula serves
+training, verification and simulation). Shapes: times (T,), points (T, n), obstacles K.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .spec import ObstacleSpec, TaskSpec, WorkspaceSpec
+
+TWO_PI = 2.0 * math.pi
+
+
+def _is_torch(x: Any) -> bool:
+    return type(x).__module__.startswith("torch")
+
+
+def norm(x: Any, axis: int = -1) -> Any:
+    """Euclidean norm over ``axis`` for numpy or torch."""
+    if _is_torch(x):
+        import torch
+
+        return torch.linalg.vector_norm(x, dim=axis)
+    return np.linalg.norm(x, axis=axis)
+
+
+def _amax(x: Any, axis: int) -> Any:
+    return x.amax(dim=axis) if _is_torch(x) else x.max(axis=axis)
+
+
+@dataclass(frozen=True)
+class Obstacles:
+    """All K obstacles of a task as arrays (float64 numpy), grouped for vectorized evaluation.
+
+    Motion: offset(t) = amp * sin(omega t + phase) + velocity * t + waypoints(t); for each
+    obstacle only one of the three parts is nonzero.
+    """
+
+    names: tuple[str, ...]
+    is_box: np.ndarray  # (K,) bool
+    center: np.ndarray  # (K, n) ball center or box center at offset 0
+    half: np.ndarray  # (K, n) box half-widths (0 for balls)
+    radius: np.ndarray  # (K,) ball radius (0 for boxes)
+    amp: np.ndarray  # (K, n) oscillation amplitude vector (one axis nonzero)
+    omega: np.ndarray  # (K,) 2*pi/period (0 when not oscillating)
+    phase: np.ndarray  # (K,)
+    velocity: np.ndarray  # (K, n)
+    wp_index: tuple[int, ...]  # obstacles that follow waypoints
+    wp_times: tuple[np.ndarray, ...]  # per waypoint obstacle: (W,)
+    wp_offsets: tuple[np.ndarray, ...]  # per waypoint obstacle: (W, n)
+
+    @property
+    def count(self) -> int:
+        return len(self.names)
+
+    @property
+    def dim(self) -> int:
+        return self.center.shape[1]
+
+    @classmethod
+    def from_task(cls, task: TaskSpec) -> Obstacles:
+        n, k = task.dim, len(task.obstacles)
+        center, half = np.zeros((k, n)), np.zeros((k, n))
+        radius, is_box = np.zeros(k), np.zeros(k, dtype=bool)
+        amp, omega, phase = np.zeros((k, n)), np.zeros(k), np.zeros(k)
+        velocity = np.zeros((k, n))
+        wp_index, wp_times, wp_offsets = [], [], []
+        for j, ob in enumerate(task.obstacles):
+            if ob.ball is not None:
+                center[j] = ob.ball.center
+                radius[j] = ob.ball.radius
+            else:
+                lo, hi = np.asarray(ob.box.lower), np.asarray(ob.box.upper)
+                center[j], half[j], is_box[j] = (lo + hi) / 2, (hi - lo) / 2, True
+            m = ob.motion
+            if m is None:
+                continue
+            if m.oscillate is not None:
+                o = m.oscillate
+                amp[j, o.axis] = o.amplitude
+                omega[j], phase[j] = TWO_PI / o.period, o.phase
+            elif m.linear is not None:
+                velocity[j] = m.linear.velocity
+            else:
+                wp_index.append(j)
+                wp_times.append(np.asarray(m.waypoints.times, dtype=float))
+                wp_offsets.append(np.asarray(m.waypoints.offsets, dtype=float).reshape(-1, n))
+        names = tuple(task.obstacle_name(j) for j in range(k))
+        return cls(
+            names,
+            is_box,
+            center,
+            half,
+            radius,
+            amp,
+            omega,
+            phase,
+            velocity,
+            tuple(wp_index),
+            tuple(wp_times),
+            tuple(wp_offsets),
+        )
+
+    # -- motion ------------------------------------------------------------------------
+    def offset(self, t: np.ndarray) -> np.ndarray:
+        """offset(t) of every obstacle: times (T,) -> (T, K, n)."""
+        t = np.asarray(t, dtype=float).reshape(-1)
+        out = (
+            np.sin(t[:, None] * self.omega + self.phase)[:, :, None] * self.amp
+            + t[:, None, None] * self.velocity
+        )
+        for j, times, offs in zip(self.wp_index, self.wp_times, self.wp_offsets, strict=True):
+            out[:, j, :] = waypoint_offset(times, offs, t)
+        return out
+
+    def position(self, t: np.ndarray) -> np.ndarray:
+        """Center of every obstacle at times (T,) -> (T, K, n)."""
+        return self.center + self.offset(t)
+
+    def offset_range(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Exact range of offset(t) over t in [a_p, b_p], per axis: (P,) -> two (P, K, n).
+
+        Oscillation: the exact range of the sinusoid over the interval; linear motion: hull of
+        the endpoints; waypoints: hull of the endpoints and the breakpoints inside. Not yet
+        widened for rounding: the verifier widens outward.
+        """
+        a = np.asarray(a, dtype=float).reshape(-1)
+        b = np.asarray(b, dtype=float).reshape(-1)
+        slo, shi = sin_range(
+            a[:, None] * self.omega + self.phase, b[:, None] * self.omega + self.phase
+        )  # (P, K)
+        amp = self.amp[None]
+        osc_lo = np.minimum(slo[..., None] * amp, shi[..., None] * amp)
+        osc_hi = np.maximum(slo[..., None] * amp, shi[..., None] * amp)
+        va, vb = a[:, None, None] * self.velocity, b[:, None, None] * self.velocity
+        lo, hi = osc_lo + np.minimum(va, vb), osc_hi + np.maximum(va, vb)
+        for j, times, offs in zip(self.wp_index, self.wp_times, self.wp_offsets, strict=True):
+            wlo, whi = waypoint_range(times, offs, a, b)
+            lo[:, j, :], hi[:, j, :] = wlo, whi
+        return lo, hi
+
+    def speed_bound(self) -> np.ndarray:
+        """Upper bound v_U of ||d offset/dt|| over all t, per obstacle: (K,)."""
+        v = np.abs(self.amp).max(axis=1) * self.omega + norm(self.velocity)
+        for j, times, offs in zip(self.wp_index, self.wp_times, self.wp_offsets, strict=True):
+            if len(times) > 1:
+                v[j] = float(np.max(norm(np.diff(offs, axis=0)) / np.diff(times)))
+        return v
+
+    # -- distance ----------------------------------------------------------------------
+    def signed_distance(self, x: Any, t: np.ndarray) -> Any:
+        """Signed distance of points x (T, n) to every obstacle at times t (T,): (T, K).
+
+        ``x`` may be a torch tensor (the obstacle positions are converted to its dtype).
+        """
+        pos = self.position(t)
+        if _is_torch(x):
+            import torch
+
+            pos = torch.as_tensor(pos, dtype=x.dtype, device=x.device)
+            half = torch.as_tensor(self.half, dtype=x.dtype, device=x.device)
+            radius = torch.as_tensor(self.radius, dtype=x.dtype, device=x.device)
+            q = (x[:, None, :] - pos).abs() - half
+            outside = norm(q.clamp(min=0.0))
+            inside = _amax(q, -1).clamp(max=0.0)
+            return outside + inside - radius
+        q = np.abs(np.asarray(x)[:, None, :] - pos) - self.half
+        return norm(np.maximum(q, 0.0)) + np.minimum(q.max(axis=-1), 0.0) - self.radius
+
+
+def signed_distance_lower(
+    dlo: np.ndarray, dhi: np.ndarray, half: np.ndarray, radius: np.ndarray
+) -> np.ndarray:
+    """Lower bound of the signed distance for x - o(t) in the box [dlo, dhi] (..., K, n).
+
+    |d_i| >= 0 where [dlo, dhi] holds 0, else min(|dlo|, |dhi|); sd is nondecreasing in each
+    q_i = |d_i| - half_i, so substituting the lower bound of q gives a lower bound of sd.
+    (Exact arithmetic; the verifier widens the result for rounding.)
+    """
+    absd = np.where((dlo <= 0) & (dhi >= 0), 0.0, np.minimum(np.abs(dlo), np.abs(dhi)))
+    q = absd - half
+    return norm(np.maximum(q, 0.0)) + np.minimum(q.max(axis=-1), 0.0) - radius
+
+
+def sin_range(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Exact range of sin over [lo, hi] elementwise (lo <= hi)."""
+    smin = np.minimum(np.sin(lo), np.sin(hi))
+    smax = np.maximum(np.sin(lo), np.sin(hi))
+    # a maximum pi/2 + 2 pi k lies in [lo, hi] iff ceil((lo - pi/2) / 2pi) <= (hi - pi/2) / 2pi
+    has_max = np.ceil((lo - math.pi / 2) / TWO_PI) * TWO_PI + math.pi / 2 <= hi
+    has_min = np.ceil((lo + math.pi / 2) / TWO_PI) * TWO_PI - math.pi / 2 <= hi
+    return np.where(has_min, -1.0, smin), np.where(has_max, 1.0, smax)
+
+
+def waypoint_offset(times: np.ndarray, offsets: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Piecewise-linear offset through the waypoints, held outside [times[0], times[-1]]."""
+    t = np.asarray(t, dtype=float).reshape(-1)
+    return np.stack([np.interp(t, times, offsets[:, i]) for i in range(offsets.shape[1])], axis=-1)
+
+
+def waypoint_range(
+    times: np.ndarray, offsets: np.ndarray, a: np.ndarray, b: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Range of the waypoint offset over [a_p, b_p]: hull of endpoints and inner breakpoints."""
+    ea, eb = waypoint_offset(times, offsets, a), waypoint_offset(times, offsets, b)
+    lo, hi = np.minimum(ea, eb), np.maximum(ea, eb)
+    inside = (times[None, :] > a[:, None]) & (times[None, :] < b[:, None])  # (P, W)
+    if inside.any():
+        big = np.where(inside[..., None], offsets[None], np.inf)
+        small = np.where(inside[..., None], offsets[None], -np.inf)
+        lo = np.minimum(lo, big.min(axis=1))
+        hi = np.maximum(hi, small.max(axis=1))
+    return lo, hi
+
+
+# ----------------------------------------------------------------------------------------
+# Workspace
+def workspace_margins(c: Any, r: Any, ws: WorkspaceSpec) -> Any:
+    """Margins of balls B(c, r) inside the workspace, >= 0 iff contained: (T, n)+(T,) -> (T, m).
+
+    Ball workspace: one column r_Y - ||c - c_Y|| - r. Box workspace, exactly: 2n columns
+    c_i - r - lower_i and upper_i - c_i - r.
+    """
+    torch_in = _is_torch(c)
+    if ws.ball is not None:
+        cy = ws.ball.center
+        if torch_in:
+            import torch
+
+            cy = torch.as_tensor(cy, dtype=c.dtype, device=c.device)
+        else:
+            cy = np.asarray(cy, dtype=float)
+        return (ws.ball.radius - norm(c - cy) - r)[:, None]
+    lower, upper = ws.box.lower, ws.box.upper
+    if torch_in:
+        import torch
+
+        lower = torch.as_tensor(lower, dtype=c.dtype, device=c.device)
+        upper = torch.as_tensor(upper, dtype=c.dtype, device=c.device)
+        return torch.cat([c - r[:, None] - lower, upper - c - r[:, None]], dim=1)
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    return np.concatenate([c - r[:, None] - lower, upper - c - r[:, None]], axis=1)
+
+
+def workspace_margin_names(ws: WorkspaceSpec) -> list[str]:
+    if ws.ball is not None:
+        return ["workspace"]
+    n = len(ws.box.lower)
+    return [f"workspace.lower[{i}]" for i in range(n)] + [f"workspace.upper[{i}]" for i in range(n)]
+
+
+def ball_in_workspace_margin(c: np.ndarray, r: float, ws: WorkspaceSpec) -> float:
+    """Smallest workspace margin of one ball B(c, r) (>= 0 iff inside)."""
+    return float(workspace_margins(np.asarray(c, float)[None], np.asarray([r], float), ws).min())
+
+
+def point_obstacle_distance(x: np.ndarray, ob: ObstacleSpec, t: float) -> float:
+    """Signed distance of the point x to one obstacle at time t."""
+    task_like = _SingleObstacleTask(ob, len(x))
+    obs = Obstacles.from_task(task_like)  # type: ignore[arg-type]
+    return float(obs.signed_distance(np.asarray(x, float)[None], np.asarray([t]))[0, 0])
+
+
+@dataclass(frozen=True)
+class _SingleObstacleTask:
+    ob: ObstacleSpec
+    dim: int
+
+    @property
+    def obstacles(self) -> tuple[ObstacleSpec, ...]:
+        return (self.ob,)
+
+    def obstacle_name(self, j: int) -> str:
+        return self.ob.name or "obstacle"
