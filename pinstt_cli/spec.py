@@ -13,6 +13,8 @@ from __future__ import annotations
 import difflib
 import hashlib
 import json
+import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -318,14 +320,36 @@ def spec_json_schema() -> dict[str, Any]:
 # ----------------------------------------------------------------------------------------
 # Loading
 class _Loader(yaml.SafeLoader):
-    """PyYAML's safe loader (no Python objects); pinstt adds its own node checks."""
+    """PyYAML's safe loader (no Python objects); pinstt adds its own node checks.
+
+    One YAML 1.2 rule is added: ``1e-3`` (an exponent without a dot) is a number, not the
+    string PyYAML's YAML 1.1 rules would make of it.
+    """
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
+def _problem(source: str, node: yaml.Node | None, field: str, message: str) -> SpecError:
+    line = node.start_mark.line + 1 if node is not None else None
+    return SpecError([(source, line, field, message)])
 
 
 def _check_size(node: yaml.Node, source: str) -> None:
-    """Reject documents whose alias expansion is too large (the "billion laughs" bomb)."""
+    """Reject alias bombs ("billion laughs") and recursive aliases before constructing.
+
+    Counts the size of the document with every alias expanded (memoized per node, so the
+    count itself is cheap) and refuses more than MAX_YAML_NODES; a node that contains itself
+    (``a: &x [*x]``) would expand forever and is refused too.
+    """
     sizes: dict[int, int] = {}
+    active: set[int] = set()  # nodes on the current depth-first path
     stack: list[tuple[yaml.Node, bool]] = [(node, False)]
-    while stack:  # iterative post-order: counts expanded size with memoization by node id
+    while stack:  # iterative post-order
         cur, done = stack.pop()
         if id(cur) in sizes:
             continue
@@ -335,31 +359,49 @@ def _check_size(node: yaml.Node, source: str) -> None:
         elif isinstance(cur, yaml.SequenceNode):
             children = list(cur.value)
         if not done:
+            if id(cur) in active:
+                raise _problem(source, cur, "", "YAML alias refers to itself (a recursive anchor)")
+            active.add(id(cur))
             stack.append((cur, True))
-            stack.extend((c, False) for c in children if id(c) not in sizes)
+            for c in children:
+                if id(c) in active:
+                    raise _problem(
+                        source, c, "", "YAML alias refers to itself (a recursive anchor)"
+                    )
+                if id(c) not in sizes:
+                    stack.append((c, False))
             continue
+        active.discard(id(cur))
         size = 1 + sum(sizes.get(id(c), 1) for c in children)
         if size > MAX_YAML_NODES:
-            raise SpecError(
-                [
-                    (
-                        source,
-                        cur.start_mark.line + 1,
-                        "",
-                        "YAML expands to too many nodes "
-                        f"(> {MAX_YAML_NODES}); anchors and aliases are nested too deeply",
-                    )
-                ]
+            raise _problem(
+                source,
+                cur,
+                "",
+                f"YAML expands to too many nodes (> {MAX_YAML_NODES}); anchors and aliases "
+                "are nested too deeply (an alias bomb?)",
             )
         sizes[id(cur)] = size
 
 
-def _line_map(node: yaml.Node, source: str) -> dict[tuple[Any, ...], int]:
+def _key_value(loader: yaml.SafeLoader, key: yaml.Node) -> Any:
+    """The Python value of a scalar mapping key, as the constructor will build it."""
+    try:
+        value = loader.construct_object(key, deep=True)
+        hash(value)
+    except Exception:  # noqa: BLE001 - fall back to the raw text; construction reports it
+        return key.value
+    return value
+
+
+def _line_map(node: yaml.Node, source: str, loader: yaml.SafeLoader) -> dict[tuple[Any, ...], int]:
     """Map each field path (keys and list indices) to the 1-based line where it is written.
 
-    Raises SpecError on a duplicate key (YAML forbids them; PyYAML would keep the last one).
+    Raises SpecError listing every duplicate key (YAML forbids them; PyYAML would silently
+    keep the last one).
     """
     lines: dict[tuple[Any, ...], int] = {(): node.start_mark.line + 1}
+    duplicates: list[tuple[str, int | None, str, str]] = []
     stack: list[tuple[yaml.Node, tuple[Any, ...], int]] = [(node, (), 0)]
     while stack:
         cur, path, depth = stack.pop()
@@ -368,18 +410,17 @@ def _line_map(node: yaml.Node, source: str) -> dict[tuple[Any, ...], int]:
         if isinstance(cur, yaml.MappingNode):
             for key, value in cur.value:
                 if isinstance(key, yaml.ScalarNode):
-                    p = (*path, key.value)
+                    p = (*path, _path_part(_key_value(loader, key)))
                     if p in lines:
-                        raise SpecError(
-                            [
-                                (
-                                    source,
-                                    key.start_mark.line + 1,
-                                    _path_str(p),
-                                    f"duplicate key (first defined on line {lines[p]})",
-                                )
-                            ]
+                        duplicates.append(
+                            (
+                                source,
+                                key.start_mark.line + 1,
+                                _path_str(p),
+                                f"duplicate key (first defined on line {lines[p]})",
+                            )
                         )
+                        continue
                     lines[p] = key.start_mark.line + 1
                     stack.append((value, p, depth + 1))
         elif isinstance(cur, yaml.SequenceNode):
@@ -387,6 +428,8 @@ def _line_map(node: yaml.Node, source: str) -> dict[tuple[Any, ...], int]:
                 p = (*path, i)
                 lines[p] = item.start_mark.line + 1
                 stack.append((item, p, depth + 1))
+    if duplicates:
+        raise SpecError(sorted(duplicates, key=lambda d: d[1] or 0))
     return lines
 
 
@@ -402,16 +445,37 @@ def _read_text(path: Path) -> str:
             raise SpecError(
                 [(src, None, "", f"file is too large for a spec ({size} bytes > {MAX_SPEC_BYTES})")]
             )
-        raw = path.read_bytes()
+        with path.open("rb") as fh:  # read at most the limit, even if the file grows meanwhile
+            raw = fh.read(MAX_SPEC_BYTES + 1)
     except OSError as exc:
         raise SpecError([(src, None, "", f"cannot read: {exc.strerror or exc}")]) from None
+    if len(raw) > MAX_SPEC_BYTES:
+        raise SpecError(
+            [(src, None, "", f"file is too large for a spec (> {MAX_SPEC_BYTES} bytes)")]
+        )
     if b"\x00" in raw:
-        raise SpecError([(src, None, "", "is a binary file, not a YAML spec")])
+        line = raw[: raw.index(b"\x00")].count(b"\n") + 1
+        raise SpecError([(src, line, "", "is a binary file (a NUL byte), not a YAML spec")])
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         line = raw[: exc.start].count(b"\n") + 1
         raise SpecError([(src, line, "", "is not UTF-8 text")]) from None
+
+
+def _yaml_problem(exc: yaml.MarkedYAMLError, text: str) -> tuple[int | None, str]:
+    """The line and a readable message of a YAML syntax error."""
+    mark = exc.problem_mark or exc.context_mark
+    line = mark.line + 1 if mark is not None else None
+    problem = str(exc.problem or exc.context or "invalid YAML")
+    rows = text.splitlines()
+    row = rows[mark.line] if mark is not None and mark.line < len(rows) else ""
+    if "'\\t'" in problem or "\t" in row[: len(row) - len(row.lstrip())]:
+        problem += " (tabs cannot indent YAML; use spaces)"
+    ctx = exc.context_mark
+    if exc.context and ctx is not None and mark is not None and ctx.line != mark.line:
+        problem += f" ({exc.context} that starts on line {ctx.line + 1})"
+    return line, f"invalid YAML: {problem}"
 
 
 def parse_yaml(text: str, source: str) -> tuple[Any, dict[tuple[Any, ...], int]]:
@@ -421,19 +485,17 @@ def parse_yaml(text: str, source: str) -> tuple[Any, dict[tuple[Any, ...], int]]
         try:
             node = loader.get_single_node()
             if node is None:
-                raise SpecError([(source, None, "", "is empty")])
+                raise SpecError(
+                    [(source, None, "", "is empty (a spec needs at least 'task' and 'system')")]
+                )
             _check_size(node, source)
-            lines = _line_map(node, source)
+            lines = _line_map(node, source, loader)
             data = loader.construct_document(node)
         finally:
             loader.dispose()
     except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        line = mark.line + 1 if mark is not None else None
-        problem = exc.problem or exc.context or "invalid YAML"
-        if "\t" in text and "tab" in str(problem).lower() or "found character '\\t'" in str(exc):
-            problem = f"{problem} (tabs cannot indent YAML; use spaces)"
-        raise SpecError([(source, line, "", f"invalid YAML: {problem}")]) from None
+        line, message = _yaml_problem(exc, text)
+        raise SpecError([(source, line, "", message)]) from None
     except yaml.YAMLError as exc:
         raise SpecError([(source, None, "", f"invalid YAML: {exc}")]) from None
     except RecursionError:
@@ -464,10 +526,25 @@ def load_spec_text(text: str, source: str = "<string>") -> Spec:
 
 # ----------------------------------------------------------------------------------------
 # Validation and error messages
+@dataclass(frozen=True)
+class _Key:
+    """A mapping key that is not a string (``1: x``), kept apart from list indices in paths."""
+
+    value: Any
+
+    def __str__(self) -> str:
+        return str(self.value)
+
+
+def _path_part(key: Any) -> Any:
+    return key if isinstance(key, str) else _Key(key)
+
+
 def _path_str(loc: tuple[Any, ...]) -> str:
+    """``("task", "obstacles", 2, "ball")`` -> ``task.obstacles[2].ball``."""
     out = ""
     for part in loc:
-        if isinstance(part, int):
+        if isinstance(part, int) and not isinstance(part, bool):
             out += f"[{part}]"
         else:
             out += ("." if out else "") + str(part)
@@ -475,10 +552,45 @@ def _path_str(loc: tuple[Any, ...]) -> str:
 
 
 def _line_for(lines: dict[tuple[Any, ...], int], loc: tuple[Any, ...]) -> int | None:
+    """The line of the field at ``loc``, or of its nearest written ancestor."""
     for k in range(len(loc), -1, -1):
         if tuple(loc[:k]) in lines:
             return lines[tuple(loc[:k])]
     return None
+
+
+def _clean_loc(data: Any, loc: tuple[Any, ...]) -> tuple[tuple[Any, ...], bool]:
+    """The field path of a pydantic error location, and whether union branch tags were cut.
+
+    Pydantic puts the names of union branches into locations (``constrained-int``,
+    ``literal['auto']``, ``[key]``); they are not fields a user wrote. A part is kept when it
+    is a key or index present in the data, or a field of the model there (a missing field).
+    """
+    out: list[Any] = []
+    cur: Any = data
+    present = True
+    cut = False
+    for part in loc:
+        if present and isinstance(cur, dict):
+            try:
+                found = part in cur
+            except TypeError:
+                found = False
+            if found:
+                out.append(_path_part(part))
+                cur = cur[part]
+                continue
+        if present and isinstance(cur, list | tuple) and type(part) is int and 0 <= part < len(cur):
+            out.append(part)
+            cur = cur[part]
+            continue
+        owner = _model_at(tuple(out))
+        if isinstance(part, str) and owner is not None and part in owner.model_fields:
+            out.append(part)
+            present = False
+            continue
+        cut = True
+    return tuple(out), cut
 
 
 def _model_at(loc: tuple[Any, ...]) -> type[BaseModel] | None:
@@ -511,22 +623,28 @@ def _got(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _message(err: dict[str, Any]) -> tuple[tuple[Any, ...], str]:
-    loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and "[" in p))
+def _bound(value: Any) -> str:
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return f"{value:g}"
+    return repr(value)
+
+
+def _message(err: dict[str, Any], loc: tuple[Any, ...]) -> str:
+    """A short message for one pydantic error at the (cleaned) field path ``loc``."""
     kind, ctx, value = err["type"], err.get("ctx") or {}, err.get("input")
     if kind == "extra_forbidden":
-        key = loc[-1] if loc else "?"
+        key = str(loc[-1]) if loc else "?"
         owner = _model_at(loc[:-1])
         valid = sorted(owner.model_fields) if owner is not None else []
-        close = difflib.get_close_matches(str(key), valid, n=1, cutoff=0.6)
+        close = difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
         hint = (
             f" (did you mean '{close[0]}'?)"
             if close
             else (f" (valid: {', '.join(valid)})" if valid else "")
         )
-        return loc, f"unknown key '{key}'{hint}"
+        return f"unknown key '{key}'{hint}"
     if kind == "missing":
-        return loc, "required field is missing"
+        return "required field is missing"
     if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
         op = {
             "greater_than": ">",
@@ -534,54 +652,84 @@ def _message(err: dict[str, Any]) -> tuple[tuple[Any, ...], str]:
             "less_than": "<",
             "less_than_equal": "<=",
         }[kind]
-        bound = next(iter(ctx.values())) if ctx else "?"
-        return loc, f"must be {op} {bound} (got {_got(value)})"
+        bound = _bound(next(iter(ctx.values()))) if ctx else "?"
+        return f"must be {op} {bound} (got {_got(value)})"
     if kind == "finite_number":
-        return loc, f"must be a finite number (got {_got(value)})"
+        return f"must be a finite number (got {_got(value)})"
     if kind in ("float_type", "int_type", "float_parsing", "int_parsing", "int_from_float"):
         want = "a number" if kind.startswith("float") else "an integer"
-        return loc, f"must be {want} (got {_got(value)})"
+        hint = ""
+        if isinstance(value, str):
+            try:
+                float(value)
+                hint = "; write it without quotes"
+            except ValueError:
+                pass
+        return f"must be {want} (got {_got(value)}{hint})"
     if kind in ("tuple_type", "list_type"):
-        return loc, f"must be a list (got {_got(value)})"
+        return f"must be a list (got {_got(value)})"
     if kind in ("model_type", "model_attributes_type", "dict_type"):
-        return loc, f"must be a mapping (got {_got(value)})"
+        return f"must be a mapping (got {_got(value)})"
     if kind in ("string_type",):
-        return loc, f"must be a string (got {_got(value)})"
+        return f"must be a string (got {_got(value)})"
     if kind == "bool_type":
-        return loc, f"must be true or false (got {_got(value)})"
+        return f"must be true or false (got {_got(value)})"
     if kind == "literal_error":
-        return loc, f"must be one of {ctx.get('expected', '?')} (got {_got(value)})"
+        return f"must be one of {ctx.get('expected', '?')} (got {_got(value)})"
     if kind == "too_short":
-        return (
-            loc,
-            f"needs at least {ctx.get('min_length')} item(s) (got {ctx.get('actual_length')})",
-        )
+        return f"needs at least {ctx.get('min_length')} item(s) (got {ctx.get('actual_length')})"
     if kind == "too_long":
-        return loc, f"allows at most {ctx.get('max_length')} item(s)"
+        return f"allows at most {ctx.get('max_length')} item(s) (got {ctx.get('actual_length')})"
     if kind == "value_error":
-        return loc, str(ctx.get("error", err["msg"]))
-    return loc, f"{err['msg'][0].lower()}{err['msg'][1:]} (got {_got(value)})"
+        return str(ctx.get("error", err["msg"]))
+    msg = str(err["msg"]) or kind
+    return f"{msg[0].lower()}{msg[1:]} (got {_got(value)})"
+
+
+def _merge(messages: list[str]) -> str:
+    """One message for the alternatives of a union: 'must be > 0, or one of 'auto' (got -1)'."""
+    if len(messages) == 1:
+        return messages[0]
+    got = ""
+    parts = []
+    for k, m in enumerate(messages):
+        if " (got " in m and m.endswith(")"):
+            m, tail = m.rsplit(" (got ", 1)
+            got = got or f" (got {tail}"
+        parts.append(m.removeprefix("must be ") if k and messages[0].startswith("must be ") else m)
+    return ", or ".join(parts) + got
 
 
 def _validate(data: Any, source: str, lines: dict[tuple[Any, ...], int]) -> Spec:
     try:
         spec = Spec.model_validate(data)
     except ValidationError as exc:
-        problems = []
-        seen = set()
+        grouped: dict[tuple[Any, ...], list[str]] = {}
+        union: set[tuple[Any, ...]] = set()
         for err in exc.errors(include_url=False):
-            loc, msg = _message(err)
-            if (loc, msg) in seen:
-                continue
-            seen.add((loc, msg))
-            problems.append((source, _line_for(lines, loc), _path_str(loc), msg))
-        raise SpecError(problems) from None
+            loc, cut = _clean_loc(data, tuple(err["loc"]))
+            msg = _message(err, loc)
+            if cut:
+                union.add(loc)
+            if msg not in grouped.setdefault(loc, []):
+                grouped[loc].append(msg)
+        problems = []
+        for loc, msgs in grouped.items():
+            for msg in [_merge(msgs)] if loc in union else msgs:
+                problems.append((source, _line_for(lines, loc), _path_str(loc), msg))
+        raise SpecError(_by_line(problems)) from None
     problems = [
         (source, _line_for(lines, loc), _path_str(loc), msg) for loc, msg in semantic_problems(spec)
     ]
     if problems:
-        raise SpecError(problems)
+        raise SpecError(_by_line(problems))
     return spec
+
+
+def _by_line(
+    problems: list[tuple[str, int | None, str, str]],
+) -> list[tuple[str, int | None, str, str]]:
+    return sorted(problems, key=lambda p: p[1] or 0)  # stable: same-line order is kept
 
 
 def semantic_problems(spec: Spec) -> list[tuple[tuple[Any, ...], str]]:
@@ -648,7 +796,7 @@ def semantic_problems(spec: Spec) -> list[tuple[tuple[Any, ...], str]]:
             (
                 ("system", "initial_state"),
                 f"has {len(spec.system.initial_state)} entries, fewer than the output "
-                f"dimension {n}",
+                f"dimension {n} (the first {n} entries are the output y = x_1)",
             )
         )
     if spec.controller.gains is not None and len(spec.controller.gains) > 16:
