@@ -10,6 +10,7 @@ The ``task`` section is a contract (docs/spec.md); the other sections may grow.
 
 from __future__ import annotations
 
+import datetime
 import difflib
 import hashlib
 import json
@@ -217,11 +218,11 @@ class TubeConfig(_Model):
 
     hidden: Annotated[tuple[PosInt, ...], Field(min_length=1, max_length=16)] = (32, 32)
     activation: Literal["tanh", "softplus", "sin"] = "tanh"
-    collocation_points: PosInt | Literal["auto"] = "auto"
+    collocation_points: Annotated[int, Field(strict=True, ge=2)] | Literal["auto"] = "auto"
     margin: NonNegReal = 0.02
     lipschitz: LipschitzSpec = LipschitzSpec()
     epochs: PosInt = 5000
-    learning_rate: PosReal = 0.01
+    learning_rate: PosReal = 0.02
     seed: NonNegInt = 0
     device: Literal["cpu", "cuda"] = "cpu"
     dtype: Literal["float64", "float32"] = "float64"
@@ -234,7 +235,13 @@ class TubeConfig(_Model):
 # ----------------------------------------------------------------------------------------
 # Plant, controller, simulation
 class DisturbanceSpec(_Model):
-    """w(t), bounded by ``bound`` in the infinity norm on every state equation."""
+    """w(t), bounded by ``bound`` in the infinity norm on every state equation.
+
+    none: w = 0; constant: w_i = bound * s_i with signs s_i (all +1 for rollout 0, seeded
+    for the others); sinusoid: w_i = bound * sin(2 pi frequency t + phi_i) (phi = 0 for rollout
+    0, seeded for the others); uniform: w_i uniform in [-bound, bound], drawn anew every
+    simulation step and held over it (seeded per rollout and step). See docs/simulate.md.
+    """
 
     kind: Literal["none", "constant", "sinusoid", "uniform"] = "sinusoid"
     bound: NonNegReal = 0.1
@@ -251,24 +258,41 @@ class SystemSpec(_Model):
 
 
 class FunnelSpec(_Model):
-    """gamma_k(t) = (p - q) exp(-mu t) + q for stages k >= 2; p chosen from x(0) when null."""
+    """gamma_k(t) = (p - q) exp(-mu t) + q for stages k >= 2; p chosen from x(0) when null.
+
+    An automatic p is 1.5 q + 2 |x_k(0) - r_k(0)| per component (so e_k(0) < 1/2). A given p
+    must exceed q; a rollout whose |x_k(0) - r_k(0)| >= p starts outside its funnel and is
+    reported as violating at t = 0.
+    """
 
     p: PosReal | None = None
     q: PosReal = 1.0
     mu: PosReal = 1.0
 
+    @model_validator(mode="after")
+    def _p_above_q(self) -> FunnelSpec:
+        if self.p is not None and not self.p > self.q:
+            raise ValueError(f"p must be > q (got p = {self.p}, q = {self.q})")
+        return self
+
 
 class ControllerSpec(_Model):
-    """Gains kappa_k, one per stage (null: a default per stage), and the funnel of stages >= 2."""
+    """Gains kappa_k, one per stage (null: a default per stage), and the funnel of stages >= 2.
+
+    ``funnel`` is one FunnelSpec for every stage k >= 2, or a list with one per stage (N - 1).
+    """
 
     gains: Annotated[tuple[PosReal, ...], Field(min_length=1)] | None = None
-    funnel: FunnelSpec = FunnelSpec()
+    funnel: FunnelSpec | Annotated[tuple[FunnelSpec, ...], Field(min_length=1)] = FunnelSpec()
 
 
 class SimulationSpec(_Model):
+    """Fixed-step RK4 with step ``dt`` (s); ``rollouts`` runs over ``workers`` processes."""
+
     dt: PosReal = 0.001
     rollouts: PosInt = 1
     seed: NonNegInt = 0
+    workers: PosInt = 1
 
 
 class Spec(_Model):
@@ -429,7 +453,7 @@ def _line_map(node: yaml.Node, source: str, loader: yaml.SafeLoader) -> dict[tup
                 lines[p] = item.start_mark.line + 1
                 stack.append((item, p, depth + 1))
     if duplicates:
-        raise SpecError(sorted(duplicates, key=lambda d: d[1] or 0))
+        raise SpecError(_by_line(duplicates))
     return lines
 
 
@@ -468,6 +492,11 @@ def _yaml_problem(exc: yaml.MarkedYAMLError, text: str) -> tuple[int | None, str
     mark = exc.problem_mark or exc.context_mark
     line = mark.line + 1 if mark is not None else None
     problem = str(exc.problem or exc.context or "invalid YAML")
+    if problem.startswith("but found another document"):
+        return line, "a spec is a single YAML document, but a second one ('---') starts here"
+    if problem.startswith("could not determine a constructor for the tag"):
+        tag = problem.rsplit(" ", 1)[-1].strip("'").replace("tag:yaml.org,2002:", "!!")
+        return line, f"YAML tag {tag} is not allowed: a spec holds plain data only"
     rows = text.splitlines()
     row = rows[mark.line] if mark is not None and mark.line < len(rows) else ""
     if "'\\t'" in problem or "\t" in row[: len(row) - len(row.lstrip())]:
@@ -496,8 +525,14 @@ def parse_yaml(text: str, source: str) -> tuple[Any, dict[tuple[Any, ...], int]]
     except yaml.MarkedYAMLError as exc:
         line, message = _yaml_problem(exc, text)
         raise SpecError([(source, line, "", message)]) from None
+    except yaml.reader.ReaderError as exc:  # a character YAML does not allow, e.g. U+0001
+        line = text[: exc.position].count("\n") + 1
+        char = exc.character if isinstance(exc.character, str) else chr(exc.character)
+        message = f"invalid YAML: the character U+{ord(char):04X} is not allowed in YAML text"
+        raise SpecError([(source, line, "", message)]) from None
     except yaml.YAMLError as exc:
-        raise SpecError([(source, None, "", f"invalid YAML: {exc}")]) from None
+        message = " ".join(str(exc).split())
+        raise SpecError([(source, None, "", f"invalid YAML: {message}")]) from None
     except RecursionError:
         raise SpecError([(source, None, "", "invalid YAML: nested too deeply")]) from None
     if not isinstance(data, dict):
@@ -619,7 +654,15 @@ def _inner_model(annotation: Any) -> Any:
 
 
 def _got(value: Any) -> str:
-    text = repr(value)
+    """The offending value as the user wrote it in YAML (null, true, [1, 2]), shortened."""
+    if value is None or isinstance(value, bool):
+        text = json.dumps(value)
+    elif isinstance(value, dict | list | tuple):
+        text = json.dumps(value, default=str, ensure_ascii=False)
+    elif isinstance(value, datetime.date):
+        text = f"the date {value.isoformat()}"
+    else:
+        text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
 
 
@@ -674,6 +717,8 @@ def _message(err: dict[str, Any], loc: tuple[Any, ...]) -> str:
         return f"must be a string (got {_got(value)})"
     if kind == "bool_type":
         return f"must be true or false (got {_got(value)})"
+    if kind == "literal_error" and loc == ("version",):
+        return f"unsupported spec version {_got(value)} (this pinstt reads version {SPEC_VERSION})"
     if kind == "literal_error":
         return f"must be one of {ctx.get('expected', '?')} (got {_got(value)})"
     if kind == "too_short":
@@ -726,10 +771,19 @@ def _validate(data: Any, source: str, lines: dict[tuple[Any, ...], int]) -> Spec
     return spec
 
 
+def _printable(text: str) -> str:
+    """Escape control characters (a key named '\\x1e' must not break the output's lines)."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else ascii(c)[1:-1] for c in text)
+
+
 def _by_line(
     problems: list[tuple[str, int | None, str, str]],
 ) -> list[tuple[str, int | None, str, str]]:
-    return sorted(problems, key=lambda p: p[1] or 0)  # stable: same-line order is kept
+    """Problems in the order of their lines (stable), each on one printable line."""
+    tidy = [(f, line, _printable(field), _printable(msg)) for f, line, field, msg in problems]
+    return sorted(tidy, key=lambda p: p[1] or 0)
 
 
 def semantic_problems(spec: Spec) -> list[tuple[tuple[Any, ...], str]]:
@@ -795,7 +849,8 @@ def semantic_problems(spec: Spec) -> list[tuple[tuple[Any, ...], str]]:
         out.append(
             (
                 ("system", "initial_state"),
-                f"has {len(spec.system.initial_state)} entries, fewer than the output "
+                f"has {len(spec.system.initial_state)} entr"
+                f"{'y' if len(spec.system.initial_state) == 1 else 'ies'}, fewer than the output "
                 f"dimension {n} (the first {n} entries are the output y = x_1)",
             )
         )

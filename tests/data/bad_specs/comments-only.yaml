@@ -1,0 +1,3 @@
+# a spec that someone forgot to write
+
+# nothing here

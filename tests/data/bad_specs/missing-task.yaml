@@ -1,0 +1,3 @@
+version: 1
+system:
+  plant: single_integrator
