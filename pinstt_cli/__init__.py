@@ -27,11 +27,25 @@ __all__ = [
     "SpecError",
     "load_spec",
     "Tube",
+    "load_tube",
+    "save_tube",
+    "train",
+    "TrainResult",
+    "verify",
+    "Certificate",
+    "load_certificate",
 ]
 
 # name -> module that defines it; loaded on first access (PEP 562)
 _LAZY = {
     "Tube": "tube",
+    "load_tube": "checkpoint",
+    "save_tube": "checkpoint",
+    "train": "training",
+    "TrainResult": "training",
+    "verify": "verification",
+    "Certificate": "certificate",
+    "load_certificate": "certificate",
 }
 
 

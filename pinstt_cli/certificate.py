@@ -1,0 +1,550 @@
+"""The verification certificate (schema_version 1): frozen results, JSON round trip, schema.
+
+A certificate records what ``pinstt verify`` proved about one tube of one spec: the overall
+``status`` ("certified" only when the interval proof covers all of [0, t_c] and the start and
+target inclusions hold), a proved lower bound of every constraint margin, a counterexample when
+one was found, the pieces left unproved, and the paper's Lipschitz condition (route 2, reported
+beside the proof, never used for "certified"). docs/verify.md describes every field.
+
+JSON: margins are numbers, or ``null`` for a lower bound of -inf (no finite bound was found);
+in Python those are ``-inf``. ``load_certificate`` refuses truncated or invalid JSON, unknown
+``schema_version`` and malformed fields with :class:`~pinstt_cli.errors.ArtifactError`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .atomic import atomic_write_text
+from .errors import ArtifactError
+
+SCHEMA_VERSION = 1
+STATUSES = ("certified", "violated", "inconclusive")
+KINDS = ("workspace", "radius", "obstacle", "start", "target")
+CONSTRAINT_STATUSES = ("proved", "violated", "unproved")
+MAX_CERTIFICATE_BYTES = 200_000_000
+
+
+class _Bad(Exception):
+    """A malformed field while reading a certificate (becomes ArtifactError)."""
+
+
+def _num_out(x: float | None) -> float | None:
+    """A JSON-safe number: non-finite values become null."""
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+_REQUIRED = object()
+
+
+def _num_in(d: dict[str, Any], key: str, *, none: Any = _REQUIRED) -> Any:
+    """A number field; ``null`` maps to ``none`` (refused when ``none`` is not given)."""
+    if key not in d:
+        raise _Bad(f"missing field '{key}'")
+    v = d[key]
+    if v is None:
+        if none is _REQUIRED:
+            raise _Bad(f"field '{key}' must be a number (got null)")
+        return none
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise _Bad(f"field '{key}' must be a number (got {type(v).__name__})")
+    return float(v)
+
+
+def _get(
+    d: dict[str, Any], key: str, types: type | tuple[type, ...], nullable: bool = False
+) -> Any:
+    if key not in d:
+        raise _Bad(f"missing field '{key}'")
+    v = d[key]
+    if v is None and nullable:
+        return None
+    if isinstance(v, bool) and bool not in (types if isinstance(types, tuple) else (types,)):
+        raise _Bad(f"field '{key}' has the wrong type (bool)")
+    if not isinstance(v, types):
+        raise _Bad(f"field '{key}' has the wrong type ({type(v).__name__})")
+    return v
+
+
+def _choice(d: dict[str, Any], key: str, allowed: tuple[str, ...]) -> str:
+    v = _get(d, key, str)
+    if v not in allowed:
+        raise _Bad(f"field '{key}' must be one of {', '.join(allowed)} (got {v!r})")
+    return v
+
+
+def _no_extra(d: dict[str, Any], allowed: set[str], where: str) -> None:
+    extra = sorted(set(d) - allowed)
+    if extra:
+        raise _Bad(f"{where}: unknown field(s) {', '.join(extra)}")
+
+
+@dataclass(frozen=True)
+class Counterexample:
+    """A time where a constraint margin evaluates negative (the tube really violates it)."""
+
+    time: float  # s
+    constraint: str  # a ConstraintResult name
+    margin: float  # m, < 0
+    obstacle: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "time": float(self.time),
+            "constraint": self.constraint,
+            "margin": _num_out(self.margin),
+            "obstacle": self.obstacle,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Counterexample:
+        _no_extra(d, {"time", "constraint", "margin", "obstacle"}, "counterexample")
+        return cls(
+            _num_in(d, "time"),
+            _get(d, "constraint", str),
+            _num_in(d, "margin", none=-math.inf),
+            _get(d, "obstacle", str, nullable=True),
+        )
+
+
+@dataclass(frozen=True)
+class ConstraintResult:
+    """One constraint over the whole horizon.
+
+    min_margin: a proved lower bound (m) of the margin over [0, t_c] (-inf: none found);
+    worst_time: where that bound is smallest (the midpoint of the weakest piece), or the
+    counterexample time for a violated constraint; sampled_margin: the smallest margin at the
+    collocation points (an upper bound of the true minimum, for reference).
+    """
+
+    name: str
+    kind: str
+    obstacle: str | None
+    min_margin: float
+    worst_time: float
+    status: str
+    sampled_margin: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "kind": self.kind,
+            "obstacle": self.obstacle,
+            "min_margin": _num_out(self.min_margin),
+            "worst_time": float(self.worst_time),
+            "status": self.status,
+            "sampled_margin": _num_out(self.sampled_margin),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ConstraintResult:
+        keys = {"name", "kind", "obstacle", "min_margin", "worst_time", "status", "sampled_margin"}
+        _no_extra(d, keys, "constraint")
+        return cls(
+            _get(d, "name", str),
+            _choice(d, "kind", KINDS),
+            _get(d, "obstacle", str, nullable=True),
+            _num_in(d, "min_margin", none=-math.inf),
+            _num_in(d, "worst_time"),
+            _choice(d, "status", CONSTRAINT_STATUSES),
+            _num_in(d, "sampled_margin", none=None) if "sampled_margin" in d else None,
+        )
+
+
+@dataclass(frozen=True)
+class LipschitzCheck:
+    """Route 2 for one constraint: sampled_margin - lipschitz * epsilon >= 0 ?"""
+
+    name: str
+    sampled_margin: float  # proved lower bound of the margin at the collocation points
+    lipschitz: float  # proved Lipschitz constant of the margin in time (m/s)
+    slack: float  # sampled_margin - lipschitz * epsilon (rounded down)
+    holds: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "sampled_margin": _num_out(self.sampled_margin),
+            "lipschitz": _num_out(self.lipschitz),
+            "slack": _num_out(self.slack),
+            "holds": bool(self.holds),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> LipschitzCheck:
+        _no_extra(d, {"name", "sampled_margin", "lipschitz", "slack", "holds"}, "lipschitz.checks")
+        return cls(
+            _get(d, "name", str),
+            _num_in(d, "sampled_margin", none=-math.inf),
+            _num_in(d, "lipschitz", none=math.inf),
+            _num_in(d, "slack", none=-math.inf),
+            _get(d, "holds", bool),
+        )
+
+
+@dataclass(frozen=True)
+class LipschitzReport:
+    """The paper's sufficient condition (Theorem on the SOP), made sound.
+
+    center_bound L_c >= sup ||dc/dt|| and radius_bound L_r >= sup |dr/dt| over [0, t_c] are
+    proved by interval bounds of the forward-mode derivative over ``derivative_pieces`` pieces;
+    epsilon: every t in [0, t_c] is within epsilon of a collocation point; eta_hat = -(smallest
+    proved margin lower bound at the collocation points); a constraint holds when its sampled
+    margin >= L * epsilon, with L = L_c + L_r (workspace), L_r (radius), L_c + L_r + v_U
+    (obstacle, v_U its speed bound: the term the paper's proof misses for moving obstacles).
+    """
+
+    center_bound: float
+    radius_bound: float
+    epsilon: float
+    eta_hat: float
+    obstacle_speed_bounds: dict[str, float]
+    condition_holds: bool
+    collocation_points: int = 0
+    collocation_source: str = "default"
+    derivative_pieces: int = 0
+    boundary_holds: bool = True
+    checks: list[LipschitzCheck] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "center_bound": _num_out(self.center_bound),
+            "radius_bound": _num_out(self.radius_bound),
+            "epsilon": float(self.epsilon),
+            "eta_hat": _num_out(self.eta_hat),
+            "obstacle_speed_bounds": {k: float(v) for k, v in self.obstacle_speed_bounds.items()},
+            "condition_holds": bool(self.condition_holds),
+            "collocation_points": int(self.collocation_points),
+            "collocation_source": self.collocation_source,
+            "derivative_pieces": int(self.derivative_pieces),
+            "boundary_holds": bool(self.boundary_holds),
+            "checks": [c.to_dict() for c in self.checks],
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> LipschitzReport:
+        _no_extra(d, set(_LIPSCHITZ_SCHEMA["properties"]), "lipschitz")
+        speeds = _get(d, "obstacle_speed_bounds", dict)
+        for k, v in speeds.items():
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise _Bad(f"obstacle_speed_bounds['{k}'] must be a number")
+        checks = _get(d, "checks", list)
+        if not all(isinstance(c, dict) for c in checks):
+            raise _Bad("lipschitz.checks must be a list of objects")
+        return cls(
+            _num_in(d, "center_bound", none=math.inf),
+            _num_in(d, "radius_bound", none=math.inf),
+            _num_in(d, "epsilon"),
+            _num_in(d, "eta_hat", none=math.inf),
+            {str(k): float(v) for k, v in speeds.items()},
+            _get(d, "condition_holds", bool),
+            _get(d, "collocation_points", int),
+            _get(d, "collocation_source", str),
+            _get(d, "derivative_pieces", int),
+            _get(d, "boundary_holds", bool),
+            [LipschitzCheck.from_dict(c) for c in checks],
+        )
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """The result of :func:`pinstt_cli.verify` (see docs/verify.md).
+
+    status: "certified" | "violated" | "inconclusive"; unproved_pieces: the time intervals
+    (a, b) in seconds left unproved, sorted (merged into maximal intervals beyond 10000;
+    a degenerate (t, t) for an unproved start or target check; empty when certified); reason: why an inconclusive run stopped
+    ("max_depth", "time_budget", "max_pieces", "boundary": Γ(0) ⊆ S or Γ(t_c) ⊆ T not proved)
+    or None.
+    """
+
+    status: str
+    spec_sha256: str
+    tube_sha256: str | None
+    pinstt_version: str
+    horizon: float
+    constraints: list[ConstraintResult]
+    counterexample: Counterexample | None
+    unproved_pieces: list[tuple[float, float]]
+    pieces_proved: int
+    max_depth_reached: int
+    lipschitz: LipschitzReport
+    elapsed_s: float
+    spec_name: str | None = None
+    reason: str | None = None
+    pieces_evaluated: int = 0
+    settings: dict[str, Any] = field(default_factory=dict)
+    schema_version: int = SCHEMA_VERSION
+
+    @property
+    def certified(self) -> bool:
+        return self.status == "certified"
+
+    @property
+    def min_margin(self) -> float:
+        """The smallest proved margin lower bound over all constraints."""
+        return min((c.min_margin for c in self.constraints), default=math.inf)
+
+    def constraint(self, name: str) -> ConstraintResult:
+        for c in self.constraints:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "schema_version": int(self.schema_version),
+            "status": self.status,
+            "spec_name": self.spec_name,
+            "spec_sha256": self.spec_sha256,
+            "tube_sha256": self.tube_sha256,
+            "pinstt_version": self.pinstt_version,
+            "horizon": float(self.horizon),
+            "constraints": [c.to_dict() for c in self.constraints],
+            "counterexample": None
+            if self.counterexample is None
+            else self.counterexample.to_dict(),
+            "unproved_pieces": [[float(a), float(b)] for a, b in self.unproved_pieces],
+            "pieces_proved": int(self.pieces_proved),
+            "pieces_evaluated": int(self.pieces_evaluated),
+            "max_depth_reached": int(self.max_depth_reached),
+            "reason": self.reason,
+            "lipschitz": self.lipschitz.to_dict(),
+            "settings": dict(self.settings),
+            "elapsed_s": float(self.elapsed_s),
+        }
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
+
+    @classmethod
+    def from_dict(cls, d: Any) -> Certificate:
+        """Validate plain JSON data into a Certificate; raises ArtifactError when malformed."""
+        try:
+            return cls._from_dict(d)
+        except _Bad as exc:
+            raise ArtifactError(f"invalid certificate: {exc}") from None
+
+    @classmethod
+    def _from_dict(cls, d: Any) -> Certificate:
+        if not isinstance(d, dict):
+            raise _Bad(f"a certificate is a JSON object (got {type(d).__name__})")
+        version = d.get("schema_version")
+        if version != SCHEMA_VERSION:
+            raise _Bad(
+                f"unknown schema_version {version!r} (this pinstt reads version {SCHEMA_VERSION})"
+            )
+        _no_extra(d, set(CERTIFICATE_SCHEMA["properties"]), "certificate")
+        constraints = _get(d, "constraints", list)
+        if not all(isinstance(c, dict) for c in constraints):
+            raise _Bad("constraints must be a list of objects")
+        pieces = _get(d, "unproved_pieces", list)
+        out_pieces = []
+        for p in pieces:
+            if not (isinstance(p, list) and len(p) == 2):
+                raise _Bad("unproved_pieces must be a list of [a, b] pairs")
+            a, b = _num_in({"a": p[0]}, "a"), _num_in({"b": p[1]}, "b")
+            out_pieces.append((a, b))
+        cex = _get(d, "counterexample", dict, nullable=True)
+        settings = _get(d, "settings", dict)
+        return cls(
+            status=_choice(d, "status", STATUSES),
+            spec_sha256=_get(d, "spec_sha256", str),
+            tube_sha256=_get(d, "tube_sha256", str, nullable=True),
+            pinstt_version=_get(d, "pinstt_version", str),
+            horizon=_num_in(d, "horizon"),
+            constraints=[ConstraintResult.from_dict(c) for c in constraints],
+            counterexample=None if cex is None else Counterexample.from_dict(cex),
+            unproved_pieces=out_pieces,
+            pieces_proved=_get(d, "pieces_proved", int),
+            max_depth_reached=_get(d, "max_depth_reached", int),
+            lipschitz=LipschitzReport.from_dict(_get(d, "lipschitz", dict)),
+            elapsed_s=_num_in(d, "elapsed_s"),
+            spec_name=_get(d, "spec_name", str, nullable=True),
+            reason=_get(d, "reason", str, nullable=True),
+            pieces_evaluated=_get(d, "pieces_evaluated", int),
+            settings=settings,
+            schema_version=SCHEMA_VERSION,
+        )
+
+
+# ----------------------------------------------------------------------------------------
+# JSON schema (draft 2020-12)
+_NUM = {"type": "number"}
+_NUM_OR_NULL = {"type": ["number", "null"]}
+_STR_OR_NULL = {"type": ["string", "null"]}
+
+_LIPSCHITZ_SCHEMA: dict[str, Any] = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": [
+        "center_bound",
+        "radius_bound",
+        "epsilon",
+        "eta_hat",
+        "obstacle_speed_bounds",
+        "condition_holds",
+        "collocation_points",
+        "collocation_source",
+        "derivative_pieces",
+        "boundary_holds",
+        "checks",
+    ],
+    "properties": {
+        "center_bound": _NUM_OR_NULL,
+        "radius_bound": _NUM_OR_NULL,
+        "epsilon": {"type": "number", "minimum": 0},
+        "eta_hat": _NUM_OR_NULL,
+        "obstacle_speed_bounds": {
+            "type": "object",
+            "additionalProperties": {"type": "number", "minimum": 0},
+        },
+        "condition_holds": {"type": "boolean"},
+        "collocation_points": {"type": "integer", "minimum": 0},
+        "collocation_source": {"type": "string"},
+        "derivative_pieces": {"type": "integer", "minimum": 0},
+        "boundary_holds": {"type": "boolean"},
+        "checks": {
+            "type": "array",
+            "items": {
+                "type": "object",
+                "additionalProperties": False,
+                "required": ["name", "sampled_margin", "lipschitz", "slack", "holds"],
+                "properties": {
+                    "name": {"type": "string"},
+                    "sampled_margin": _NUM_OR_NULL,
+                    "lipschitz": _NUM_OR_NULL,
+                    "slack": _NUM_OR_NULL,
+                    "holds": {"type": "boolean"},
+                },
+            },
+        },
+    },
+}
+
+CERTIFICATE_SCHEMA: dict[str, Any] = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": "pinstt verification certificate (schema_version 1)",
+    "type": "object",
+    "additionalProperties": False,
+    "required": [
+        "schema_version",
+        "status",
+        "spec_name",
+        "spec_sha256",
+        "tube_sha256",
+        "pinstt_version",
+        "horizon",
+        "constraints",
+        "counterexample",
+        "unproved_pieces",
+        "pieces_proved",
+        "pieces_evaluated",
+        "max_depth_reached",
+        "reason",
+        "lipschitz",
+        "settings",
+        "elapsed_s",
+    ],
+    "properties": {
+        "schema_version": {"const": SCHEMA_VERSION},
+        "status": {"enum": list(STATUSES)},
+        "spec_name": _STR_OR_NULL,
+        "spec_sha256": {"type": "string", "pattern": "^[0-9a-f]{64}$"},
+        "tube_sha256": {"type": ["string", "null"], "pattern": "^[0-9a-f]{64}$"},
+        "pinstt_version": {"type": "string"},
+        "horizon": {"type": "number", "exclusiveMinimum": 0},
+        "constraints": {
+            "type": "array",
+            "items": {
+                "type": "object",
+                "additionalProperties": False,
+                "required": ["name", "kind", "obstacle", "min_margin", "worst_time", "status"],
+                "properties": {
+                    "name": {"type": "string"},
+                    "kind": {"enum": list(KINDS)},
+                    "obstacle": _STR_OR_NULL,
+                    "min_margin": _NUM_OR_NULL,
+                    "worst_time": _NUM,
+                    "status": {"enum": list(CONSTRAINT_STATUSES)},
+                    "sampled_margin": _NUM_OR_NULL,
+                },
+            },
+        },
+        "counterexample": {
+            "oneOf": [
+                {"type": "null"},
+                {
+                    "type": "object",
+                    "additionalProperties": False,
+                    "required": ["time", "constraint", "margin", "obstacle"],
+                    "properties": {
+                        "time": _NUM,
+                        "constraint": {"type": "string"},
+                        "margin": _NUM_OR_NULL,
+                        "obstacle": _STR_OR_NULL,
+                    },
+                },
+            ]
+        },
+        "unproved_pieces": {
+            "type": "array",
+            "items": {"type": "array", "prefixItems": [_NUM, _NUM], "minItems": 2, "maxItems": 2},
+        },
+        "pieces_proved": {"type": "integer", "minimum": 0},
+        "pieces_evaluated": {"type": "integer", "minimum": 0},
+        "max_depth_reached": {"type": "integer", "minimum": 0},
+        "reason": {"enum": [None, "max_depth", "time_budget", "max_pieces", "boundary"]},
+        "lipschitz": _LIPSCHITZ_SCHEMA,
+        "settings": {"type": "object"},
+        "elapsed_s": {"type": "number", "minimum": 0},
+    },
+}
+
+
+def certificate_json_schema() -> dict[str, Any]:
+    """The JSON Schema (draft 2020-12) of a certificate file."""
+    return json.loads(json.dumps(CERTIFICATE_SCHEMA))
+
+
+# ----------------------------------------------------------------------------------------
+# Files
+def save_certificate(cert: Certificate, path: str | Path) -> Path:
+    """Write the certificate as JSON, atomically (a crash never leaves a partial file)."""
+    return atomic_write_text(path, cert.to_json())
+
+
+def _refuse_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not valid JSON")
+
+
+def load_certificate(path: str | Path) -> Certificate:
+    """Read a certificate; ArtifactError when missing, truncated, invalid or of another version."""
+    p = Path(path)
+    try:
+        if p.is_dir():
+            raise ArtifactError(f"{p}: is a directory, not a certificate")
+        size = p.stat().st_size
+        if size > MAX_CERTIFICATE_BYTES:
+            raise ArtifactError(f"{p}: too large for a certificate ({size} bytes)")
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise ArtifactError(f"{p}: no such file") from None
+    except OSError as exc:
+        raise ArtifactError(f"{p}: cannot read: {exc.strerror or exc}") from None
+    try:
+        data = json.loads(raw.decode("utf-8"), parse_constant=_refuse_constant)
+    except (UnicodeDecodeError, json.JSONDecodeError, ValueError) as exc:
+        raise ArtifactError(
+            f"{p}: not a valid certificate (invalid or truncated JSON: {exc})"
+        ) from None
+    try:
+        return Certificate._from_dict(data)
+    except _Bad as exc:
+        raise ArtifactError(f"{p}: invalid certificate: {exc}") from None

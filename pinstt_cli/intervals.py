@@ -1,0 +1,509 @@
+"""Rounding-safe interval arithmetic in float64 numpy, and enclosures of the tube over pieces.
+
+Intervals are pairs of arrays ``(lo, hi)``; every function is vectorized over leading axes
+(pieces, obstacles). Each bound is **outward rounded**, so an enclosure contains the value of
+the real-arithmetic function defined by the float64 weights, not only its float evaluation:
+
+* ``+``/``-``: Knuth's TwoSum gives the exact rounding error of ``a + b``; the bound moves one
+  ulp outward only when the sum was inexact (so exact results, e.g. ``x - x = 0`` and the
+  dyadic piece ends, stay exact).
+* ``*``, ``/``: moved outward by ``4 u |x| + TINY`` (a correctly rounded result is within half
+  an ulp; :func:`down`, :func:`up`), except that a product with an exact zero operand is
+  exactly zero.
+* matrix products (:func:`linear`) use the midpoint-radius form with the classical a priori
+  bound ``|fl(W m) - W m| <= gamma_k |W| |m|``, ``gamma_k = k u / (1 - k u)``, ``u = 2^-53``,
+  valid for any summation order (BLAS, FMA); we use ``4 (k + 4) u``, plus ``TINY`` for
+  underflow.
+* elementary functions (tanh, sin, cos, logaddexp): numpy's float64 implementations are
+  accurate to a few ulps; we assume ``|computed - exact| <= ELEM_REL |computed| + ELEM_ABS``
+  with ``ELEM_REL = 2^-44`` (about 256 ulps) and ``ELEM_ABS = 2^-48``. Arguments of sin/cos
+  beyond ``TRIG_MAX_ARG`` get the trivial range [-1, 1].
+
+A non-finite bound (overflow, NaN) is replaced by (-inf, +inf), which is always valid.
+
+The tube (pinstt_cli/tube.py) is N(s) = MLP(s), s = t / t_c, with the exact ansatz
+c(s) = (1 - s) c_S + s c_T + g(s) N_c(s), g(s) = s (1 - s) (likewise r). :func:`tube_bounds`
+encloses c, r and dc/ds, dr/ds over pieces [s_lo, s_hi] by interval bound propagation (IBP)
+through the layers (value and forward-mode derivative) and tightens the value enclosure with
+the mean-value form c(s) in c(m) + c'([s]) ([s] - m) (m the piece's anchor), intersected with
+the direct enclosure. Both are sound; on small pieces the mean-value form is much tighter.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .geometry import Obstacles, signed_distance_lower
+
+U = 2.0**-53  # unit roundoff of float64
+ELEM_REL = 2.0**-44
+ELEM_ABS = 2.0**-48
+TINY = 1e-300  # absolute slack for underflow in products and sums of products
+TRIG_MAX_ARG = 1e6
+FAST_REL = 2.0**-51  # = 4 u: one-sided rounding of a correctly rounded result (down, up)
+REL_SAFE = 2.0**-40  # relative slack for short formulas with a handful of roundings (norms, ...)
+TWO_PI = 2.0 * math.pi
+
+Iv = tuple[np.ndarray, np.ndarray]
+
+
+# ----------------------------------------------------------------------------------------
+# Directed rounding
+def down(x: Any) -> np.ndarray:
+    """A float <= v for any real v whose round-to-nearest result is x: x - (4 u |x| + TINY).
+
+    (4 u |x| covers the half-ulp of x and the rounding of this subtraction; TINY covers
+    zero and subnormals. Faster than ``np.nextafter``; NaN for -inf, which callers treat as
+    unknown.)
+    """
+    x = np.asarray(x, dtype=np.float64)
+    return x - (np.abs(x) * FAST_REL + TINY)
+
+
+def up(x: Any) -> np.ndarray:
+    """A float >= v for any real v whose round-to-nearest result is x."""
+    x = np.asarray(x, dtype=np.float64)
+    return x + (np.abs(x) * FAST_REL + TINY)
+
+
+def _two_sum(a: Any, b: Any) -> tuple[np.ndarray, np.ndarray]:
+    """s = fl(a + b) and its exact error e (a + b = s + e), Knuth's TwoSum."""
+    s = np.add(a, b)
+    bb = s - a
+    e = (a - (s - bb)) + (b - bb)
+    return s, e
+
+
+def add_lo(a: Any, b: Any) -> np.ndarray:
+    """A float <= a + b (exact when the sum is exact)."""
+    s, e = _two_sum(a, b)
+    return np.where(e < 0, down(s), s)
+
+
+def add_hi(a: Any, b: Any) -> np.ndarray:
+    s, e = _two_sum(a, b)
+    return np.where(e > 0, up(s), s)
+
+
+def sub_lo(a: Any, b: Any) -> np.ndarray:
+    return add_lo(a, np.negative(b))
+
+
+def sub_hi(a: Any, b: Any) -> np.ndarray:
+    return add_hi(a, np.negative(b))
+
+
+def mul_lo(a: Any, b: Any) -> np.ndarray:
+    p = np.multiply(a, b)
+    return np.where((np.equal(a, 0)) | (np.equal(b, 0)), 0.0, down(p))
+
+
+def mul_hi(a: Any, b: Any) -> np.ndarray:
+    p = np.multiply(a, b)
+    return np.where((np.equal(a, 0)) | (np.equal(b, 0)), 0.0, up(p))
+
+
+def div_lo(a: Any, d: Any) -> np.ndarray:
+    """A float <= a / d for d > 0 (exact for a = 0 and a = d)."""
+    q = np.divide(a, d)
+    return np.where(np.equal(a, 0) | np.equal(a, d), q, down(q))
+
+
+def div_hi(a: Any, d: Any) -> np.ndarray:
+    q = np.divide(a, d)
+    return np.where(np.equal(a, 0) | np.equal(a, d), q, up(q))
+
+
+def sanitize(lo: np.ndarray, hi: np.ndarray) -> Iv:
+    """Replace non-finite or inverted bounds by (-inf, +inf) (always a valid enclosure)."""
+    bad = ~(np.isfinite(lo) & np.isfinite(hi) & (lo <= hi))
+    if bad.any():
+        lo = np.where(bad, -np.inf, lo)
+        hi = np.where(bad, np.inf, hi)
+    return lo, hi
+
+
+def lower_finite(x: np.ndarray) -> np.ndarray:
+    """A lower bound with NaN replaced by -inf (NaN must never count as proved)."""
+    return np.where(np.isnan(x), -np.inf, x)
+
+
+# ----------------------------------------------------------------------------------------
+# Interval operations
+def iv_add(a: Iv, b: Iv) -> Iv:
+    return add_lo(a[0], b[0]), add_hi(a[1], b[1])
+
+
+def iv_sub(a: Iv, b: Iv) -> Iv:
+    return sub_lo(a[0], b[1]), sub_hi(a[1], b[0])
+
+
+def iv_neg(a: Iv) -> Iv:
+    return -a[1], -a[0]
+
+
+def iv_mul(a: Iv, b: Iv) -> Iv:
+    """Product of intervals: the hull of the four endpoint products, outward rounded."""
+    pairs = ((a[0], b[0]), (a[0], b[1]), (a[1], b[0]), (a[1], b[1]))
+    lo = np.minimum.reduce([mul_lo(x, y) for x, y in pairs])
+    hi = np.maximum.reduce([mul_hi(x, y) for x, y in pairs])
+    return lo, hi
+
+
+def iv_sqr(a: Iv) -> Iv:
+    """{x^2 : x in a}."""
+    lo2, hi2 = mul_lo(a[0], a[0]), mul_hi(a[0], a[0])
+    lo2b, hi2b = mul_lo(a[1], a[1]), mul_hi(a[1], a[1])
+    straddle = (a[0] <= 0) & (a[1] >= 0)
+    lo = np.where(straddle, 0.0, np.minimum(lo2, lo2b))
+    return lo, np.maximum(hi2, hi2b)
+
+
+def iv_div_pos(a: Iv, d: float) -> Iv:
+    """a / d for a positive scalar d."""
+    return div_lo(a[0], d), div_hi(a[1], d)
+
+
+def iv_intersect(a: Iv, b: Iv) -> Iv:
+    return np.maximum(a[0], b[0]), np.minimum(a[1], b[1])
+
+
+def abs_hi(a: Iv) -> np.ndarray:
+    """Upper bound of |x| over the interval."""
+    return np.maximum(np.abs(a[0]), np.abs(a[1]))
+
+
+def norm_hi(a: Iv) -> np.ndarray:
+    """Upper bound of ||x||_2 over the box a, last axis (..., n) -> (...); 0 for the zero box."""
+    m = abs_hi(a)
+    nrm = np.sqrt(np.sum(m * m, axis=-1))
+    safe = up(nrm * (1.0 + REL_SAFE) + TINY)
+    return np.where(np.all(m == 0, axis=-1), 0.0, safe)
+
+
+def norm_lo(a: Iv) -> np.ndarray:
+    """Lower bound of ||x||_2 over the box a, last axis (..., n) -> (...)."""
+    m = np.where((a[0] <= 0) & (a[1] >= 0), 0.0, np.minimum(np.abs(a[0]), np.abs(a[1])))
+    nrm = np.sqrt(np.sum(m * m, axis=-1))
+    return np.maximum(down(nrm * (1.0 - REL_SAFE)), 0.0)
+
+
+def linear(x: Iv, w: np.ndarray, b: np.ndarray | None) -> Iv:
+    """Enclosure of W x + b for x in the box [lo, hi]: (P, k) -> (P, m); w (m, k), b (m,).
+
+    Midpoint-radius: W x in fl(W mid) +- (|W| rad (1 + g) + g |W| |mid|), g = 4 (k + 4) u.
+    """
+    lo, hi = x
+    k = w.shape[1]
+    g = 4.0 * (k + 4) * U
+    mid = 0.5 * (lo + hi)
+    rad = up(np.maximum(mid - lo, hi - mid))
+    aw = np.abs(w)
+    zc = mid @ w.T
+    mag = np.abs(mid) @ aw.T
+    if b is not None:
+        zc = zc + b
+        mag = mag + np.abs(b)
+    spread = rad @ aw.T
+    err = up((spread + g * mag) * (1.0 + g) + TINY)
+    return sanitize(down(zc - err), up(zc + err))
+
+
+def _widen(lo: np.ndarray, hi: np.ndarray, rel: float, absn: float) -> Iv:
+    return down(lo - (rel * np.abs(lo) + absn)), up(hi + (rel * np.abs(hi) + absn))
+
+
+# ----------------------------------------------------------------------------------------
+# Activations: value and derivative ranges over z in [lo, hi]
+def periodic_range(
+    fn: Any, lo: np.ndarray, hi: np.ndarray, x_max: float, x_min: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Range of a 2*pi-periodic fn (sin or cos) over [lo, hi], outward rounded.
+
+    fn has its maxima (1) at x_max + 2 pi k, its minima (-1) at x_min + 2 pi k and is monotone
+    in between, so the range is the hull of the end values plus any extremum inside. The test
+    for an extremum inside uses [lo - delta, hi + delta] (delta = 1e-9 (1 + |x|)), which can
+    only add extrema (sound); a wrongly added extremum changes the bound by at most delta^2/2.
+    """
+    flo, fhi = fn(lo), fn(hi)
+    vlo, vhi = _widen(np.minimum(flo, fhi), np.maximum(flo, fhi), ELEM_REL, ELEM_ABS)
+    scale = 1.0 + np.maximum(np.abs(lo), np.abs(hi))
+    delta = 1e-9 * scale
+    a, b = lo - delta, hi + delta
+    has_max = np.ceil((a - x_max) / TWO_PI) * TWO_PI + x_max <= b
+    has_min = np.ceil((a - x_min) / TWO_PI) * TWO_PI + x_min <= b
+    trivial = (hi - lo >= TWO_PI) | (scale > TRIG_MAX_ARG) | ~np.isfinite(scale)
+    vlo = np.where(has_min | trivial, -1.0, np.maximum(vlo, -1.0))
+    vhi = np.where(has_max | trivial, 1.0, np.minimum(vhi, 1.0))
+    return vlo, vhi
+
+
+def activation_bounds(name: str, z: Iv, derivative: bool = True) -> tuple[Iv, Iv | None]:
+    """Ranges of act(z) and act'(z) for z in the box z: tanh, softplus, sin.
+
+    tanh and softplus are monotone (end values); tanh' = 1 - tanh^2 is taken from the tanh
+    range; softplus' = sigmoid is monotone; sin and cos use :func:`periodic_range`.
+    """
+    lo, hi = z
+    with np.errstate(over="ignore", invalid="ignore"):
+        if name == "tanh":
+            h = _widen(np.tanh(lo), np.tanh(hi), ELEM_REL, ELEM_ABS)
+            h = (np.maximum(h[0], -1.0), np.minimum(h[1], 1.0))
+            d = None
+            if derivative:
+                sq = iv_sqr(h)
+                d = (np.maximum(sub_lo(1.0, sq[1]), 0.0), np.minimum(sub_hi(1.0, sq[0]), 1.0))
+        elif name == "softplus":
+            h = _widen(np.logaddexp(0.0, lo), np.logaddexp(0.0, hi), ELEM_REL, ELEM_ABS)
+            h = (np.maximum(h[0], 0.0), h[1])
+            d = None
+            if derivative:
+                d = _widen(0.5 * (1.0 + np.tanh(0.5 * lo)), 0.5 * (1.0 + np.tanh(0.5 * hi)),
+                           ELEM_REL, ELEM_ABS)  # fmt: skip
+                d = (np.maximum(d[0], 0.0), np.minimum(d[1], 1.0))
+        elif name == "sin":
+            h = periodic_range(np.sin, lo, hi, math.pi / 2, -math.pi / 2)
+            d = periodic_range(np.cos, lo, hi, 0.0, math.pi) if derivative else None
+        else:
+            raise ValueError(f"unknown activation '{name}'")
+    h = sanitize(*h)
+    return h, (sanitize(*d) if d is not None else None)
+
+
+# ----------------------------------------------------------------------------------------
+# The network and the tube
+def network_bounds(
+    weights: list[np.ndarray] | tuple[np.ndarray, ...],
+    biases: list[np.ndarray] | tuple[np.ndarray, ...],
+    activation: str,
+    s: Iv,
+    derivative: bool = True,
+) -> tuple[Iv, Iv | None]:
+    """Enclosures of N(s) and dN/ds over s in [s_lo, s_hi] (P,): two (P, n+1) intervals.
+
+    IBP through each layer: z = W h + b (:func:`linear`), h = act(z); forward mode
+    dz = W dh, dh = act'(z) * dz with act'(z) ranging over act' of the z box.
+    """
+    h: Iv = (np.asarray(s[0], float)[:, None], np.asarray(s[1], float)[:, None])
+    dh: Iv | None = (np.ones_like(h[0]), np.ones_like(h[0])) if derivative else None
+    last = len(weights) - 1
+    with np.errstate(over="ignore", invalid="ignore"):
+        for i, (w, b) in enumerate(zip(weights, biases, strict=True)):
+            z = linear(h, w, b)
+            dz = linear(dh, w, None) if dh is not None else None
+            if i == last:
+                return z, dz
+            h, dact = activation_bounds(activation, z, derivative)
+            if dh is not None:
+                dh = sanitize(*iv_mul(dact, dz))
+    raise ValueError("a network needs at least one layer")
+
+
+@dataclass(frozen=True)
+class TubeParams:
+    """What the enclosures need of a tube: weights and the ansatz constants (float64)."""
+
+    weights: tuple[np.ndarray, ...]
+    biases: tuple[np.ndarray, ...]
+    activation: str
+    c_start: np.ndarray
+    c_target: np.ndarray
+    r_start: float
+    r_target: float
+    horizon: float
+    exact: bool
+
+    @classmethod
+    def from_tube(cls, tube: Any) -> TubeParams:
+        bc = tube.boundary
+        return cls(
+            tuple(np.asarray(w, np.float64) for w in tube.weights),
+            tuple(np.asarray(b, np.float64) for b in tube.biases),
+            tube.activation,
+            np.asarray(bc.c_start, np.float64),
+            np.asarray(bc.c_target, np.float64),
+            float(bc.r_start),
+            float(bc.r_target),
+            float(bc.horizon),
+            bool(bc.exact),
+        )
+
+
+def _affine_part(s: np.ndarray, a: np.ndarray, b: np.ndarray) -> Iv:
+    """(1 - s) a + s b at points s (P,), with a rounding bound (exact at s = 0 and s = 1)."""
+    sc = s[..., None]
+    v = (1.0 - sc) * a + sc * b
+    exact = (sc == 0.0) | (sc == 1.0)
+    e = np.where(exact, 0.0, up(2.0**-49 * (np.abs(a) + np.abs(b)) + TINY))
+    return np.where(exact, v, down(v - e)), np.where(exact, v, up(v + e))
+
+
+def _g_bounds(s: Iv) -> Iv:
+    """g(s) = s (1 - s) over [s_lo, s_hi] in [0, 1] (concave, maximum 1/4 at s = 1/2)."""
+    lo, hi = s
+    g_lo = np.minimum(lo * (1.0 - lo), hi * (1.0 - hi))  # exactly 0 at s = 0 or 1
+    g_lo = np.where(g_lo == 0.0, 0.0, np.maximum(down(g_lo * (1.0 - 2.0**-50)), 0.0))
+    sm = np.clip(0.5, lo, hi)
+    g_hi = sm * (1.0 - sm)
+    g_hi = np.where(g_hi == 0.0, 0.0, up(g_hi * (1.0 + 2.0**-50)))
+    return g_lo, g_hi
+
+
+def ansatz_bounds(
+    p: TubeParams, s: Iv, derivative: bool = True
+) -> tuple[Iv, Iv, Iv | None, Iv | None]:
+    """Enclosures of c, r (values) and dc/ds, dr/ds over s in [s_lo, s_hi] (P,) in [0, 1].
+
+    Returns c (P, n), r (P,), dc/ds (P, n), dr/ds (P,) as intervals (derivatives None when
+    not asked for). With the exact ansatz: c = (1-s) c_S + s c_T + g N_c, dc/ds = (c_T - c_S)
+    + g' N_c + g N_c', g' = 1 - 2 s; with the penalty boundary c = N_c, dc/ds = N_c'.
+    """
+    s_lo, s_hi = np.asarray(s[0], float), np.asarray(s[1], float)
+    out, dout = network_bounds(p.weights, p.biases, p.activation, (s_lo, s_hi), derivative)
+    with np.errstate(over="ignore", invalid="ignore"):
+        if not p.exact:
+            c = (out[0][:, :-1], out[1][:, :-1])
+            r = (out[0][:, -1], out[1][:, -1])
+            dc = dr = None
+            if dout is not None:
+                dc = (dout[0][:, :-1], dout[1][:, :-1])
+                dr = (dout[0][:, -1], dout[1][:, -1])
+            return c, r, dc, dr
+        ends = np.concatenate([p.c_start, [p.r_start]])
+        endt = np.concatenate([p.c_target, [p.r_target]])
+        la, lb = _affine_part(s_lo, ends, endt), _affine_part(s_hi, ends, endt)
+        lin = (np.minimum(la[0], lb[0]), np.maximum(la[1], lb[1]))  # affine: hull of ends
+        g = _g_bounds((s_lo, s_hi))
+        gg = (g[0][:, None], g[1][:, None])
+        val = sanitize(*iv_add(lin, iv_mul(gg, out)))
+        dval = None
+        if dout is not None:
+            dg = (sub_lo(1.0, 2.0 * s_hi)[:, None], sub_hi(1.0, 2.0 * s_lo)[:, None])
+            delta = (sub_lo(endt, ends), sub_hi(endt, ends))
+            dval = iv_add(
+                iv_add((delta[0][None], delta[1][None]), iv_mul(dg, out)), iv_mul(gg, dout)
+            )
+            dval = sanitize(*dval)
+    c = (val[0][:, :-1], val[1][:, :-1])
+    r = (val[0][:, -1], val[1][:, -1])
+    if dval is None:
+        return c, r, None, None
+    return c, r, (dval[0][:, :-1], dval[1][:, :-1]), (dval[0][:, -1], dval[1][:, -1])
+
+
+@dataclass(frozen=True)
+class TubeBounds:
+    """Enclosures over P pieces [s_lo, s_hi] with anchors m (s = t / t_c, derivatives per s).
+
+    c, dc: (P, n) intervals; r, dr: (P,) intervals; c_at, r_at: enclosures at the anchor;
+    ds: the interval [s_lo - m, s_hi - m] (exact for dyadic pieces).
+    """
+
+    s: Iv
+    anchor: np.ndarray
+    ds: Iv
+    c: Iv
+    r: Iv
+    dc: Iv
+    dr: Iv
+    c_at: Iv
+    r_at: Iv
+
+
+def tube_bounds(
+    p: TubeParams, s_lo: np.ndarray, s_hi: np.ndarray, anchor: np.ndarray | None = None
+) -> TubeBounds:
+    """Direct IBP enclosures intersected with the mean-value form around the anchor.
+
+    anchor defaults to the midpoint (s_lo + s_hi) / 2, which must lie in [s_lo, s_hi].
+    """
+    s_lo = np.asarray(s_lo, float)
+    s_hi = np.asarray(s_hi, float)
+    m = 0.5 * (s_lo + s_hi) if anchor is None else np.asarray(anchor, float)
+    m = np.clip(m, s_lo, s_hi)
+    c, r, dc, dr = ansatz_bounds(p, (s_lo, s_hi), derivative=True)
+    c_at, r_at, _, _ = ansatz_bounds(p, (m, m), derivative=False)
+    ds = (sub_lo(s_lo, m), sub_hi(s_hi, m))
+    with np.errstate(over="ignore", invalid="ignore"):
+        c_mv = iv_add(c_at, iv_mul(dc, (ds[0][:, None], ds[1][:, None])))
+        r_mv = iv_add(r_at, iv_mul(dr, ds))
+    c = sanitize(*iv_intersect(c, sanitize(*c_mv)))
+    r = sanitize(*iv_intersect(r, sanitize(*r_mv)))
+    return TubeBounds((s_lo, s_hi), m, ds, c, r, dc, dr, c_at, r_at)
+
+
+def time_interval(s: Iv, horizon: float) -> Iv:
+    """Times t = t_c s for s in [s_lo, s_hi], outward rounded and clipped to [0, t_c]."""
+    return (
+        np.clip(mul_lo(s[0], horizon), 0.0, horizon),
+        np.clip(mul_hi(s[1], horizon), 0.0, horizon),
+    )
+
+
+def s_interval(t_lo: Any, t_hi: Any, horizon: float) -> Iv:
+    """s = t / t_c for t in [t_lo, t_hi], outward rounded and clipped to [0, 1]."""
+    return (
+        np.clip(div_lo(np.asarray(t_lo, float), horizon), 0.0, 1.0),
+        np.clip(div_hi(np.asarray(t_hi, float), horizon), 0.0, 1.0),
+    )
+
+
+# ----------------------------------------------------------------------------------------
+# Obstacles
+def position_bounds(obs: Obstacles, t: Iv) -> Iv:
+    """Enclosure of every obstacle's center over t in [t_lo, t_hi] (P,): two (P, K, n).
+
+    :meth:`Obstacles.offset_range` is exact in real arithmetic; its float evaluation (the
+    phase omega t + phi, sin, the products and interpolation) is widened here by
+    ``REL_SAFE * (|amp| (1 + |omega t + phi|) + |v| |t| + max |waypoint offset|) + TINY``.
+    """
+    t_lo, t_hi = np.asarray(t[0], float), np.asarray(t[1], float)
+    lo, hi = obs.offset_range(t_lo, t_hi)
+    tmax = np.maximum(np.abs(t_lo), np.abs(t_hi))[:, None]  # (P, 1)
+    phase = tmax * obs.omega + np.abs(obs.phase)  # (P, K)
+    scale = np.abs(obs.amp)[None] * (1.0 + phase)[..., None]  # (P, K, n)
+    scale = scale + np.abs(obs.velocity)[None] * tmax[..., None]
+    for j, offs in zip(obs.wp_index, obs.wp_offsets, strict=True):
+        scale[:, j, :] += np.abs(offs).max(axis=0)
+    tol = REL_SAFE * (scale + np.abs(obs.center)[None]) + TINY
+    lo = down(lo - tol)
+    hi = up(hi + tol)
+    return sanitize(add_lo(obs.center[None], lo), add_hi(obs.center[None], hi))
+
+
+def speed_bounds(obs: Obstacles) -> np.ndarray:
+    """Upper bounds v_U of every obstacle's speed (K,), widened for rounding."""
+    v = np.asarray(obs.speed_bound(), float)
+    return np.where(v == 0.0, 0.0, up(v * (1.0 + REL_SAFE) + TINY))
+
+
+def clearance_lower(d: Iv, half: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Lower bound of the signed distance of x - o in the box d (..., K, n) to each obstacle.
+
+    :func:`geometry.signed_distance_lower`, widened by REL_SAFE times the magnitudes involved
+    (a few roundings in |d| - half, the norm and the radius subtraction).
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        sd = signed_distance_lower(d[0], d[1], half, radius)
+        mag = np.sqrt(np.sum(abs_hi(d) ** 2, axis=-1)) + np.sqrt(np.sum(half**2, axis=-1))
+        mag = mag + radius + np.abs(sd)
+        return lower_finite(down(sd - (REL_SAFE * mag + TINY)))
+
+
+def clearance_upper(d: Iv, half: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Upper bound of the signed distance for x - o in the box d (..., K, n) (+inf on NaN).
+
+    sd is nondecreasing in q_i = |d_i| - half_i, and |d_i| <= max(|lo_i|, |hi_i|).
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        q = abs_hi(d) - half
+        sd = np.sqrt(np.sum(np.maximum(q, 0.0) ** 2, axis=-1))
+        sd = sd + np.minimum(q.max(axis=-1), 0.0) - radius
+        mag = np.sqrt(np.sum(abs_hi(d) ** 2, axis=-1)) + np.sqrt(np.sum(half**2, axis=-1))
+        mag = mag + radius + np.abs(sd)
+        out = up(sd + (REL_SAFE * mag + TINY))
+        return np.where(np.isnan(out), np.inf, out)

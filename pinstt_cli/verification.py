@@ -1,0 +1,643 @@
+"""``verify(tube)``: prove a tube's T-RAS constraints over the whole continuous horizon.
+
+Route 1 (the proof; beyond the paper). [0, t_c] is split into pieces, s = t / t_c in dyadic
+intervals [k 2^-d, (k + 1) 2^-d] (exact in float64). On every piece, rounding-safe interval
+enclosures of c, r, dc/ds, dr/ds (:mod:`pinstt_cli.intervals`) and of every obstacle's position
+give lower bounds of every constraint margin:
+
+* workspace, box: c_i - r - lower_i and upper_i - c_i - r per face; ball: r_Y - ||c - c_Y|| - r;
+* radius: r - r_d;
+* obstacle j: sd_j(c - o_j(t)) - r, the signed distance to the obstacle minus the radius.
+
+Each bound is the better of two sound forms: the direct one (from the enclosure boxes) and a
+first-order one around the piece's anchor m (mean-value form for the linear margins; for the
+norm-based margins the anchor bound minus dev * L, L an interval bound of the margin's
+Lipschitz constant over the piece: ||dc/ds|| + |dr/ds| (+ t_c v_U for an obstacle, whose signed
+distance is 1-Lipschitz)). A piece whose bounds are all >= 0 is proved. Otherwise the true
+margins are evaluated (float64, the exact tube) at the piece's ends and midpoint: a negative one
+whose proved upper bound is negative too is a counterexample (status "violated", refined by
+dense sampling of its piece; "violated" is proved, never a rounding artefact), else the piece
+is bisected. Pieces are processed level by level, vectorized over all pieces and obstacles.
+A child piece inherits its parent's bounds (a subset of the parent, so the bounds stay valid);
+with ``prune`` the obstacles already proved clear of the parent are not recomputed (the root
+piece [0, t_c] is evaluated first, so far-away obstacles are dropped at once). Γ(0) ⊆ S and
+Γ(t_c) ⊆ T are checked at s = 0 and s = 1 exactly: r_S - ||c(0) - c_S|| - r(0) >= 0 (with the
+exact ansatz c(0) = c_S and r(0) = r_S in floating point too, so the margin is exactly 0).
+
+Route 2 (the paper's Lipschitz theorem, reported beside the proof): see
+:class:`~pinstt_cli.certificate.LipschitzReport`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import math
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ._version import __version__
+from .certificate import (
+    Certificate,
+    ConstraintResult,
+    Counterexample,
+    LipschitzCheck,
+    LipschitzReport,
+)
+from .errors import ArtifactError
+from .geometry import Obstacles, workspace_margin_names, workspace_margins
+from .intervals import (
+    TubeBounds,
+    TubeParams,
+    abs_hi,
+    add_hi,
+    add_lo,
+    ansatz_bounds,
+    clearance_lower,
+    clearance_upper,
+    div_hi,
+    iv_mul,
+    iv_neg,
+    iv_sub,
+    lower_finite,
+    mul_hi,
+    norm_hi,
+    norm_lo,
+    position_bounds,
+    s_interval,
+    speed_bounds,
+    sub_hi,
+    sub_lo,
+    time_interval,
+    tube_bounds,
+)
+from .spec import spec_sha256
+
+DEFAULT_MAX_DEPTH = 24  # pieces down to t_c / 2^24
+DEFAULT_TIME_BUDGET = 30.0  # seconds
+DEFAULT_INITIAL_DEPTH = 6  # 64 pieces at the first level
+DERIVATIVE_DEPTH = 10  # route 2: derivative bounds over 2^10 pieces
+DEFAULT_AUTO_COLLOCATION = 200  # when neither the tube nor the spec gives collocation points
+CHUNK = 1 << 14  # pieces per vectorized batch
+MAX_FRONTIER = 1 << 20  # more unproved pieces than this at one level: stop (inconclusive)
+MAX_LISTED_PIECES = 10_000  # more unproved pieces than this are listed as merged intervals
+REFINE_SAMPLES = 257  # dense samples of the piece where a counterexample was found
+
+
+@dataclass(frozen=True)
+class _Problem:
+    tube: Any
+    params: TubeParams
+    obstacles: Obstacles
+    names: tuple[str, ...]
+    kinds: tuple[str, ...]
+    obstacle_of: tuple[str | None, ...]
+    n_ws: int
+    r_min: float
+    horizon: float
+    speeds: np.ndarray  # (K,) proved speed bounds v_U
+
+    @classmethod
+    def from_tube(cls, tube: Any) -> _Problem:
+        task = tube.spec.task
+        obs = Obstacles.from_task(task)
+        ws_names = workspace_margin_names(task.workspace)
+        names = [*ws_names, "radius", *(f"obstacle:{nm}" for nm in obs.names)]
+        kinds = ["workspace"] * len(ws_names) + ["radius"] + ["obstacle"] * obs.count
+        obstacle_of = [None] * (len(ws_names) + 1) + list(obs.names)
+        return cls(
+            tube,
+            TubeParams.from_tube(tube),
+            obs,
+            tuple(names),
+            tuple(kinds),
+            tuple(obstacle_of),
+            len(ws_names),
+            float(task.min_radius),
+            float(task.horizon),
+            speed_bounds(obs),
+        )
+
+    @property
+    def count(self) -> int:
+        return len(self.names)
+
+
+@functools.cache
+def _openblas_set_threads_local() -> Any:
+    """OpenBLAS's thread-local ``openblas_set_num_threads_local`` (ctypes), or None."""
+    try:
+        import ctypes
+
+        with open("/proc/self/maps", encoding="utf-8", errors="replace") as fh:
+            paths = sorted({ln.split()[-1] for ln in fh if "openblas" in ln.lower() and "/" in ln})
+        for path in paths:
+            fn = getattr(ctypes.CDLL(path), "openblas_set_num_threads_local", None)
+            if fn is not None:
+                fn.restype, fn.argtypes = ctypes.c_int, [ctypes.c_int]
+                return fn
+    except (OSError, AttributeError, IndexError, ValueError):
+        pass
+    return None
+
+
+@contextlib.contextmanager
+def _single_threaded_blas() -> Iterator[None]:
+    """Run this thread's BLAS calls single-threaded (restored afterwards).
+
+    The products here are small ((pieces, 32) @ (32, 32)); OpenBLAS's worker threads cost far
+    more than they save and, on a busy machine, slow each product down by 50x or more.
+    """
+    fn = _openblas_set_threads_local()
+    if fn is None:
+        yield
+        return
+    prev = fn(1)
+    try:
+        yield
+    finally:
+        fn(prev)
+
+
+def _check_tube(tube: Any) -> None:
+    n = tube.spec.dim
+    ws, bs = list(tube.weights), list(tube.biases)
+    if not ws or len(ws) != len(bs):
+        raise ArtifactError("tube: weights and biases must be non-empty lists of equal length")
+    if any(not np.all(np.isfinite(np.asarray(a, float))) for a in ws + bs):
+        raise ArtifactError("tube: the network weights are not all finite")
+    if np.asarray(ws[0]).shape[1] != 1 or np.asarray(ws[-1]).shape[0] != n + 1:
+        raise ArtifactError(
+            f"tube: the network must map 1 input to {n + 1} outputs "
+            f"(got {np.asarray(ws[0]).shape[1]} -> {np.asarray(ws[-1]).shape[0]})"
+        )
+
+
+# ----------------------------------------------------------------------------------------
+# Margins: proved lower bounds over pieces, and true values at points
+def _margin_lower(prob: _Problem, tb: TubeBounds, obstacle_rows: np.ndarray | None) -> np.ndarray:
+    """Proved lower bounds of every margin over each piece: (P, C).
+
+    Obstacle columns are computed only for ``obstacle_rows`` (bool (P,), None: all); the
+    others are -inf (the caller keeps the inherited bounds there).
+    """
+    ws = prob.tube.spec.task.workspace
+    c, r, dc, dr, c_at, r_at, ds = tb.c, tb.r, tb.dc, tb.dr, tb.c_at, tb.r_at, tb.ds
+    p = len(tb.anchor)
+    ds2 = (ds[0][:, None], ds[1][:, None])
+    dev = np.maximum(-ds[0], ds[1])  # >= |s - m| on the piece
+    dr2 = (dr[0][:, None], dr[1][:, None])
+    speed = add_hi(norm_hi(dc), abs_hi(dr))  # >= |d/ds (workspace margin)| (norm-based)
+    if ws.box is not None:
+        lower, upper = np.asarray(ws.box.lower, float), np.asarray(ws.box.upper, float)
+        naive = sub_lo(sub_lo(c[0], r[1][:, None]), lower)
+        at = sub_lo(sub_lo(c_at[0], r_at[1][:, None]), lower)
+        low = np.maximum(naive, add_lo(at, iv_mul(iv_sub(dc, dr2), ds2)[0]))
+        naive = sub_lo(sub_lo(upper, c[1]), r[1][:, None])
+        at = sub_lo(sub_lo(upper, c_at[1]), r_at[1][:, None])
+        upp = np.maximum(naive, add_lo(at, iv_mul(iv_sub(iv_neg(dc), dr2), ds2)[0]))
+        wcols = np.concatenate([low, upp], axis=1)
+    else:
+        cy = np.asarray(ws.ball.center, float)
+        big = float(ws.ball.radius)
+        naive = sub_lo(sub_lo(big, norm_hi(iv_sub(c, (cy, cy)))), r[1])
+        at = sub_lo(sub_lo(big, norm_hi(iv_sub(c_at, (cy, cy)))), r_at[1])
+        wcols = np.maximum(naive, sub_lo(at, mul_hi(dev, speed)))[:, None]
+    naive = sub_lo(r[0], prob.r_min)
+    rcol = np.maximum(naive, add_lo(sub_lo(r_at[0], prob.r_min), iv_mul(dr, ds)[0]))[:, None]
+    obs = prob.obstacles
+    ocols = np.full((p, obs.count), -np.inf)
+    rows = np.ones(p, bool) if obstacle_rows is None else obstacle_rows
+    if obs.count and rows.any():
+        idx = np.flatnonzero(rows)
+        s_rows = (tb.s[0][idx], tb.s[1][idx])
+        o = position_bounds(obs, time_interval(s_rows, prob.horizon))
+        cb = (c[0][idx, None, :], c[1][idx, None, :])
+        naive = sub_lo(clearance_lower(iv_sub(cb, o), obs.half, obs.radius), r[1][idx, None])
+        m = tb.anchor[idx]
+        oa = position_bounds(obs, time_interval((m, m), prob.horizon))
+        ca = (c_at[0][idx, None, :], c_at[1][idx, None, :])
+        at = sub_lo(clearance_lower(iv_sub(ca, oa), obs.half, obs.radius), r_at[1][idx, None])
+        lip = add_hi(speed[idx, None], mul_hi(prob.horizon, prob.speeds)[None, :])
+        ocols[idx] = np.maximum(naive, sub_lo(at, mul_hi(dev[idx, None], lip)))
+    return lower_finite(np.concatenate([wcols, rcol, ocols], axis=1))
+
+
+def _point_margins(prob: _Problem, t: np.ndarray) -> np.ndarray:
+    """True margins (float64 evaluation of the tube) at times t (T,): (T, C)."""
+    t = np.asarray(t, float)
+    c, r = prob.tube.evaluate(t)
+    ws = workspace_margins(c, r, prob.tube.spec.task.workspace)
+    rad = (r - prob.r_min)[:, None]
+    if prob.obstacles.count:
+        ob = prob.obstacles.signed_distance(c, t) - r[:, None]
+    else:
+        ob = np.zeros((len(t), 0))
+    return np.concatenate([ws, rad, ob], axis=1)
+
+
+def _anchors(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Midpoints, except at the horizon's ends (s = 0, 1), where the tube is known exactly."""
+    return np.where(lo == 0.0, 0.0, np.where(hi == 1.0, 1.0, 0.5 * (lo + hi)))
+
+
+def _evaluate(
+    prob: _Problem,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    inherited: np.ndarray,
+    prune: bool,
+    deadline: float,
+) -> tuple[np.ndarray, int]:
+    """Bounds of the pieces [lo, hi] (P,), the max of fresh and inherited ones: ((P, C), done).
+
+    Stops between chunks when the deadline passes; ``done`` pieces were evaluated.
+    """
+    out = inherited.copy()
+    ocols = slice(prob.n_ws + 1, prob.count)
+    done = 0
+    for i in range(0, len(lo), CHUNK):
+        if i and time.perf_counter() > deadline:
+            break
+        sl = slice(i, min(i + CHUNK, len(lo)))
+        tb = tube_bounds(prob.params, lo[sl], hi[sl], _anchors(lo[sl], hi[sl]))
+        rows = (inherited[sl, ocols] < 0).any(axis=1) if prune else None
+        fresh = _margin_lower(prob, tb, rows)
+        out[sl] = np.maximum(inherited[sl], fresh)
+        done = sl.stop
+    return out, done
+
+
+def _boundary_checks(prob: _Problem) -> list[tuple[str, float, float, float, bool]]:
+    """Γ(0) ⊆ S and Γ(t_c) ⊆ T: (kind, proved lower bound, true margin, time, proved violated).
+
+    The margin is r_S - ||c(0) - c_S|| - r(0) (likewise for T at t_c).
+    """
+    task = prob.tube.spec.task
+    out = []
+    for kind, s, ball in (("start", 0.0, task.start), ("target", 1.0, task.target)):
+        c, r, _, _ = ansatz_bounds(prob.params, (np.array([s]), np.array([s])), derivative=False)
+        center = np.asarray(ball.center, float)
+        lb = sub_lo(sub_lo(float(ball.radius), norm_hi(iv_sub(c, (center, center)))), r[1])
+        ub = sub_hi(sub_hi(float(ball.radius), norm_lo(iv_sub(c, (center, center)))), r[0])
+        t = 0.0 if s == 0.0 else prob.horizon
+        cf, rf = prob.tube.evaluate(np.array([t]))
+        true = float(ball.radius - np.linalg.norm(cf[0] - center) - rf[0])
+        out.append((kind, float(lower_finite(lb)[0]), true, t, bool(ub[0] < 0 and true < 0)))
+    return out
+
+
+def _margin_upper_points(prob: _Problem, t: np.ndarray) -> np.ndarray:
+    """Proved upper bounds of every margin at the exact times t (T,) in [0, t_c]: (T, C).
+
+    A negative upper bound proves a violation at that time (used to confirm counterexamples,
+    so that "violated" is as sound as "certified").
+    """
+    t = np.asarray(t, float)
+    ws = prob.tube.spec.task.workspace
+    c, r, _, _ = ansatz_bounds(prob.params, s_interval(t, t, prob.horizon), derivative=False)
+    if ws.box is not None:
+        lower, upper = np.asarray(ws.box.lower, float), np.asarray(ws.box.upper, float)
+        low = sub_hi(sub_hi(c[1], r[0][:, None]), lower)
+        upp = sub_hi(sub_hi(upper, c[0]), r[0][:, None])
+        wcols = np.concatenate([low, upp], axis=1)
+    else:
+        cy = np.asarray(ws.ball.center, float)
+        dist = norm_lo(iv_sub(c, (cy, cy)))
+        wcols = sub_hi(sub_hi(float(ws.ball.radius), dist), r[0])[:, None]
+    rcol = sub_hi(r[1], prob.r_min)[:, None]
+    obs = prob.obstacles
+    if obs.count:
+        o = position_bounds(obs, (t, t))
+        d = iv_sub((c[0][:, None, :], c[1][:, None, :]), o)
+        ocols = sub_hi(clearance_upper(d, obs.half, obs.radius), r[0][:, None])
+    else:
+        ocols = np.zeros((len(t), 0))
+    out = np.concatenate([wcols, rcol, ocols], axis=1)
+    return np.where(np.isnan(out), np.inf, out)
+
+
+def _confirmed_violations(prob: _Problem, t: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Sample times where a margin is negative, proved so by its upper bound.
+
+    Returns (indices into t, their true margins with +inf where not a proved violation), or
+    None when no sample is a proved violation.
+    """
+    m = _point_margins(prob, t)
+    idx = np.flatnonzero((m < 0).any(axis=1))
+    if not len(idx):
+        return None
+    ub = _margin_upper_points(prob, t[idx])
+    conf = (ub < 0) & (m[idx] < 0)
+    if not conf.any():
+        return None
+    return idx, np.where(conf, m[idx], np.inf)
+
+
+def _refine_counterexample(
+    prob: _Problem, a: float, b: float, best: tuple[float, int, float]
+) -> tuple[float, int, float]:
+    """The most negative proved violation among dense samples of [a, b] and ``best``."""
+    t = np.linspace(a, b, REFINE_SAMPLES)
+    found = _confirmed_violations(prob, t)
+    if found is None:
+        return best
+    idx, m = found
+    i, j = np.unravel_index(np.argmin(m), m.shape)
+    if m[i, j] < best[2]:
+        return float(t[idx[i]]), int(j), float(m[i, j])
+    return best
+
+
+# ----------------------------------------------------------------------------------------
+# Route 2: the paper's Lipschitz condition
+def collocation_times(tube: Any) -> tuple[np.ndarray, str]:
+    """The collocation times the tube was trained on, and where they came from.
+
+    ``tube.metadata["training"]["collocation_times"]`` (every point trained on, written by
+    :func:`pinstt_cli.training.train`), else ``["collocation_points"]`` (a count, evenly spaced
+    over [0, t_c] with both ends), else the spec's rule (:func:`training.collocation_times`:
+    ``tube.collocation_points`` or its ``auto`` count), else DEFAULT_AUTO_COLLOCATION points.
+    """
+    t_c = float(tube.spec.task.horizon)
+    meta = tube.metadata.get("training", {}) if isinstance(tube.metadata, dict) else {}
+    meta = meta if isinstance(meta, dict) else {}
+    v = meta.get("collocation_times")
+    if isinstance(v, (list, tuple, np.ndarray)) and len(v) > 0:
+        arr = np.asarray(v, float).reshape(-1)
+        arr = np.unique(np.clip(arr[np.isfinite(arr)], 0.0, t_c))
+        if len(arr):
+            return arr, "metadata"
+    v = meta.get("collocation_points")
+    if isinstance(v, int) and not isinstance(v, bool) and v >= 2:
+        return np.linspace(0.0, t_c, v), "metadata"
+    try:
+        from .training import collocation_times as spec_times
+
+        return np.asarray(spec_times(tube.spec), float), "spec"
+    except Exception:  # noqa: BLE001 - training is optional here; fall back to a default grid
+        cp = tube.spec.tube.collocation_points
+        count = cp if isinstance(cp, int) and cp >= 2 else DEFAULT_AUTO_COLLOCATION
+        return np.linspace(0.0, t_c, count), "default"
+
+
+def covering_radius(times: np.ndarray, horizon: float) -> float:
+    """Smallest epsilon with every t in [0, t_c] within epsilon of a time (rounded up)."""
+    t = np.sort(np.asarray(times, float))
+    gaps = [t[0] - 0.0, horizon - t[-1]]
+    if len(t) > 1:
+        gaps.append(float(np.max(np.diff(t))) / 2.0)
+    return float(np.nextafter(max(gaps), np.inf)) if max(gaps) > 0 else 0.0
+
+
+def derivative_bounds(params: TubeParams, depth: int = DERIVATIVE_DEPTH) -> tuple[float, float]:
+    """Proved L_c >= sup ||dc/dt|| and L_r >= sup |dr/dt| over [0, t_c] (2^depth pieces)."""
+    k = 1 << depth
+    lo, hi = np.arange(k) / k, np.arange(1, k + 1) / k
+    _, _, dc, dr = ansatz_bounds(params, (lo, hi), derivative=True)
+    lc = div_hi(float(np.max(norm_hi(dc))), params.horizon)
+    lr = div_hi(float(np.max(abs_hi(dr))), params.horizon)
+    return float(lc), float(lr)
+
+
+def _lipschitz_report(
+    prob: _Problem, boundary_ok: bool, times: np.ndarray, source: str
+) -> tuple[LipschitzReport, np.ndarray]:
+    """Route 2, and the true margins sampled at the collocation points ((C,) minima)."""
+    lc, lr = derivative_bounds(prob.params)
+    eps = covering_radius(times, prob.horizon)
+    s = s_interval(times, times, prob.horizon)
+    tb = tube_bounds(prob.params, s[0], s[1], s[0])
+    lb = _margin_lower(prob, tb, None).min(axis=0)
+    sampled = _point_margins(prob, times).min(axis=0)
+    lws = add_hi(lc, lr)
+    lips = [float(lws)] * prob.n_ws + [lr]
+    lips += [float(add_hi(lws, v)) for v in prob.speeds]
+    checks = []
+    for j, name in enumerate(prob.names):
+        slack = float(sub_lo(lb[j], mul_hi(lips[j], eps)))
+        checks.append(LipschitzCheck(name, float(lb[j]), lips[j], slack, bool(slack >= 0)))
+    eta_hat = float(-lb.min()) if len(lb) else -math.inf
+    holds = boundary_ok and all(c.holds for c in checks)
+    report = LipschitzReport(
+        center_bound=lc,
+        radius_bound=lr,
+        epsilon=eps,
+        eta_hat=eta_hat,
+        obstacle_speed_bounds={
+            nm: float(v) for nm, v in zip(prob.obstacles.names, prob.speeds, strict=True)
+        },
+        condition_holds=bool(holds),
+        collocation_points=len(times),
+        collocation_source=source,
+        derivative_pieces=1 << DERIVATIVE_DEPTH,
+        boundary_holds=boundary_ok,
+        checks=checks,
+    )
+    return report, sampled
+
+
+# ----------------------------------------------------------------------------------------
+def _pieces(lo: np.ndarray, hi: np.ndarray) -> list[tuple[float, float]]:
+    """The unproved pieces (sorted); merged into maximal intervals when there are too many."""
+    if len(lo) <= MAX_LISTED_PIECES:
+        return list(zip(lo.tolist(), hi.tolist(), strict=True))
+    out: list[list[float]] = []
+    for a, b in zip(lo.tolist(), hi.tolist(), strict=True):
+        if out and a <= out[-1][1]:
+            out[-1][1] = max(out[-1][1], b)
+        else:
+            out.append([a, b])
+    return [(a, b) for a, b in out]
+
+
+def verify(
+    tube: Any,
+    *,
+    max_depth: int = DEFAULT_MAX_DEPTH,
+    time_budget: float | None = DEFAULT_TIME_BUDGET,
+    prune: bool = True,
+    initial_depth: int = DEFAULT_INITIAL_DEPTH,
+    tube_sha256: str | None = None,
+) -> Certificate:
+    """Prove (or refute) every constraint of ``tube`` over [0, t_c]; returns a Certificate.
+
+    max_depth: the finest pieces are t_c / 2^max_depth long; time_budget: seconds (None: no
+    limit) after which the run stops "inconclusive"; prune: skip recomputing obstacles already
+    proved clear of a parent piece (never changes the status); initial_depth: the first level
+    has 2^initial_depth pieces. "certified" means: proved for every t in [0, t_c] in real
+    arithmetic for the float64 weights (rounding-safe), and Γ(0) ⊆ S, Γ(t_c) ⊆ T.
+    """
+    if isinstance(max_depth, bool) or not isinstance(max_depth, int) or max_depth < 0:
+        raise ValueError(f"max_depth must be an integer >= 0 (got {max_depth!r})")
+    if max_depth > 60:
+        raise ValueError(f"max_depth must be <= 60 (got {max_depth})")
+    if time_budget is not None and not time_budget > 0:
+        raise ValueError(f"time_budget must be > 0 seconds (got {time_budget!r})")
+    start = time.perf_counter()
+    deadline = math.inf if time_budget is None else start + float(time_budget)
+    _check_tube(tube)
+    prob = _Problem.from_tube(tube)
+    with np.errstate(all="ignore"), _single_threaded_blas():
+        return _verify(prob, max_depth, deadline, prune, initial_depth, tube_sha256, start, {
+            "max_depth": max_depth,
+            "time_budget": time_budget,
+            "prune": prune,
+            "initial_depth": initial_depth,
+        })  # fmt: skip
+
+
+def _verify(
+    prob: _Problem,
+    max_depth: int,
+    deadline: float,
+    prune: bool,
+    initial_depth: int,
+    tube_sha: str | None,
+    start: float,
+    settings: dict[str, Any],
+) -> Certificate:
+    ncon = prob.count
+    t_c = prob.horizon
+    min_lb = np.full(ncon, np.inf)
+    worst_s = np.zeros(ncon)
+    violated = np.zeros(ncon, bool)
+    bad_time = np.zeros(ncon)
+    bad_margin = np.full(ncon, np.inf)
+
+    def record(lb: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+        if not len(lb):
+            return
+        k = np.argmin(lb, axis=0)
+        vals = lb[k, np.arange(ncon)]
+        better = vals < min_lb
+        min_lb[better] = vals[better]
+        worst_s[better] = (0.5 * (lo[k] + hi[k]))[better]
+
+    boundary = _boundary_checks(prob)
+    boundary_ok = all(b[1] >= 0 for b in boundary)
+    cex: Counterexample | None = None
+    for kind, _lb, true, t, bad in boundary:
+        if bad and (cex is None or true < cex.margin):
+            cex = Counterexample(t, kind, true, None)
+
+    # level 0: the whole horizon (cheap; drops far obstacles at once)
+    lo, hi = np.array([0.0]), np.array([1.0])
+    lb, _ = _evaluate(prob, lo, hi, np.full((1, ncon), -np.inf), False, math.inf)
+    evaluated, proved_count, depth_reached, reason = 1, 0, 0, None
+    if np.all(lb >= 0):
+        record(lb, lo, hi)
+        proved_count, lo, hi, lb = 1, lo[:0], hi[:0], lb[:0]
+    elif cex is None:
+        depth = min(initial_depth, max_depth)
+        k = 1 << depth
+        lo, hi = np.arange(k) / k, np.arange(1, k + 1) / k
+        lb = np.repeat(lb, k, axis=0)
+        while True:
+            if time.perf_counter() > deadline:
+                reason = "time_budget"
+                break
+            new, done = _evaluate(prob, lo, hi, lb, prune, deadline)
+            evaluated += done
+            depth_reached = depth
+            lb = new
+            proved = np.zeros(len(lo), bool)
+            proved[:done] = np.all(new[:done] >= 0, axis=1)
+            record(lb[proved], lo[proved], hi[proved])
+            proved_count += int(proved.sum())
+            lo, hi, lb = lo[~proved], hi[~proved], lb[~proved]
+            if done < len(proved):
+                reason = "time_budget"
+                break
+            if not len(lo):
+                break
+            # look for a real violation at the ends and midpoints of the unproved pieces
+            ts = np.minimum(np.concatenate([lo, 0.5 * (lo + hi), hi]) * t_c, t_c)
+            found = _confirmed_violations(prob, ts)
+            if found is not None:
+                idx, mconf = found  # sample indices, (len(idx), C) with +inf where unconfirmed
+                viol_cols = (mconf < 0).any(axis=0)
+                violated |= viol_cols
+                col_arg = np.argmin(mconf, axis=0)
+                bad_margin[viol_cols] = mconf[col_arg, np.arange(ncon)][viol_cols]
+                bad_time[viol_cols] = ts[idx[col_arg]][viol_cols]
+                i, j = np.unravel_index(np.argmin(mconf), mconf.shape)
+                best = (float(ts[idx[i]]), int(j), float(mconf[i, j]))
+                piece = int(idx[i]) % len(lo)
+                t, j, margin = _refine_counterexample(prob, lo[piece] * t_c, hi[piece] * t_c, best)
+                if margin < bad_margin[j]:
+                    bad_margin[j], bad_time[j] = margin, t
+                cex = Counterexample(t, prob.names[j], margin, prob.obstacle_of[j])
+                break
+            if depth >= max_depth:
+                reason = "max_depth"
+                break
+            if 2 * len(lo) > MAX_FRONTIER:
+                reason = "max_pieces"
+                break
+            mid = 0.5 * (lo + hi)
+            lo = np.stack([lo, mid], axis=1).ravel()
+            hi = np.stack([mid, hi], axis=1).ravel()
+            lb = np.repeat(lb, 2, axis=0)
+            depth += 1
+    record(lb, lo, hi)  # the pieces left unproved belong to the partition too
+    if cex is not None:
+        status = "violated"
+    elif len(lo) == 0 and boundary_ok and reason is None:
+        status = "certified"
+    else:
+        status = "inconclusive"
+        if reason is None:
+            reason = "boundary" if not boundary_ok else "max_depth"
+
+    times, source = collocation_times(prob.tube)
+    lip, sampled = _lipschitz_report(prob, boundary_ok, times, source)
+    results = []
+    for j in range(ncon):
+        if violated[j]:
+            st, wt = "violated", float(bad_time[j])
+        else:
+            st = "proved" if min_lb[j] >= 0 else "unproved"
+            wt = float(worst_s[j] * t_c)
+        results.append(
+            ConstraintResult(
+                prob.names[j],
+                prob.kinds[j],
+                prob.obstacle_of[j],
+                float(min_lb[j]),
+                wt,
+                st,
+                float(sampled[j]),
+            )
+        )
+    for kind, blb, true, t, bad in boundary:
+        st = "proved" if blb >= 0 else ("violated" if bad else "unproved")
+        results.append(ConstraintResult(kind, kind, None, blb, t, st, true))
+    pieces = [(a * t_c, b * t_c) for a, b in _pieces(lo, hi)]
+    for _kind, blb, _true, t, _bad in boundary:
+        if blb < 0:
+            pieces.append((t, t))
+    pieces.sort()
+    spec = prob.tube.spec
+    return Certificate(
+        status=status,
+        spec_sha256=spec_sha256(spec),
+        tube_sha256=tube_sha,
+        pinstt_version=__version__,
+        horizon=t_c,
+        constraints=results,
+        counterexample=cex,
+        unproved_pieces=pieces if status != "certified" else [],
+        pieces_proved=proved_count,
+        max_depth_reached=depth_reached,
+        lipschitz=lip,
+        elapsed_s=time.perf_counter() - start,
+        spec_name=spec.name,
+        reason=reason if status == "inconclusive" else None,
+        pieces_evaluated=evaluated,
+        settings=settings,
+    )
