@@ -1,0 +1,188 @@
+"""The paper's approximation-free tube-following controller (Sec. IV), vectorized over rollouts.
+
+Closed form and model free: it reads only the time t, the measured stage states x_1..x_N and
+the tube Γ(t) = B(c(t), r(t)) (its values from :meth:`Tube.evaluate`, no derivatives); it never
+uses the plant's f_i, g_i or the disturbance w.
+
+Stage 1 (output in the tube):
+
+    e_1 = ||x_1 - c(t)|| / r(t),   eps_1 = ln((1 + e_1) / (1 - e_1)),
+    r_2 = -kappa_1 eps_1 (x_1 - c(t)).
+
+Stages k = 2..N (x_k follows the virtual command r_k inside a shrinking funnel):
+
+    gamma_{k,i}(t) = (p_{k,i} - q_{k,i}) exp(-mu_{k,i} t) + q_{k,i},   p > q > 0,
+    e_k = diag(gamma_k)^-1 (x_k - r_k),   eps_{k,i} = ln((1 + e_{k,i}) / (1 - e_{k,i})),
+    xi_k = 4 diag(gamma_k)^-1 (I - diag(e_k * e_k))^-1,   r_{k+1} = -kappa_k xi_k eps_k,
+
+and u = r_{N+1}. ln((1+e)/(1-e)) is evaluated as 2 artanh(e).
+
+Numerics: a normalized error that reaches 1 (or is not finite) means the rollout left its
+funnel; :meth:`FunnelController.control` flags it in ``bad`` (with the stage) and returns a
+zero command for that row instead of a NaN. Nothing is clipped: the caller stops the rollout
+and records the violation.
+
+Shapes: K rollouts, n output dimensions. Stage states (K, n); c (n,); r a float.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# Default gains (tuned on the example specs and on fast, narrow synthetic tubes; see
+# docs/simulate.md). Stage 1: kappa_1 = 20 when N = 1, 5 otherwise. Stages k >= 2:
+# kappa_k = min(30, 0.1 / dt) * q_k^2, which keeps the inner loops' linearized bandwidth
+# 8 kappa_k / q_k^2 below 0.8 / dt, as a sampled-data loop with step dt needs.
+DEFAULT_GAIN_SINGLE = 20.0
+DEFAULT_GAIN_OUTER = 5.0
+DEFAULT_GAIN_INNER = 30.0
+DEFAULT_INNER_DT_FACTOR = 0.1
+AUTO_P_RHO = 0.9  # automatic p = 1.001 q + |x_k(0) - r_k(0)| / rho, so |e_k(0)| < rho
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Per-stage gains kappa_k (N,) and funnels (p, q, mu) of stages 2..N ((N - 1,) each)."""
+
+    gains: tuple[float, ...]
+    p: tuple[float | None, ...]
+    q: tuple[float, ...]
+    mu: tuple[float, ...]
+
+    @property
+    def order(self) -> int:
+        return len(self.gains)
+
+    @staticmethod
+    def default_gains(order: int, q: tuple[float, ...], dt: float) -> tuple[float, ...]:
+        """kappa_1..kappa_N when ``controller.gains`` is null (see DEFAULT_GAIN_*)."""
+        if order == 1:
+            return (DEFAULT_GAIN_SINGLE,)
+        inner = min(DEFAULT_GAIN_INNER, DEFAULT_INNER_DT_FACTOR / dt)
+        return (DEFAULT_GAIN_OUTER, *(inner * qk * qk for qk in q))
+
+    @classmethod
+    def from_spec(cls, controller, order: int, dt: float) -> ControllerConfig:
+        """From a :class:`~pinstt_cli.spec.ControllerSpec` for a plant with N = ``order``
+        stages, simulated with control period ``dt`` (s; it only enters the default gains).
+
+        Raises ValueError when the number of gains or funnels does not match the stages.
+        """
+        gains = controller.gains
+        if gains is not None and len(gains) != order:
+            raise ValueError(
+                f"controller.gains has {len(gains)} entries, but the plant has {order} "
+                f"stage(s): give one gain per stage"
+            )
+        funnels = controller.funnel
+        if not isinstance(funnels, tuple):
+            funnels = (funnels,) * (order - 1)
+        elif len(funnels) != order - 1:
+            raise ValueError(
+                f"controller.funnel lists {len(funnels)} funnel(s), but the plant has "
+                f"{order - 1} stage(s) after the first: give one per stage k >= 2, or one for all"
+            )
+        q = tuple(float(f.q) for f in funnels)
+        if gains is None:
+            gains = cls.default_gains(order, q, dt)
+        return cls(
+            tuple(float(g) for g in gains),
+            tuple(None if f.p is None else float(f.p) for f in funnels),
+            tuple(float(f.q) for f in funnels),
+            tuple(float(f.mu) for f in funnels),
+        )
+
+
+@dataclass(frozen=True)
+class ControlStep:
+    """One evaluation for K rollouts."""
+
+    command: np.ndarray  # (K, n) r_{N+1}: the command handed to Plant.actuate
+    e1: np.ndarray  # (K,) ||x_1 - c|| / r
+    e_inner: np.ndarray  # (K,) max_{k >= 2, i} |e_{k,i}| (0 when N = 1)
+    bad: np.ndarray | None  # (K,) bool: some normalized error >= 1 or not finite; None: none
+    bad_stage: np.ndarray | None  # (K,) int: first stage (1-based) that failed, 0 if none
+
+
+def _artanh2(e: np.ndarray) -> np.ndarray:
+    """ln((1 + e)/(1 - e)) = 2 artanh(e) for |e| < 1."""
+    return 2.0 * np.arctanh(e)
+
+
+class FunnelController:
+    """The controller for a chain of N = ``config.order`` stages of dimension n."""
+
+    def __init__(self, config: ControllerConfig, n: int):
+        self.config = config
+        self.n = n
+        self.order = config.order
+        self._k = config.gains
+        self._q = np.asarray(config.q, dtype=float)
+        self._mu = np.asarray(config.mu, dtype=float)
+
+    def funnel_p(self, stages: list[np.ndarray], c: np.ndarray, r: float) -> list[np.ndarray]:
+        """p_k (K, n) for k = 2..N at t = 0: the given p, or 1.001 q + |x_k(0) - r_k(0)| / rho.
+
+        Runs the chain at t = 0 (gamma_k(0) = p_k) to get each r_k(0).
+        """
+        ps: list[np.ndarray] = []
+        k_rows = stages[0].shape[0]
+        for k in range(2, self.order + 1):
+            j = k - 2
+            partial = self.control(0.0, stages, c, r, ps, upto=k)
+            delta = np.abs(stages[k - 1] - partial.command)
+            if self.config.p[j] is not None:
+                ps.append(np.full((k_rows, self.n), self.config.p[j]))
+            else:
+                ps.append(1.001 * self._q[j] + delta / AUTO_P_RHO)
+        return ps
+
+    def control(
+        self,
+        t: float,
+        stages: list[np.ndarray],
+        c: np.ndarray,
+        r: float,
+        p: list[np.ndarray],
+        upto: int | None = None,
+    ) -> ControlStep:
+        """The command at time t (s) from stage states x_1..x_N (each (K, n)).
+
+        ``p`` holds p_k (K, n) for k = 2..N (from :meth:`funnel_p`). ``upto`` = k stops after
+        computing r_k (used to initialize the funnels).
+        """
+        last = self.order if upto is None else upto - 1
+        bad = None
+        d = stages[0] - c  # (K, n)
+        e1 = np.sqrt((d * d).sum(axis=1)) / r if r > 0.0 else np.full(d.shape[0], np.inf)
+        if not e1.max() < 1.0:  # also catches NaN and a tube radius r <= 0
+            bad = ~(e1 < 1.0)
+            bad_stage = bad.astype(np.int64)
+            e1s = np.where(bad, 0.0, e1)
+        else:
+            e1s = e1
+        cmd = (-self._k[0] * _artanh2(e1s))[:, None] * d  # r_2
+        if bad is not None:
+            cmd[bad] = 0.0
+        e_inner = np.zeros_like(e1)
+        if last >= 2:
+            decay = np.exp(-self._mu * t)
+            for k in range(2, last + 1):
+                j = k - 2
+                gamma = (p[j] - self._q[j]) * decay[j] + self._q[j]
+                e = (stages[k - 1] - cmd) / gamma
+                ea = np.abs(e).max(axis=1)
+                if not ea.max() < 1.0:
+                    now = ~(ea < 1.0)
+                    if bad is None:
+                        bad, bad_stage = now, np.where(now, k, 0)
+                    else:
+                        bad_stage = np.where(bad | ~now, bad_stage, k)
+                        bad = bad | now
+                    e = np.where(bad[:, None], 0.0, e)
+                e_inner = np.maximum(e_inner, ea)
+                xi = 4.0 / (gamma * (1.0 - e * e))
+                cmd = -self._k[j + 1] * xi * _artanh2(e)  # r_{k+1}
+        return ControlStep(cmd, e1, e_inner, bad, None if bad is None else bad_stage)

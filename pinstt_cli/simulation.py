@@ -1,0 +1,687 @@
+"""Closed-loop simulation: plant + tube controller + disturbance, K rollouts at once (numpy only).
+
+Time grid: t_j = j dt for j < S and t_S = t_c (S = ceil(t_c / dt); only the last step may be
+shorter). Integration is fixed-step RK4 (:func:`rk4_step`). The control is a sampled-data
+(zero-order hold) law, like a digital controller running at 1/dt: u_j is computed once from the
+measured state x(t_j) and the tube at t_j, and held over [t_j, t_{j+1}) while RK4 integrates the
+plant with the disturbance evaluated at its own stage times (sinusoid) or held as well (none,
+constant, uniform).
+
+Rollouts: rollout 0 starts at the start center (or ``system.initial_state``); rollout i > 0 at
+an output drawn uniformly in the open start ball with ``numpy.random.default_rng((seed, i, 0))``
+and an independent disturbance (pinstt_cli.disturbance). Rollouts are independent rows of the
+same arrays, so batching them (``workers``) cannot change any result.
+
+A rollout whose normalized error reaches 1 (stage 1: it left the tube; stage k >= 2: it left its
+funnel) or whose state stops being finite is stopped there: its trajectory ends at that sample
+(later samples repeat its last state) and its violation is recorded. The other rollouts go on.
+
+Metrics are computed at every step, in chunks of steps so memory stays bounded; trajectories
+are kept every ``record_every``-th sample (always including t = 0 and t_c).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from . import geometry
+from .controller import ControllerConfig, FunnelController
+from .disturbance import make_disturbance
+from .errors import InputError
+from .plants import make_plant
+from .spec import Spec
+from .tube import Tube
+
+SCHEMA_VERSION = 1
+CHUNK_ELEMENTS = 2_000_000  # bound on samples x rollouts x obstacles x n per metrics chunk
+MAX_CHUNK_STEPS = 1000
+
+Progress = Callable[[int, int], None]  # (rollout-steps done, total)
+
+
+def rk4_step(f: Callable[[float, np.ndarray], np.ndarray], t: float, x: np.ndarray, h: float):
+    """One classical Runge-Kutta step of dx/dt = f(t, x) from (t, x) with step h (4th order)."""
+    k1 = f(t, x)
+    k2 = f(t + 0.5 * h, x + (0.5 * h) * k1)
+    k3 = f(t + 0.5 * h, x + (0.5 * h) * k2)
+    k4 = f(t + h, x + h * k3)
+    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def time_grid(horizon: float, dt: float) -> np.ndarray:
+    """t_0 = 0, ..., t_S = horizon with steps dt (the last one possibly shorter): (S + 1,)."""
+    steps = max(1, math.ceil(horizon / dt - 1e-9))
+    t = np.arange(steps + 1, dtype=float) * dt
+    t[-1] = horizon
+    return t
+
+
+def recorded_indices(steps: int, record_every: int) -> np.ndarray:
+    """Sample indices kept in the trajectories: every ``record_every``-th plus the last."""
+    if record_every <= 0:
+        return np.asarray([0, steps])
+    idx = np.arange(0, steps + 1, record_every)
+    return idx if idx[-1] == steps else np.append(idx, steps)
+
+
+@dataclass(frozen=True)
+class Rollouts:
+    """K closed-loop runs: trajectories at the recorded times and per-rollout metrics.
+
+    Trajectories (T recorded samples): ``t`` (T,) s; ``x`` (K, T, state_dim); ``u`` (K, T,
+    input_dim), the input held from each sample to the next (the one at t_c is computed, not
+    applied); ``e1`` (K, T); ``clearance`` (K, T) (+inf without obstacles); ``center`` (T, n),
+    ``radius`` (T,) the tube. ``last`` (K,) is the last valid recorded index of each rollout.
+
+    Metrics (K,): ``satisfied`` (inside the tube at every step, clear of every obstacle, inside
+    the workspace, and in the target at t_c), ``violation_time`` (inf: none), ``reason``,
+    ``worst_e1``, ``worst_e_inner`` (max |e_k| of stages >= 2), ``min_clearance``,
+    ``target_distance`` (||y(t_c) - c_T||), ``effort`` (integral of ||u||^2 dt), ``u_max``
+    (max |u_i|), ``controller_time`` (s of controller work per step, amortized per rollout).
+    """
+
+    plant: str
+    n: int
+    order: int
+    dt: float
+    horizon: float
+    seed: int
+    steps: int
+    record_every: int
+    disturbance: str
+    rollout_ids: np.ndarray
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    e1: np.ndarray
+    clearance: np.ndarray
+    center: np.ndarray
+    radius: np.ndarray
+    last: np.ndarray
+    satisfied: np.ndarray
+    in_tube: np.ndarray
+    collision_free: np.ndarray
+    in_workspace: np.ndarray
+    in_target: np.ndarray
+    violation_time: np.ndarray
+    reason: tuple[str, ...]
+    worst_e1: np.ndarray
+    worst_e_inner: np.ndarray
+    min_clearance: np.ndarray
+    target_distance: np.ndarray
+    effort: np.ndarray
+    u_max: np.ndarray
+    controller_time: np.ndarray
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def count(self) -> int:
+        return int(self.rollout_ids.size)
+
+    @property
+    def all_satisfied(self) -> bool:
+        return bool(self.satisfied.all())
+
+    def output(self) -> np.ndarray:
+        """Recorded outputs y = x_1: (K, T, n)."""
+        return self.x[:, :, : self.n]
+
+    def metrics(self, i: int) -> dict[str, Any]:
+        """The metrics of rollout row i as JSON data (inf -> None)."""
+        out: dict[str, Any] = {"rollout": int(self.rollout_ids[i])}
+        for name in METRIC_FIELDS:
+            v = getattr(self, name)
+            out[name] = v[i] if name == "reason" else _scalar(v[i])
+        return out
+
+    def summary(self) -> dict[str, Any]:
+        """Aggregates over all rollouts (JSON data)."""
+        k = self.count
+        return {
+            "rollouts": k,
+            "satisfied": int(self.satisfied.sum()),
+            "all_satisfied": self.all_satisfied,
+            "worst_e1": _scalar(self.worst_e1.max()),
+            "min_clearance": _scalar(self.min_clearance.min()),
+            "max_target_distance": _scalar(self.target_distance.max()),
+            "mean_effort": _scalar(self.effort.mean()),
+            "u_max": _scalar(self.u_max.max()),
+            "controller_time_per_step": _scalar(self.controller_time.mean()),
+            "failures": [
+                {"rollout": int(self.rollout_ids[i]), "reason": self.reason[i]}
+                for i in np.flatnonzero(~self.satisfied)[:20]
+            ],
+        }
+
+    def to_dict(self, trajectories: bool = True) -> dict[str, Any]:
+        out: dict[str, Any] = {"schema_version": SCHEMA_VERSION}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in TRAJECTORY_FIELDS and not trajectories:
+                continue
+            out[f.name] = _jsonable(v)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Rollouts:
+        if data.get("schema_version") != SCHEMA_VERSION:
+            raise ValueError(f"unknown rollouts schema_version {data.get('schema_version')!r}")
+        kw: dict[str, Any] = {}
+        for f in fields(cls):
+            if f.name not in data:
+                if f.name in TRAJECTORY_FIELDS:
+                    kw[f.name] = np.zeros(0)
+                    continue
+                if f.name == "metadata":
+                    continue
+                raise ValueError(f"rollouts: missing field '{f.name}'")
+            v = data[f.name]
+            if f.name in _SCALARS or f.name == "metadata":
+                kw[f.name] = v
+            elif f.name == "reason":
+                kw[f.name] = tuple(v)
+            else:
+                dtype = bool if f.name in _BOOLS else (np.int64 if f.name in _INTS else float)
+                if dtype is float:
+                    v = _from_json(v)
+                kw[f.name] = np.asarray(v, dtype=dtype)
+        return cls(**kw)
+
+
+TRAJECTORY_FIELDS = ("t", "x", "u", "e1", "clearance", "center", "radius", "last")
+METRIC_FIELDS = (
+    "satisfied",
+    "in_tube",
+    "collision_free",
+    "in_workspace",
+    "in_target",
+    "violation_time",
+    "reason",
+    "worst_e1",
+    "worst_e_inner",
+    "min_clearance",
+    "target_distance",
+    "effort",
+    "u_max",
+    "controller_time",
+)
+_SCALARS = ("plant", "n", "order", "dt", "horizon", "seed", "steps", "record_every", "disturbance")
+_BOOLS = ("satisfied", "in_tube", "collision_free", "in_workspace", "in_target")
+_INTS = ("rollout_ids", "last")
+
+
+def _scalar(v: Any) -> Any:
+    if isinstance(v, np.bool_ | bool):
+        return bool(v)
+    if isinstance(v, np.integer):
+        return int(v)
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _jsonable(v: Any) -> Any:
+    if isinstance(v, np.ndarray):
+        return _nan_to_none(v.tolist()) if v.dtype.kind == "f" else v.tolist()
+    if isinstance(v, tuple):
+        return list(v)
+    return v
+
+
+def _nan_to_none(a: Any) -> Any:
+    if isinstance(a, list):
+        return [_nan_to_none(b) for b in a]
+    return a if math.isfinite(a) else None
+
+
+def _from_json(a: Any) -> Any:
+    if isinstance(a, list):
+        return [_from_json(b) for b in a]
+    return math.inf if a is None else a
+
+
+# ----------------------------------------------------------------------------------------
+# The simulation
+def simulate(
+    tube: Tube,
+    spec: Spec | None = None,
+    *,
+    rollouts: int | None = None,
+    seed: int | None = None,
+    dt: float | None = None,
+    workers: int | None = None,
+    record_every: int = 1,
+    progress: Progress | None = None,
+) -> Rollouts:
+    """Run K closed-loop rollouts of ``spec.system`` following ``tube`` (see the module doc).
+
+    ``spec`` defaults to the tube's own spec; when given, its task must equal the tube's (its
+    system, controller and simulation sections may differ). ``rollouts``, ``seed``, ``dt`` and
+    ``workers`` override ``spec.simulation``. ``record_every`` = s keeps every s-th sample of
+    the trajectories (0: only t = 0 and t_c); metrics always use every step. ``progress`` is
+    called with (rollout-steps done, total). Raises InputError for inconsistent settings.
+    """
+    spec = tube.spec if spec is None else spec
+    if spec.task != tube.spec.task:
+        raise InputError("the spec's task differs from the task the tube was trained for")
+    sim = spec.simulation
+    k = sim.rollouts if rollouts is None else int(rollouts)
+    seed = sim.seed if seed is None else int(seed)
+    dt = sim.dt if dt is None else float(dt)
+    workers = sim.workers if workers is None else int(workers)
+    if k < 1:
+        raise InputError(f"rollouts must be >= 1 (got {k})")
+    if not (dt > 0 and math.isfinite(dt)):
+        raise InputError(f"dt must be a positive number (got {dt})")
+    if workers < 1:
+        raise InputError(f"workers must be >= 1 (got {workers})")
+    if seed < 0:
+        raise InputError(f"seed must be >= 0 (got {seed})")
+    try:
+        plant = make_plant(spec)
+        ControllerConfig.from_spec(spec.controller, plant.order, dt)
+    except (KeyError, ValueError) as exc:
+        raise InputError(str(exc.args[0] if exc.args else exc)) from None
+    ids = np.arange(k, dtype=np.int64)
+    workers = min(workers, k)
+    args = (tube, spec, seed, dt, record_every)
+    if workers == 1:
+        parts = [_batch(*args, ids, progress)]
+    else:
+        parts = _parallel(args, np.array_split(ids, workers), progress)
+    return _merge(parts, spec, plant, seed, dt, record_every)
+
+
+_QUEUE: Any = None
+
+
+def _init_worker(queue: Any) -> None:
+    global _QUEUE
+    _QUEUE = queue
+
+
+def _worker(args: tuple, ids: np.ndarray) -> dict[str, Any]:
+    def report(done: int, total: int) -> None:
+        if _QUEUE is not None:
+            _QUEUE.put(done)
+
+    return _batch(*args, ids, report)
+
+
+def _parallel(args: tuple, batches: list[np.ndarray], progress: Progress | None) -> list[dict]:
+    """Run the batches in worker processes (spawned, so the parent's threads don't matter)."""
+    import multiprocessing as mp
+    import queue as queue_mod
+    from concurrent.futures import ProcessPoolExecutor, wait
+
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    steps = time_grid(args[1].task.horizon, args[3]).size - 1
+    total = steps * sum(b.size for b in batches)
+    with ProcessPoolExecutor(
+        len(batches), mp_context=ctx, initializer=_init_worker, initargs=(q,)
+    ) as ex:
+        futs = [ex.submit(_worker, args, b) for b in batches]
+        pending = set(futs)
+        done_steps = 0
+        while pending:
+            finished, pending = wait(pending, timeout=0.2)
+            try:
+                while True:
+                    done_steps += q.get_nowait()
+            except queue_mod.Empty:
+                pass
+            if progress is not None:
+                progress(min(done_steps, total), total)
+        return [f.result() for f in futs]
+
+
+def _batch(
+    tube: Tube,
+    spec: Spec,
+    seed: int,
+    dt: float,
+    record_every: int,
+    ids: np.ndarray,
+    progress: Progress | None,
+) -> dict[str, Any]:
+    """Simulate the rollouts ``ids`` (K,) as one vectorized batch; returns arrays by name."""
+    task = spec.task
+    plant = make_plant(spec)
+    config = ControllerConfig.from_spec(spec.controller, plant.order, dt)
+    ctrl = FunnelController(config, plant.n)
+    n, order, kk = plant.n, plant.order, ids.size
+    times = time_grid(task.horizon, dt)
+    steps = times.size - 1
+    centers, radii = tube.evaluate(times)  # the tube at every control time
+    x = _initial_states(plant, spec, ids, seed)
+    dist = make_disturbance(spec.system.disturbance, plant.state_dim, ids, seed)
+    obstacles = geometry.Obstacles.from_task(task)
+
+    def stages_of(xx: np.ndarray) -> list[np.ndarray]:
+        return [xx[:, i * n : (i + 1) * n] for i in range(order)]
+
+    p = ctrl.funnel_p(stages_of(x), centers[0], float(radii[0]))
+    rec_idx = recorded_indices(steps, record_every)
+    rec_pos = np.full(steps + 1, -1)
+    rec_pos[rec_idx] = np.arange(rec_idx.size)
+    tr = rec_idx.size
+    out_x = np.empty((kk, tr, plant.state_dim))
+    out_u = np.empty((kk, tr, plant.input_dim))
+    out_e1 = np.empty((kk, tr))
+    out_cl = np.empty((kk, tr))
+
+    stop = np.full(kk, steps)  # last valid sample per rollout
+    stop_kind = [""] * kk
+    active = np.ones(kk, dtype=bool)
+    all_active = True
+    acc = _Accumulator(kk, obstacles, task)
+
+    n_obs = max(obstacles.count, 1)
+    chunk = int(max(1, min(MAX_CHUNK_STEPS, CHUNK_ELEMENTS // (kk * n_obs * n))))
+    buf_x = np.empty((chunk, kk, plant.state_dim))
+    buf_u = np.empty((chunk, kk, plant.input_dim))
+    buf_e1 = np.empty((chunk, kk))
+    buf_ei = np.empty((chunk, kk))
+    ctime = 0.0
+    zero = np.zeros_like(x)
+    held = dist.held
+    j0 = 0
+    perf = time.perf_counter
+    for j in range(steps + 1):
+        t = times[j]
+        c0 = perf()
+        cs = ctrl.control(t, stages_of(x), centers[j], radii[j], p)
+        u = plant.actuate(x, cs.command)
+        ctime += perf() - c0
+        if cs.bad is not None:
+            newly = cs.bad & active
+            if newly.any():
+                for i in np.flatnonzero(newly):
+                    stop[i] = j
+                    stage = int(cs.bad_stage[i])
+                    stop_kind[i] = "tube" if stage == 1 else f"stage-{stage} funnel"
+                active &= ~newly
+                all_active = False
+        if not all_active:
+            u = np.where(active[:, None], u, 0.0)
+        b = j - j0
+        buf_x[b] = x
+        buf_u[b] = u
+        buf_e1[b] = cs.e1
+        buf_ei[b] = cs.e_inner
+        if b == chunk - 1 or j == steps:
+            _flush(
+                acc,
+                times,
+                j0,
+                j + 1,
+                buf_x,
+                buf_u,
+                buf_e1,
+                buf_ei,
+                stop,
+                plant,
+                rec_pos,
+                (out_x, out_u, out_e1, out_cl),
+            )
+            if progress is not None:
+                progress(j + 1 if j < steps else steps, steps)
+            j0 = j + 1
+        if j == steps:
+            break
+        h = times[j + 1] - t
+        if held:
+            w = dist.at(t, j) if dist.kind != "none" else zero
+
+            def f(tt: float, xx: np.ndarray, u=u, w=w) -> np.ndarray:
+                return plant.rhs(tt, xx, u, w)
+        else:
+
+            def f(tt: float, xx: np.ndarray, u=u, j=j) -> np.ndarray:
+                return plant.rhs(tt, xx, u, dist.at(tt, j))
+
+        with np.errstate(over="ignore", invalid="ignore"):
+            xn = rk4_step(f, t, x, h)
+        if not np.isfinite(xn).all():
+            bad = ~np.isfinite(xn).all(axis=1) & active
+            for i in np.flatnonzero(bad):
+                stop[i] = j
+                stop_kind[i] = "non-finite state"
+            active &= ~bad
+            all_active = False
+        if not all_active:
+            xn = np.where(active[:, None], xn, x)
+        x = xn
+    last = np.minimum(np.searchsorted(rec_idx, stop, side="right") - 1, tr - 1)
+    metrics = acc.finish(times, stop, stop_kind, centers, radii)
+    metrics["controller_time"] = np.full(kk, ctime / (steps + 1) / kk)
+    return {
+        "ids": ids,
+        "t": times[rec_idx],
+        "x": out_x,
+        "u": out_u,
+        "e1": out_e1,
+        "clearance": out_cl,
+        "center": centers[rec_idx],
+        "radius": radii[rec_idx],
+        "last": last,
+        **metrics,
+    }
+
+
+def _initial_states(plant, spec: Spec, ids: np.ndarray, seed: int) -> np.ndarray:
+    """x(0) per rollout: rollout 0 at the start center / initial_state, others sampled."""
+    task = spec.task
+    n = plant.n
+    center = np.asarray(task.start.center, dtype=float)
+    x0 = spec.system.initial_state
+    rest = None if x0 is None else np.asarray(x0[n:], dtype=float)
+    y0 = np.empty((ids.size, n))
+    for row, i in enumerate(ids):
+        if i == 0:
+            y0[row] = center if x0 is None else np.asarray(x0[:n], dtype=float)
+            continue
+        rng = np.random.default_rng((int(seed), int(i), 0))
+        d = rng.standard_normal(n)
+        d /= max(float(np.linalg.norm(d)), 1e-300)
+        rad = task.start.radius * rng.random() ** (1.0 / n) * (1.0 - 1e-9)  # strictly inside
+        y0[row] = center + rad * d
+    return plant.initial_state(
+        y0, None if rest is None else np.broadcast_to(rest, (ids.size, rest.size))
+    )
+
+
+class _Accumulator:
+    """Per-rollout running metrics over chunks of samples."""
+
+    def __init__(self, k: int, obstacles: geometry.Obstacles, task):
+        self.obstacles = obstacles
+        self.task = task
+        self.worst_e1 = np.zeros(k)
+        self.worst_ei = np.zeros(k)
+        self.min_clear = np.full(k, np.inf)
+        self.min_ws = np.full(k, np.inf)
+        self.first_collision = np.full(k, -1)  # sample index
+        self.collision_obstacle = np.full(k, -1)
+        self.first_outside = np.full(k, -1)
+        self.effort = np.zeros(k)
+        self.u_max = np.zeros(k)
+        self.final_y = np.zeros((k, task.dim))
+
+    def clearance(self, y: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Min signed distance over obstacles of points y (C, K, n) at t (C,): (C, K) and argmin."""
+        ob = self.obstacles
+        if ob.count == 0:
+            shape = y.shape[:2]
+            return np.full(shape, np.inf), np.full(shape, -1)
+        pos = ob.position(t)  # (C, M, n)
+        q = np.abs(y[:, :, None, :] - pos[:, None, :, :]) - ob.half
+        sd = (
+            np.sqrt((np.maximum(q, 0.0) ** 2).sum(axis=-1))
+            + np.minimum(q.max(axis=-1), 0.0)
+            - ob.radius
+        )  # (C, K, M): geometry.Obstacles.signed_distance, batched over rollouts
+        return sd.min(axis=-1), sd.argmin(axis=-1)
+
+    def finish(self, times, stop, stop_kind, centers, radii) -> dict[str, Any]:
+        task = self.task
+        k = stop.size
+        steps = times.size - 1
+        c_t = np.asarray(task.target.center, dtype=float)
+        target_distance = np.sqrt(((self.final_y - c_t) ** 2).sum(axis=1))
+        stopped = stop < steps
+        stopped |= np.asarray([s != "" for s in stop_kind])
+        in_target = (~stopped) & (target_distance <= task.target.radius)
+        in_tube = np.asarray([s == "" for s in stop_kind]) & (self.worst_e1 < 1.0)
+        collision_free = self.first_collision < 0
+        in_workspace = self.first_outside < 0
+        inf = math.inf
+        vt = np.full(k, inf)
+        reasons = []
+        for i in range(k):
+            events = []
+            if stop_kind[i]:
+                what = {
+                    "tube": "left the tube",
+                    "non-finite state": "state became non-finite",
+                }.get(stop_kind[i], f"left the {stop_kind[i]}")
+                events.append((times[stop[i]], f"{what} at t={times[stop[i]]:.4g}s"))
+            if self.first_collision[i] >= 0:
+                j = self.first_collision[i]
+                name = self.obstacles.names[self.collision_obstacle[i]]
+                events.append((times[j], f"hit obstacle '{name}' at t={times[j]:.4g}s"))
+            if self.first_outside[i] >= 0:
+                j = self.first_outside[i]
+                events.append((times[j], f"left the workspace at t={times[j]:.4g}s"))
+            if events:
+                events.sort(key=lambda e: e[0])
+                vt[i] = events[0][0]
+                reasons.append(events[0][1])
+            elif not in_target[i]:
+                vt[i] = times[-1]
+                reasons.append(
+                    f"missed the target at t_c (distance {target_distance[i]:.4g} > "
+                    f"radius {task.target.radius:g})"
+                )
+            else:
+                reasons.append("")
+        satisfied = in_tube & collision_free & in_workspace & in_target & ~stopped
+        return {
+            "satisfied": satisfied,
+            "in_tube": in_tube,
+            "collision_free": collision_free,
+            "in_workspace": in_workspace,
+            "in_target": in_target,
+            "violation_time": vt,
+            "reason": reasons,
+            "worst_e1": self.worst_e1,
+            "worst_e_inner": self.worst_ei,
+            "min_clearance": self.min_clear,
+            "target_distance": target_distance,
+            "effort": self.effort,
+            "u_max": self.u_max,
+        }
+
+
+def _flush(acc: _Accumulator, times, a, b, bx, bu, be1, bei, stop, plant, rec_pos, outs) -> None:
+    """Fold samples a..b-1 (buffer rows 0..b-a-1) into the metrics and recorded trajectories."""
+    m = b - a
+    n = plant.n
+    tt = times[a:b]
+    idx = np.arange(a, b)
+    valid = idx[:, None] <= stop[None, :]  # (m, K)
+    applied = valid & (idx[:, None] < stop[None, :])  # u_j was applied over [t_j, t_j+1)
+    y = bx[:m, :, :n]
+    clear, which = acc.clearance(y, tt)
+    ws = (
+        geometry.workspace_margins(
+            y.reshape(-1, n), np.zeros(y.shape[0] * y.shape[1]), acc.task.workspace
+        )
+        .min(axis=1)
+        .reshape(m, -1)
+    )
+    e1 = np.where(valid, be1[:m], 0.0)
+    acc.worst_e1 = np.maximum(acc.worst_e1, np.nan_to_num(e1, nan=np.inf).max(axis=0))
+    acc.worst_ei = np.maximum(acc.worst_ei, np.where(valid, bei[:m], 0.0).max(axis=0))
+    cl = np.where(valid, clear, np.inf)
+    acc.min_clear = np.minimum(acc.min_clear, cl.min(axis=0))
+    hit = valid & (clear <= 0.0)
+    out = valid & (ws < 0.0)
+    for flag, first in ((hit, acc.first_collision), (out, acc.first_outside)):
+        rows = np.flatnonzero(flag.any(axis=0) & (first < 0))
+        for i in rows:
+            jj = int(np.argmax(flag[:, i]))
+            first[i] = a + jj
+            if flag is hit:
+                acc.collision_obstacle[i] = which[jj, i]
+    h = np.diff(times)
+    hh = np.append(h, 0.0)[a:b]
+    uu = np.where(applied[:, :, None], bu[:m], 0.0)
+    acc.effort += ((uu * uu).sum(axis=2) * hh[:, None]).sum(axis=0)
+    acc.u_max = np.maximum(acc.u_max, np.abs(uu).max(axis=(0, 2)))
+    ends = (stop >= a) & (stop < b)
+    for i in np.flatnonzero(ends):
+        acc.final_y[i] = bx[stop[i] - a, i, :n]
+    pos = rec_pos[a:b]
+    keep = pos >= 0
+    if keep.any():
+        out_x, out_u, out_e1, out_cl = outs
+        p = pos[keep]
+        out_x[:, p] = bx[:m][keep].transpose(1, 0, 2)
+        out_u[:, p] = bu[:m][keep].transpose(1, 0, 2)
+        out_e1[:, p] = be1[:m][keep].T
+        out_cl[:, p] = clear[keep].T
+
+
+def _merge(
+    parts: list[dict], spec: Spec, plant, seed: int, dt: float, record_every: int
+) -> Rollouts:
+    first = parts[0]
+
+    def cat(name: str) -> np.ndarray:
+        return np.concatenate([p[name] for p in parts], axis=0)
+
+    reason: list[str] = []
+    for p in parts:
+        reason.extend(p["reason"])
+    return Rollouts(
+        plant=spec.system.plant,
+        n=plant.n,
+        order=plant.order,
+        dt=float(dt),
+        horizon=float(spec.task.horizon),
+        seed=int(seed),
+        steps=int(time_grid(spec.task.horizon, dt).size - 1),
+        record_every=int(record_every),
+        disturbance=spec.system.disturbance.kind,
+        rollout_ids=cat("ids"),
+        t=first["t"],
+        x=cat("x"),
+        u=cat("u"),
+        e1=cat("e1"),
+        clearance=cat("clearance"),
+        center=first["center"],
+        radius=first["radius"],
+        last=cat("last"),
+        satisfied=cat("satisfied"),
+        in_tube=cat("in_tube"),
+        collision_free=cat("collision_free"),
+        in_workspace=cat("in_workspace"),
+        in_target=cat("in_target"),
+        violation_time=cat("violation_time"),
+        reason=tuple(reason),
+        worst_e1=cat("worst_e1"),
+        worst_e_inner=cat("worst_e_inner"),
+        min_clearance=cat("min_clearance"),
+        target_distance=cat("target_distance"),
+        effort=cat("effort"),
+        u_max=cat("u_max"),
+        controller_time=cat("controller_time"),
+        metadata={"workers": len(parts)},
+    )
