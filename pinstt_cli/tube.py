@@ -126,6 +126,23 @@ def forward(
     return c, r, dc / bc.horizon, dr / bc.horizon
 
 
+def architecture(spec: Spec) -> dict[str, Any]:
+    """The network layout ``spec`` asks for: what a checkpoint's weights must match."""
+    return {
+        "input": 1,
+        "hidden": [int(h) for h in spec.tube.hidden],
+        "output": spec.dim + 1,
+        "activation": spec.tube.activation,
+        "boundary": spec.tube.boundary,
+    }
+
+
+def layer_shapes(spec: Spec) -> list[tuple[int, int]]:
+    """(out, in) of every layer, like torch.nn.Linear: 1 -> hidden... -> n + 1."""
+    sizes = [1, *spec.tube.hidden, spec.dim + 1]
+    return [(int(o), int(i)) for i, o in zip(sizes[:-1], sizes[1:], strict=True)]
+
+
 @dataclass(frozen=True)
 class Tube:
     """A trained tube: weights (float64 numpy), its spec, and training metadata.

@@ -38,6 +38,7 @@ def _root(
 
 
 from . import validate as _validate  # noqa: E402,F401  (registers commands)
+from . import train as _train  # noqa: E402,F401
 
 
 def main() -> None:

@@ -1,0 +1,267 @@
+"""The tube checkpoint (``tube.pt``): one file, plain data only, loaded without executing code.
+
+Format (schema_version 1): ``torch.save`` of one dict holding only dict / list / str / int /
+float / bool / None and float64 tensors:
+
+    format           "pinstt-tube"
+    schema_version   1
+    pinstt_version   the version that wrote it
+    spec             the full spec, canonical form (spec_to_dict: every default filled in)
+    spec_sha256      spec_sha256 of that spec
+    architecture     {input: 1, hidden: [...], output: n + 1, activation, boundary}
+    dtype            the training dtype ("float64" | "float32"); weights are stored float64
+    converged        training met every constraint at every collocation point
+    training         training statistics (epochs, times, final loss terms, loss history,
+                     collocation set, refinement rounds, verifier status, ...)
+    weights, biases  lists of tensors, (out, in) and (out,) per layer, like torch.nn.Linear
+    payload_sha256   sha256 over everything above (canonical JSON + raw tensor bytes)
+
+Loading uses ``torch.load(weights_only=True, map_location="cpu")``: the unpickler accepts
+only plain containers and tensors, so a crafted file cannot run code. Then every field is
+checked, and any problem (truncated or altered bytes, another format, an unknown
+schema_version, a spec that does not match, shapes that do not fit the spec, non-finite
+weights) raises :class:`~pinstt_cli.errors.ArtifactError` (exit 2) naming the reason.
+Written atomically (:mod:`pinstt_cli.atomic`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._version import __version__
+from .atomic import atomic_open
+from .errors import ArtifactError, SpecError
+from .spec import Spec, spec_from_dict, spec_sha256, spec_to_dict
+from .tube import Tube, architecture, layer_shapes
+
+FORMAT = "pinstt-tube"
+SCHEMA_VERSION = 1
+MAX_CHECKPOINT_BYTES = 256 * 1024 * 1024  # a tube is kilobytes; refuse absurd files unread
+_TENSOR_KEYS = ("weights", "biases")
+
+
+def file_sha256(path: str | Path) -> str:
+    """sha256 of a file's bytes (hex); what certificates and logs cite as ``tube_sha256``."""
+    h = hashlib.sha256()
+    try:
+        with open(path, "rb") as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b""):
+                h.update(chunk)
+    except OSError as exc:
+        raise ArtifactError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    return h.hexdigest()
+
+
+def _plain(obj: Any, where: str = "metadata") -> Any:
+    """Plain, torch.load(weights_only=True)-safe data: numpy scalars and tuples converted."""
+    if obj is None or isinstance(obj, bool | str):
+        return obj
+    if isinstance(obj, int | np.integer):
+        return int(obj)
+    if isinstance(obj, float | np.floating):
+        return float(obj)
+    if isinstance(obj, dict):
+        return {str(k): _plain(v, f"{where}.{k}") for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_plain(v, f"{where}[]") for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _plain(obj.tolist(), where)
+    raise TypeError(f"{where}: {type(obj).__name__} cannot be stored in a checkpoint")
+
+
+def _digest(obj: dict[str, Any]) -> str:
+    """sha256 over the checkpoint's content except ``payload_sha256`` itself."""
+    import torch
+
+    h = hashlib.sha256()
+    meta = {k: v for k, v in obj.items() if k not in (*_TENSOR_KEYS, "payload_sha256")}
+    h.update(json.dumps(meta, sort_keys=True, separators=(",", ":")).encode("utf-8"))
+    for key in _TENSOR_KEYS:
+        for t in obj[key]:
+            if not isinstance(t, torch.Tensor):
+                raise ArtifactError(f"{key} must be tensors (found {type(t).__name__})")
+            h.update(f"{key}|{t.dtype}|{tuple(t.shape)}|".encode())
+            h.update(t.detach().cpu().contiguous().numpy().tobytes())
+    return h.hexdigest()
+
+
+def tube_to_dict(tube: Tube) -> dict[str, Any]:
+    """The checkpoint dict of a tube (what :func:`save_tube` writes)."""
+    import torch
+
+    meta = tube.metadata if isinstance(tube.metadata, dict) else {}
+    training = _plain(meta.get("training", {}), "training")
+    obj: dict[str, Any] = {
+        "format": FORMAT,
+        "schema_version": SCHEMA_VERSION,
+        "pinstt_version": __version__,
+        "spec": spec_to_dict(tube.spec),
+        "spec_sha256": spec_sha256(tube.spec),
+        "architecture": architecture(tube.spec),
+        "dtype": str(training.get("dtype", "float64")),
+        "converged": bool(training.get("converged", False)),
+        "training": training,
+        "weights": [torch.tensor(np.asarray(w, dtype=np.float64)) for w in tube.weights],
+        "biases": [torch.tensor(np.asarray(b, dtype=np.float64)) for b in tube.biases],
+    }
+    obj["payload_sha256"] = _digest(obj)
+    return obj
+
+
+def save_tube(tube: Tube, path: str | Path) -> Path:
+    """Write ``tube`` to ``path`` atomically (a partial file never appears under that name)."""
+    import torch
+
+    obj = tube_to_dict(tube)
+    buf = io.BytesIO()
+    torch.save(obj, buf)
+    with atomic_open(path, "wb") as fh:
+        fh.write(buf.getvalue())
+    return Path(path)
+
+
+def load_tube(path: str | Path, spec: Spec | None = None) -> Tube:
+    """Read and check a tube checkpoint; with ``spec``, refuse a tube trained for another spec.
+
+    Raises ArtifactError (exit 2) with the reason for anything that is not a valid pinstt
+    tube; never executes code from the file.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise ArtifactError(f"{p}: no such file")
+    if p.is_dir():
+        raise ArtifactError(f"{p}: is a directory, not a tube checkpoint")
+    try:
+        size = p.stat().st_size
+        if size > MAX_CHECKPOINT_BYTES:
+            raise ArtifactError(
+                f"{p}: too large for a tube checkpoint ({size} bytes > {MAX_CHECKPOINT_BYTES})"
+            )
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise ArtifactError(f"{p}: cannot read: {exc.strerror or exc}") from None
+    return tube_from_bytes(raw, source=str(p), spec=spec)
+
+
+def tube_from_bytes(raw: bytes, source: str = "<checkpoint>", spec: Spec | None = None) -> Tube:
+    """Parse and check checkpoint bytes (see :func:`load_tube`)."""
+    import pickle
+
+    import torch
+
+    def bad(reason: str) -> ArtifactError:
+        return ArtifactError(f"{source}: not a valid pinstt tube checkpoint: {reason}")
+
+    if not raw:
+        raise bad("the file is empty")
+    try:
+        obj = torch.load(io.BytesIO(raw), weights_only=True, map_location="cpu")
+    except pickle.UnpicklingError as exc:
+        if "weights_only" in str(exc) or "Unsupported global" in str(exc):
+            raise bad(
+                "it holds Python objects other than plain data (loading it could run code); refused"
+            ) from None
+        raise bad(f"the file is corrupt or truncated ({_short(exc)})") from None
+    except Exception as exc:  # noqa: BLE001 - any failure to parse is a corrupt file
+        raise bad(f"the file is corrupt or truncated ({_short(exc)})") from None
+
+    if not isinstance(obj, dict):
+        raise bad(f"expected a mapping, found {type(obj).__name__}")
+    if obj.get("format") != FORMAT:
+        raise bad(f"format marker is {obj.get('format')!r}, not {FORMAT!r}")
+    version = obj.get("schema_version")
+    if version != SCHEMA_VERSION or isinstance(version, bool):
+        raise bad(
+            f"unsupported schema_version {version!r} (this pinstt {__version__} reads "
+            f"schema_version {SCHEMA_VERSION})"
+        )
+    required = (
+        "pinstt_version",
+        "spec",
+        "spec_sha256",
+        "architecture",
+        "dtype",
+        "converged",
+        "training",
+        "weights",
+        "biases",
+        "payload_sha256",
+    )
+    missing = [k for k in required if k not in obj]
+    if missing:
+        raise bad(f"missing field(s): {', '.join(missing)}")
+    for key in _TENSOR_KEYS:
+        if not isinstance(obj[key], list) or not all(isinstance(t, torch.Tensor) for t in obj[key]):
+            raise bad(f"{key} must be a list of tensors")
+    try:
+        digest = _digest(obj)
+    except (TypeError, ValueError, ArtifactError) as exc:
+        raise bad(f"unreadable content ({_short(exc)})") from None
+    if digest != obj["payload_sha256"]:
+        raise bad("checksum mismatch: the content was altered or damaged")
+
+    try:
+        embedded = spec_from_dict(obj["spec"], source=f"{source}: embedded spec")
+    except SpecError as exc:
+        raise bad(f"the embedded spec is invalid:\n{exc}") from None
+    sha = spec_sha256(embedded)
+    if sha != obj["spec_sha256"]:
+        raise bad("the embedded spec does not match its recorded sha256")
+    if spec is not None:
+        other = spec_sha256(spec)
+        if other != sha:
+            raise ArtifactError(
+                f"{source}: checkpoint was trained for spec {sha[:12]}, not {other[:12]} "
+                "(the given spec differs from the one embedded in the tube)"
+            )
+    arch = architecture(embedded)
+    if obj["architecture"] != arch:
+        raise bad(f"architecture {obj['architecture']} does not match its spec ({arch})")
+    weights, biases = obj["weights"], obj["biases"]
+    shapes = layer_shapes(embedded)
+    if len(weights) != len(shapes) or len(biases) != len(shapes):
+        raise bad(
+            f"{len(weights)} weight and {len(biases)} bias tensors, but the spec's network "
+            f"has {len(shapes)} layers"
+        )
+    for i, (w, b, (out, inp)) in enumerate(zip(weights, biases, shapes, strict=True)):
+        if tuple(w.shape) != (out, inp) or tuple(b.shape) != (out,):
+            raise bad(
+                f"layer {i}: shapes {tuple(w.shape)} and {tuple(b.shape)}, but the spec needs "
+                f"{(out, inp)} and {(out,)}"
+            )
+        if w.dtype != torch.float64 or b.dtype != torch.float64:
+            raise bad(f"layer {i}: tensors must be float64 (found {w.dtype}, {b.dtype})")
+        if not (torch.isfinite(w).all() and torch.isfinite(b).all()):
+            raise bad(f"layer {i}: weights are not finite (NaN or infinity)")
+    training = obj["training"] if isinstance(obj["training"], dict) else {}
+    if not isinstance(obj["converged"], bool):
+        raise bad("converged must be true or false")
+    metadata = {
+        "architecture": arch,
+        "training": {**training, "converged": obj["converged"]},
+        "checkpoint": {
+            "schema_version": SCHEMA_VERSION,
+            "pinstt_version": str(obj["pinstt_version"]),
+            "spec_sha256": sha,
+            "dtype": str(obj["dtype"]),
+        },
+    }
+    return Tube(
+        embedded,
+        tuple(w.numpy().copy() for w in weights),
+        tuple(b.numpy().copy() for b in biases),
+        arch["activation"],
+        metadata,
+    )
+
+
+def _short(exc: BaseException) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 160 else text[:157] + "..."

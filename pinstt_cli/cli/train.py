@@ -1,0 +1,121 @@
+"""``pinstt train``: learn the tube of a spec and write its checkpoint."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.markup import escape
+
+from ..atomic import prepare_output
+from ..errors import EXIT_OK, EXIT_TASK_FAILED, InputError
+from ..spec import load_spec
+from . import app
+from .common import console, err_console, handle_errors, is_tty
+
+DEVICES = ("cpu", "cuda")
+
+
+def _violated_text(violated: dict[str, int]) -> str:
+    bad = {k: v for k, v in violated.items() if v}
+    if not bad:
+        return "none violated"
+    return "violated: " + ", ".join(f"{k} {v}" for k, v in bad.items())
+
+
+@contextlib.contextmanager
+def _progress_bar(enabled: bool, budget: int) -> Iterator[Any]:
+    """A rich progress bar on stderr (epoch, loss, violated points); None when disabled."""
+    if not enabled:
+        yield None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    bar = Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("epochs  loss {task.fields[loss]}  {task.fields[violated]}"),
+        console=err_console,
+        transient=True,
+    )
+    with bar:
+        task = bar.add_task("training", total=budget, loss="-", violated="")
+
+        def update(p: Any) -> None:
+            label = {"adam": "training", "lbfgs": "L-BFGS", "verify": "verifying"}.get(
+                p.phase, "training"
+            )
+            if p.round:
+                label += f" (refinement {p.round})"
+            bar.update(
+                task,
+                completed=min(p.epoch, budget),
+                description=label,
+                loss=f"{p.loss:.3e}",
+                violated=_violated_text(p.violated),
+            )
+
+        yield update
+
+
+@app.command()
+@handle_errors
+def train(
+    spec_path: Path = typer.Argument(..., metavar="SPEC", help="The spec file (YAML)."),
+    output: Path = typer.Option(Path("tube.pt"), "-o", "--output", help="Checkpoint to write."),
+    device: str | None = typer.Option(
+        None, "--device", help="cpu or cuda (default: the spec's tube.device)."
+    ),
+    seed: int | None = typer.Option(None, "--seed", help="Override tube.seed."),
+    epochs: int | None = typer.Option(None, "--epochs", help="Override tube.epochs (budget)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+) -> None:
+    """Train the tube of SPEC (a PINN on time collocation points) and write its checkpoint.
+
+    Exit 0 when every constraint holds with the margin at every collocation point, 1 when the
+    epoch budget ran out (the checkpoint is still written, marked not converged), 2 for bad
+    input.
+
+    Example: pinstt train specs/omnibot-dynamic.yaml -o runs/omnibot/tube.pt
+    """
+    spec = load_spec(spec_path)
+    if device is not None and device not in DEVICES:
+        raise InputError(f"--device must be one of {', '.join(DEVICES)} (got '{device}')")
+    out = prepare_output(output)
+
+    from ..checkpoint import file_sha256, save_tube
+    from ..training import train as run_training
+
+    budget = spec.tube.epochs if epochs is None else epochs
+    with _progress_bar(not quiet and is_tty(), max(budget, 1)) as update:
+        result = run_training(spec, seed=seed, epochs=epochs, device=device, progress=update)
+    save_tube(result.tube, out)
+
+    name = escape(spec.name or spec_path.stem)
+    where = escape(str(out))
+    timing = f"{result.optimization_time_s:.2f} s optimizing, {result.wall_time_s:.2f} s in all"
+    verified = ""
+    if result.verified is not None:
+        verified = (
+            f"; verifier: {result.verified} after {result.refinement_rounds} refinement round(s)"
+        )
+    sha = file_sha256(out)[:12]
+    if result.converged:
+        console.print(
+            f"[green]converged[/green] {name}: {result.epochs} epochs ({timing}), every "
+            f"constraint met at {len(result.collocation_times)} collocation points{verified}; "
+            f"wrote {where} (sha256 {sha})",
+            highlight=False,
+        )
+        raise typer.Exit(EXIT_OK)
+    console.print(
+        f"[red]not converged[/red] {name}: budget of {result.epochs} epochs spent ({timing}), "
+        f"loss {result.final_loss:.3e}, {_violated_text(result.violated_points)} points; "
+        f"wrote {where} (sha256 {sha}, marked not converged)",
+        highlight=False,
+    )
+    raise typer.Exit(EXIT_TASK_FAILED)

@@ -1,0 +1,599 @@
+"""Train the tube PINN Γ(t) = B(c(t), r(t)) of a spec: full-batch Adam on time collocation points.
+
+The method of the paper (Basu, Das, Jagtap: "Learning Spatiotemporal Tubes for Temporal
+Reach-Avoid-Stay Tasks using Physics-Informed Neural Networks"), with three changes:
+
+* the boundary conditions hold exactly by construction (the ansatz of :mod:`pinstt_cli.tube`);
+  the paper's soft MSE boundary loss stays available as ``tube.boundary: penalty``;
+* the workspace box is constrained per face, not through an inscribed ball;
+* verifier in the loop: once the loss is exactly zero, the continuous-time verifier
+  (:mod:`pinstt_cli.verification`, when installed) checks the tube; a counterexample time (or
+  the midpoints of the pieces it could not prove) joins the collocation set and training goes
+  on, until the tube is certified or the budget (``tube.refinement_rounds``, ``tube.epochs``)
+  ends.
+
+Training stops as soon as every loss term is exactly 0 (every constraint holds with the margin
+at every collocation point) or when the epoch budget is spent.
+
+Collocation points (``tube.collocation_points: auto``, see :func:`auto_collocation_points`):
+M evenly spaced times including 0 and t_c, spacing h = t_c / (M - 1); every t in [0, t_c] is
+within epsilon = h / 2 of a point (the Lipschitz route of the verifier uses this epsilon).
+
+Parametrization. The exported weights are exactly those of :func:`pinstt_cli.tube.network`.
+During training the last layer is written as W_L = diag(sigma) V_L, b_L = diag(sigma) u_L with
+a fixed output scale sigma = OUTPUT_SCALE * (the workspace's extent) and Adam acts on V_L, u_L
+(Adam is invariant to gradient scale, so this sets the step size of the tube in metres). The
+initialization is torch.nn.Linear's (uniform in +-1/sqrt(fan_in)), drawn from a generator
+seeded with ``seed``; with one CPU thread every operation is deterministic, so a seed gives
+bit-identical weights.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import math
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ._version import __version__
+from .errors import InputError
+from .geometry import Obstacles
+from .spec import Spec
+from .tube import Boundary, Tube, architecture
+
+OUTPUT_SCALE = 0.1  # sigma / workspace extent (exact ansatz); penalty mode uses 1.0
+MIN_POINTS, MAX_POINTS = 65, 4097  # clamp of the automatic number of collocation points
+HISTORY_POINTS = 200  # the loss history is downsampled to about this many entries
+PROGRESS_EVERY = 25  # epochs between progress callbacks
+BOUNDARY_TOL = 1e-3  # penalty mode: converged when max |Γ(0) - S|, |Γ(t_c) - T| <= this
+REFINE_MARGIN_FACTOR = 2.0  # margin demanded at midpoints of pieces the verifier left unproved
+MAX_REFINE_POINTS = 256  # points added per refinement round at most
+LBFGS_FRACTION = 0.1  # with tube.lbfgs: L-BFGS iterations after Adam, as a fraction of epochs
+
+
+@dataclass(frozen=True)
+class TrainProgress:
+    """What the progress callback receives."""
+
+    epoch: int  # epochs run so far (all rounds)
+    budget: int  # epoch budget
+    loss: float  # weighted total loss
+    violated: dict[str, int]  # violated collocation points per constraint
+    round: int  # refinement round (0 = first training)
+    phase: str  # "adam" | "lbfgs" | "verify" | "done"
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """The outcome of :func:`train`. ``tube.metadata["training"]`` holds ``to_dict()``."""
+
+    tube: Tube
+    converged: bool  # every constraint met with the margin at every collocation point
+    epochs: int  # optimizer steps run, all rounds together
+    wall_time_s: float  # the whole train() call (verifier included)
+    optimization_time_s: float  # optimizer steps only
+    final_loss: float
+    final_terms: dict[str, float]
+    violated_points: dict[str, int]
+    history: dict[str, list[float]] = field(default_factory=dict)  # epoch, loss (downsampled)
+    refinement_rounds: int = 0
+    verified: str | None = None  # last verifier status, None when no verifier ran
+    collocation_points: int = 0  # base grid M
+    extra_points: int = 0  # points added by refinement
+    spacing: float = 0.0  # h of the base grid, seconds
+    collocation_times: tuple[float, ...] = ()  # every point trained on (base and extra), sorted
+    seed: int = 0
+    device: str = "cpu"
+    dtype: str = "float64"
+    learning_rate: float = 0.0
+    pinstt_version: str = __version__
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (no tube): what the checkpoint stores as training statistics."""
+        return {
+            "converged": self.converged,
+            "epochs": self.epochs,
+            "wall_time_s": self.wall_time_s,
+            "optimization_time_s": self.optimization_time_s,
+            "final_loss": self.final_loss,
+            "final_terms": dict(self.final_terms),
+            "violated_points": dict(self.violated_points),
+            "history": {k: list(v) for k, v in self.history.items()},
+            "refinement_rounds": self.refinement_rounds,
+            "verified": self.verified,
+            "collocation_points": self.collocation_points,
+            "collocation_extra_points": self.extra_points,
+            "collocation_spacing": self.spacing,
+            "collocation_times": list(self.collocation_times),
+            "seed": self.seed,
+            "device": self.device,
+            "dtype": self.dtype,
+            "learning_rate": self.learning_rate,
+            "pinstt_version": self.pinstt_version,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], tube: Tube) -> TrainResult:
+        return cls(
+            tube=tube,
+            converged=bool(data["converged"]),
+            epochs=int(data["epochs"]),
+            wall_time_s=float(data["wall_time_s"]),
+            optimization_time_s=float(data["optimization_time_s"]),
+            final_loss=float(data["final_loss"]),
+            final_terms={k: float(v) for k, v in data["final_terms"].items()},
+            violated_points={k: int(v) for k, v in data["violated_points"].items()},
+            history={k: [float(x) for x in v] for k, v in data.get("history", {}).items()},
+            refinement_rounds=int(data.get("refinement_rounds", 0)),
+            verified=data.get("verified"),
+            collocation_points=int(data.get("collocation_points", 0)),
+            extra_points=int(data.get("collocation_extra_points", 0)),
+            spacing=float(data.get("collocation_spacing", 0.0)),
+            collocation_times=tuple(float(x) for x in data.get("collocation_times", ())),
+            seed=int(data.get("seed", 0)),
+            device=str(data.get("device", "cpu")),
+            dtype=str(data.get("dtype", "float64")),
+            learning_rate=float(data.get("learning_rate", 0.0)),
+            pinstt_version=str(data.get("pinstt_version", "")),
+        )
+
+
+# ----------------------------------------------------------------------------------------
+# Collocation points
+def auto_collocation_points(spec: Spec) -> int:
+    """The number M of evenly spaced collocation points for ``collocation_points: auto``.
+
+    Rule: between a time and its nearest collocation point (at most h/2 away) the clearance
+    d(c(t), U(t)) - r(t) changes by at most (v_tube + v_U) h / 2, with v_U the fastest
+    obstacle's speed bound and v_tube = 2 ||c_T - c_S|| / t_c (twice the straight-line
+    speed, for detours). Asking that this is at most the margin delta = max(margin, r_d / 10)
+    gives h = 2 delta / (v_tube + v_U) and M = ceil(t_c / h) + 1, clamped to [65, 4097].
+    Longer horizons and faster obstacles give more points. A heuristic for the spacing only:
+    the verifier, not this rule, proves the tube between the points.
+    """
+    task = spec.task
+    if isinstance(spec.tube.collocation_points, int):
+        return int(spec.tube.collocation_points)
+    obs = Obstacles.from_task(task)
+    v_u = float(obs.speed_bound().max()) if obs.count else 0.0
+    dist = float(np.linalg.norm(np.subtract(task.target.center, task.start.center)))
+    v_tube = 2.0 * dist / task.horizon
+    delta = max(spec.tube.margin, task.min_radius / 10.0)
+    speed = v_tube + v_u
+    if speed <= 0.0:
+        return MIN_POINTS
+    m = math.ceil(task.horizon * speed / (2.0 * delta)) + 1
+    return int(min(max(m, MIN_POINTS), MAX_POINTS))
+
+
+def collocation_times(spec: Spec, points: int | None = None) -> np.ndarray:
+    """M evenly spaced times in [0, t_c], both ends included: (M,)."""
+    m = auto_collocation_points(spec) if points is None else int(points)
+    if m < 2:
+        raise InputError(f"tube.collocation_points must be >= 2 (got {m})")
+    return np.linspace(0.0, float(spec.task.horizon), m)
+
+
+def workspace_extent(spec: Spec) -> float:
+    """The workspace's largest width (box) or its diameter (ball), in metres."""
+    ws = spec.task.workspace
+    if ws.ball is not None:
+        return 2.0 * float(ws.ball.radius)
+    return float(np.max(np.subtract(ws.box.upper, ws.box.lower)))
+
+
+# ----------------------------------------------------------------------------------------
+# Torch helpers
+@contextlib.contextmanager
+def _torch_threads(n: int | None) -> Iterator[None]:
+    import torch
+
+    if n is None:
+        yield
+        return
+    before = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
+def resolve_device(device: str) -> Any:
+    """The torch device for ``cpu`` or ``cuda``; InputError when CUDA is asked for but absent."""
+    import torch
+
+    if device == "cpu":
+        return torch.device("cpu")
+    if device == "cuda":
+        if not torch.cuda.is_available():
+            raise InputError(
+                f"--device cuda: CUDA is not available in this torch build "
+                f"({torch.__version__}) or on this machine; use --device cpu"
+            )
+        return torch.device("cuda")
+    raise InputError(f"unknown device '{device}' (valid: cpu, cuda)")
+
+
+def init_parameters(sizes: list[int], seed: int, dtype: Any, device: Any) -> list[Any]:
+    """[W_1, b_1, ..., W_L, b_L], torch.nn.Linear's init: uniform in +-1/sqrt(fan_in).
+
+    Drawn on the CPU from a generator seeded with ``seed`` (same numbers on every device).
+    """
+    import torch
+
+    gen = torch.Generator(device="cpu").manual_seed(int(seed))
+    params = []
+    for fan_in, fan_out in zip(sizes[:-1], sizes[1:], strict=True):
+        bound = 1.0 / math.sqrt(fan_in)
+        w = (torch.rand(fan_out, fan_in, generator=gen, dtype=torch.float64) * 2 - 1) * bound
+        b = (torch.rand(fan_out, generator=gen, dtype=torch.float64) * 2 - 1) * bound
+        params += [w, b]
+    return [p.to(dtype=dtype, device=device) for p in params]
+
+
+class Adam:
+    """Adam (Kingma & Ba) on one flat parameter tensor, as torch.optim.Adam computes it.
+
+    Written out because constructing any torch.optim optimizer imports torch._dynamo, which
+    costs about a second of start-up; this is six in-place tensor operations per step.
+    """
+
+    def __init__(
+        self, theta: Any, lr: float, betas: tuple[float, float] = (0.9, 0.999), eps: float = 1e-8
+    ) -> None:
+        import torch
+
+        self.theta, self.lr, self.betas, self.eps = theta, float(lr), betas, float(eps)
+        self.m = torch.zeros_like(theta)
+        self.v = torch.zeros_like(theta)
+        self.steps = 0
+
+    def step(self) -> None:
+        import torch
+
+        g = self.theta.grad
+        b1, b2 = self.betas
+        self.steps += 1
+        with torch.no_grad():
+            self.m.mul_(b1).add_(g, alpha=1.0 - b1)
+            self.v.mul_(b2).addcmul_(g, g, value=1.0 - b2)
+            denom = (self.v.sqrt() / math.sqrt(1.0 - b2**self.steps)).add_(self.eps)
+            self.theta.addcdiv_(self.m, denom, value=-self.lr / (1.0 - b1**self.steps))
+        self.theta.grad = None
+
+
+def _default_verifier() -> Callable[[Tube], Any] | None:
+    """pinstt_cli.verification.verify when that module exists, else None (no refinement)."""
+    if importlib.util.find_spec(f"{__package__}.verification") is None:
+        return None
+    from .verification import verify  # type: ignore[import-not-found]
+
+    return verify
+
+
+_AUTO: Any = object()
+
+
+# ----------------------------------------------------------------------------------------
+class _Trainer:
+    """State of one training run (parameters, optimizer, collocation set)."""
+
+    def __init__(self, spec: Spec, seed: int, device: Any, dtype: Any) -> None:
+        import torch
+
+        from . import losses
+
+        self.torch, self.losses = torch, losses
+        self.spec, self.dtype, self.device = spec, dtype, device
+        tube = spec.tube
+        n = spec.dim
+        self.sizes = [1, *tube.hidden, n + 1]
+        params = init_parameters(self.sizes, seed, dtype, device)
+        self.shapes = [tuple(q.shape) for q in params]
+        self.theta = torch.cat([q.reshape(-1) for q in params]).requires_grad_(True)
+        self.exact = tube.boundary == "exact"
+        self.bc = Boundary.from_spec(spec)
+        scale = (OUTPUT_SCALE if self.exact else 1.0) * workspace_extent(spec)
+        self.out_scale = torch.full((n + 1,), scale, dtype=dtype, device=device)
+        self.base_times = collocation_times(spec)
+        self.extra_times = np.zeros(0)
+        self.extra_margin = np.zeros(0)
+        self.set_points(self.base_times, np.full(self.base_times.shape, tube.margin))
+        self.ends = None
+        if not self.exact:
+            self.c_start = torch.as_tensor(self.bc.c_start, dtype=dtype, device=device)
+            self.c_target = torch.as_tensor(self.bc.c_target, dtype=dtype, device=device)
+        self.adam = Adam(self.theta, tube.learning_rate)
+
+    def set_points(self, times: np.ndarray, margin: np.ndarray) -> None:
+        order = np.argsort(times, kind="stable")
+        self.problem = self.losses.build_problem(
+            self.spec, times[order], margin[order], dtype=self.dtype, device=self.device
+        )
+
+    def add_points(self, times: np.ndarray, margin: float) -> int:
+        """Add refinement times not already present; returns how many were added."""
+        horizon = float(self.spec.task.horizon)
+        times = np.unique(np.clip(np.asarray(times, dtype=np.float64), 0.0, horizon))
+        have = np.concatenate([self.base_times, self.extra_times])
+        new = times[~np.isin(times, have)][:MAX_REFINE_POINTS]
+        if new.size == 0:
+            return 0
+        self.extra_times = np.concatenate([self.extra_times, new])
+        self.extra_margin = np.concatenate([self.extra_margin, np.full(new.shape, margin)])
+        self.truncate_extra(self.extra_times.size)
+        return int(new.size)
+
+    def truncate_extra(self, count: int) -> None:
+        """Keep only the first ``count`` refinement points."""
+        self.extra_times = self.extra_times[:count]
+        self.extra_margin = self.extra_margin[:count]
+        base_margin = np.full(self.base_times.shape, self.spec.tube.margin)
+        self.set_points(
+            np.concatenate([self.base_times, self.extra_times]),
+            np.concatenate([base_margin, self.extra_margin]),
+        )
+
+    def effective(self) -> tuple[list[Any], list[Any]]:
+        views, at = [], 0
+        for shape in self.shapes:
+            size = math.prod(shape)
+            views.append(self.theta[at : at + size].view(shape))
+            at += size
+        ws, bs = views[0::2], views[1::2]
+        ws[-1] = ws[-1] * self.out_scale[:, None]
+        bs[-1] = bs[-1] * self.out_scale
+        return ws, bs
+
+    def evaluate(self) -> tuple[Any, dict[str, Any], dict[str, Any], float]:
+        """(total loss, terms, per-point violations, boundary error) at the current weights."""
+        from .tube import forward
+
+        ws, bs = self.effective()
+        p = self.problem
+        c, r, dc, dr = forward(ws, bs, self.spec.tube.activation, self.bc, p.times, True)
+        viol = self.losses.violations(c, r, dc, dr, p)
+        terms = {k: v.sum() for k, v in viol.items()}
+        bc_err = 0.0
+        if not self.exact:
+            terms[self.losses.BOUNDARY_TERM] = self.losses.boundary_loss(
+                c[0],
+                r[0],
+                c[-1],
+                r[-1],
+                self.c_start,
+                self.bc.r_start,
+                self.c_target,
+                self.bc.r_target,
+            )
+            with self.torch.no_grad():
+                bc_err = float(
+                    self.torch.cat(
+                        [
+                            (c[0] - self.c_start).abs(),
+                            (c[-1] - self.c_target).abs(),
+                            (r[0] - self.bc.r_start).abs()[None],
+                            (r[-1] - self.bc.r_target).abs()[None],
+                        ]
+                    ).max()
+                )
+        total = self.losses.weighted_total(terms, p.weights)
+        return total, terms, viol, bc_err
+
+    def met(self, total: float, terms: dict[str, Any], bc_err: float) -> bool:
+        """Every physics term exactly 0 (and, in penalty mode, the boundary within tolerance)."""
+        if self.exact and total != 0.0:
+            return False  # the common case, without a sync per term
+        physics = [v for k, v in terms.items() if k != self.losses.BOUNDARY_TERM]
+        zero = all(v.detach().item() == 0.0 for v in physics)
+        return zero and (self.exact or bc_err <= BOUNDARY_TOL)
+
+    def tube(self, metadata: dict[str, Any]) -> Tube:
+        ws, bs = self.effective()
+        to_np = [w.detach().to("cpu", self.torch.float64).numpy().copy() for w in ws]
+        to_npb = [b.detach().to("cpu", self.torch.float64).numpy().copy() for b in bs]
+        return Tube(self.spec, tuple(to_np), tuple(to_npb), self.spec.tube.activation, metadata)
+
+
+def train(
+    spec: Spec,
+    *,
+    seed: int | None = None,
+    epochs: int | None = None,
+    device: str | None = None,
+    verifier: Any = _AUTO,
+    progress: Callable[[TrainProgress], None] | None = None,
+) -> TrainResult:
+    """Train the tube of ``spec``; returns a :class:`TrainResult` whose ``.tube`` is the tube.
+
+    seed, epochs, device override ``spec.tube.seed``, ``.epochs``, ``.device`` (the embedded
+    spec stays as given). ``verifier``: a callable ``tube -> certificate`` (with ``.status``
+    "certified" | "violated" | "inconclusive", ``.counterexample.time``,
+    ``.unproved_pieces``) used for refinement; by default :func:`pinstt_cli.verification.verify`
+    when that module exists; None disables refinement. ``progress`` is called every
+    PROGRESS_EVERY epochs and at phase changes with a :class:`TrainProgress`.
+
+    The epoch budget counts optimizer steps over all refinement rounds. When it runs out in a
+    refinement round, the result is the last tube that met every constraint at its own
+    collocation set (``converged`` stays true; ``verified`` says what the verifier found).
+    """
+    import torch
+
+    t_start = time.perf_counter()
+    cfg = spec.tube
+    seed = cfg.seed if seed is None else int(seed)
+    budget = cfg.epochs if epochs is None else int(epochs)
+    if budget < 1:
+        raise InputError(f"--epochs must be >= 1 (got {budget})")
+    if seed < 0:
+        raise InputError(f"--seed must be >= 0 (got {seed})")
+    dev_name = cfg.device if device is None else device
+    dev = resolve_device(dev_name)
+    dtype = torch.float64 if cfg.dtype == "float64" else torch.float32
+    if verifier is _AUTO:
+        verifier = _default_verifier()
+
+    threads = 1 if dev.type == "cpu" else None  # small tensors: one thread is fastest
+    with _torch_threads(threads):
+        tr = _Trainer(spec, seed, dev, dtype)
+        hist: tuple[list[float], list[float]] = ([], [])
+        state = {"epoch": 0, "round": 0}
+        opt_time, verified = 0.0, None
+        best = None  # (parameters, extra-point count, terms, violations) of the last met tube
+
+        def report(loss: float, viol: dict[str, Any], phase: str) -> None:
+            if progress is not None:
+                counts = tr.losses.violated_points(viol)
+                progress(TrainProgress(state["epoch"], budget, loss, counts, state["round"], phase))
+
+        while True:
+            t0 = time.perf_counter()
+            met, total, terms, viol = _optimize(tr, state, budget, hist, report)
+            if not met and cfg.lbfgs:
+                extra = max(1, int(budget * LBFGS_FRACTION))
+                met, total, terms, viol = _lbfgs(tr, state, budget + extra, hist, report)
+            opt_time += time.perf_counter() - t0
+            if not met:
+                break
+            best = (tr.theta.detach().clone(), tr.extra_times.size, terms, viol)
+            if verifier is None:
+                break
+            report(total.item(), viol, "verify")
+            cert = verifier(tr.tube(_metadata(tr, {"converged": True})))
+            verified = str(cert.status)
+            if verified == "certified" or state["round"] >= cfg.refinement_rounds:
+                break
+            if not _refine(tr, cert):
+                break
+            state["round"] += 1
+
+        if not met and best is not None:  # the budget ran out in a refinement round
+            with torch.no_grad():
+                tr.theta.copy_(best[0])
+            tr.truncate_extra(best[1])
+            met, terms, viol = True, best[2], best[3]
+        final_terms = {k: v.item() for k, v in terms.items()}
+        final_loss = float(sum(tr.problem.weights[k] * v for k, v in final_terms.items()))
+        report(final_loss, viol, "done")
+        stats = {
+            "converged": bool(met),
+            "epochs": state["epoch"],
+            "wall_time_s": time.perf_counter() - t_start,
+            "optimization_time_s": opt_time,
+            "final_loss": final_loss,
+            "final_terms": final_terms,
+            "violated_points": tr.losses.violated_points(viol),
+            "history": _downsample(*hist),
+            "refinement_rounds": state["round"],
+            "verified": verified,
+            "seed": seed,
+            "device": dev_name,
+            "dtype": cfg.dtype,
+            "learning_rate": cfg.learning_rate,
+            "pinstt_version": __version__,
+        }
+        meta = _metadata(tr, stats)
+        tube = tr.tube(meta)
+    return TrainResult.from_dict(meta["training"], tube)
+
+
+def _downsample(epochs: list[float], losses: list[float]) -> dict[str, list[float]]:
+    """About HISTORY_POINTS evenly strided entries of the loss history, the last one kept."""
+    if not losses:
+        return {"epoch": [], "loss": []}
+    stride = max(1, math.ceil(len(losses) / HISTORY_POINTS))
+    keep = list(range(0, len(losses), stride))
+    if keep[-1] != len(losses) - 1:
+        keep.append(len(losses) - 1)
+    return {"epoch": [epochs[i] for i in keep], "loss": [losses[i] for i in keep]}
+
+
+def _metadata(tr: _Trainer, stats: dict[str, Any]) -> dict[str, Any]:
+    """Tube metadata: architecture and training statistics (collocation set included)."""
+    col = {
+        "collocation_points": int(tr.base_times.size),
+        "collocation_extra_points": int(tr.extra_times.size),
+        "collocation_spacing": float(tr.base_times[1] - tr.base_times[0]),
+        "collocation_times": tr.problem.times.detach().cpu().tolist(),
+    }
+    return {"architecture": architecture(tr.spec), "training": {**col, **stats}}
+
+
+def _optimize(
+    tr: _Trainer,
+    state: dict[str, int],
+    budget: int,
+    hist: tuple[list[float], list[float]],
+    report: Callable[[float, dict[str, Any], str], None],
+) -> tuple[bool, Any, dict[str, Any], dict[str, Any]]:
+    """Adam steps until every constraint is met at every point or ``budget`` epochs ran."""
+    while True:
+        total, terms, viol, bc_err = tr.evaluate()
+        loss = total.detach().item()
+        hist[0].append(float(state["epoch"]))
+        hist[1].append(loss)
+        met = tr.met(loss, terms, bc_err)
+        if met or state["epoch"] >= budget:
+            return met, total.detach(), _detach(terms), _detach(viol)
+        if state["epoch"] % PROGRESS_EVERY == 0:
+            report(loss, viol, "adam")
+        total.backward()
+        tr.adam.step()
+        state["epoch"] += 1
+
+
+def _lbfgs(
+    tr: _Trainer,
+    state: dict[str, int],
+    budget: int,
+    hist: tuple[list[float], list[float]],
+    report: Callable[[float, dict[str, Any], str], None],
+) -> tuple[bool, Any, dict[str, Any], dict[str, Any]]:
+    """L-BFGS iterations (strong Wolfe line search) after Adam, until met or ``budget``."""
+    opt = tr.torch.optim.LBFGS(
+        [tr.theta], lr=1.0, max_iter=1, history_size=20, line_search_fn="strong_wolfe"
+    )
+
+    def closure() -> Any:
+        opt.zero_grad(set_to_none=True)
+        total, _, _, _ = tr.evaluate()
+        total.backward()
+        return total
+
+    while True:
+        total, terms, viol, bc_err = tr.evaluate()
+        loss = total.detach().item()
+        hist[0].append(float(state["epoch"]))
+        hist[1].append(loss)
+        met = tr.met(loss, terms, bc_err)
+        if met or state["epoch"] >= budget:
+            return met, total.detach(), _detach(terms), _detach(viol)
+        if state["epoch"] % PROGRESS_EVERY == 0:
+            report(loss, viol, "lbfgs")
+        opt.step(closure)
+        state["epoch"] += 1
+
+
+def _detach(d: dict[str, Any]) -> dict[str, Any]:
+    return {k: v.detach() for k, v in d.items()}
+
+
+def _refine(tr: _Trainer, cert: Any) -> bool:
+    """Add collocation points from a certificate; False when nothing new can be added."""
+    h = float(tr.base_times[1] - tr.base_times[0])
+    margin = float(tr.spec.tube.margin)
+    if cert.status == "violated" and getattr(cert, "counterexample", None) is not None:
+        t = float(cert.counterexample.time)
+        times = np.array([t, t - h / 4, t + h / 4, t - h / 2, t + h / 2])
+        return tr.add_points(times, margin) > 0
+    pieces = list(getattr(cert, "unproved_pieces", None) or [])
+    if not pieces:
+        return False
+    mids = np.array([(float(a) + float(b)) / 2.0 for a, b in pieces])
+    return tr.add_points(mids, REFINE_MARGIN_FACTOR * margin) > 0
