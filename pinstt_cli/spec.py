@@ -889,4 +889,28 @@ def _plant_problems(spec: Spec) -> list[tuple[tuple[Any, ...], str]]:
         close = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
         hint = f"did you mean '{close[0]}'? " if close else ""
         return [(("system", "plant"), f"unknown plant '{name}' ({hint}valid: {', '.join(known)})")]
-    return [(("system", *loc), msg) for loc, msg in plants.parameter_problems(spec)]
+    out = [(("system", *loc), msg) for loc, msg in plants.parameter_problems(spec)]
+    if out:
+        return out
+    try:
+        order = plants.plant_class(name)(spec.dim, spec.system.parameters).order
+    except (KeyError, ValueError, TypeError):
+        return out  # the plant could not be built; parameter_problems is the place to say why
+    gains, funnel = spec.controller.gains, spec.controller.funnel
+    if gains is not None and len(gains) != order:
+        out.append(
+            (
+                ("controller", "gains"),
+                f"has {len(gains)} entr{'y' if len(gains) == 1 else 'ies'}, but plant {name} "
+                f"has {order} stage(s): give one gain per stage, or null for the defaults",
+            )
+        )
+    if isinstance(funnel, tuple) and len(funnel) != order - 1:
+        out.append(
+            (
+                ("controller", "funnel"),
+                f"lists {len(funnel)} funnel(s), but plant {name} has {order - 1} stage(s) "
+                "after the first: give one per stage k >= 2, or a single mapping for all",
+            )
+        )
+    return out

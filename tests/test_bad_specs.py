@@ -33,10 +33,10 @@ EXAMPLE_SPECS = sorted((ROOT / "specs").glob("*.yaml"))
 
 # Commands whose input is a spec given as the first positional argument. The test below checks
 # this list against the commands registered in the Typer app: a registered command with a
-# positional `spec`/`specs` argument that is missing here fails the test, and a command listed
-# here is skipped only while it is not registered at all.
+# positional spec argument (named spec/specs/spec_path, or shown as SPEC) that is missing here
+# fails the test, and a command listed here is skipped only while it is not registered at all.
 SPEC_COMMANDS = ("validate", "train", "run")
-SPEC_ARGUMENT_NAMES = ("spec", "specs")
+SPEC_ARGUMENT_NAMES = ("spec", "specs", "spec_path", "spec_paths")  # or metavar SPEC
 
 
 def _generated(kind: str, tmp: Path) -> tuple[Path, list[list[Any]]]:
@@ -118,7 +118,10 @@ def _click_commands() -> dict[str, Any]:
 
 def _spec_argument(cmd: Any) -> Any:
     for param in cmd.params:
-        if param.param_type_name == "argument" and param.name in SPEC_ARGUMENT_NAMES:
+        if param.param_type_name != "argument":
+            continue
+        metavar = (getattr(param, "metavar", None) or "").upper()
+        if param.name in SPEC_ARGUMENT_NAMES or metavar.startswith("SPEC"):
             return param
     return None
 
