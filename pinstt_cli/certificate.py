@@ -259,9 +259,9 @@ class Certificate:
 
     status: "certified" | "violated" | "inconclusive"; unproved_pieces: the time intervals
     (a, b) in seconds left unproved, sorted (merged into maximal intervals beyond 10000;
-    a degenerate (t, t) for an unproved start or target check; empty when certified); reason: why an inconclusive run stopped
-    ("max_depth", "time_budget", "max_pieces", "boundary": Γ(0) ⊆ S or Γ(t_c) ⊆ T not proved)
-    or None.
+    a degenerate (t, t) for an unproved start or target check; empty when certified);
+    reason: why an inconclusive run stopped ("max_depth", "time_budget", "max_pieces",
+    "boundary": Γ(0) ⊆ S or Γ(t_c) ⊆ T not proved) or None.
     """
 
     status: str

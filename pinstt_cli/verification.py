@@ -9,20 +9,20 @@ give lower bounds of every constraint margin:
 * radius: r - r_d;
 * obstacle j: sd_j(c - o_j(t)) - r, the signed distance to the obstacle minus the radius.
 
-Each bound is the better of two sound forms: the direct one (from the enclosure boxes) and a
-first-order one around the piece's anchor m (mean-value form for the linear margins; for the
-norm-based margins the anchor bound minus dev * L, L an interval bound of the margin's
-Lipschitz constant over the piece: ||dc/ds|| + |dr/ds| (+ t_c v_U for an obstacle, whose signed
-distance is 1-Lipschitz)). A piece whose bounds are all >= 0 is proved. Otherwise the true
-margins are evaluated (float64, the exact tube) at the piece's ends and midpoint: a negative one
-whose proved upper bound is negative too is a counterexample (status "violated", refined by
-dense sampling of its piece; "violated" is proved, never a rounding artefact), else the piece
-is bisected. Pieces are processed level by level, vectorized over all pieces and obstacles.
-A child piece inherits its parent's bounds (a subset of the parent, so the bounds stay valid);
-with ``prune`` the obstacles already proved clear of the parent are not recomputed (the root
-piece [0, t_c] is evaluated first, so far-away obstacles are dropped at once). Γ(0) ⊆ S and
-Γ(t_c) ⊆ T are checked at s = 0 and s = 1 exactly: r_S - ||c(0) - c_S|| - r(0) >= 0 (with the
-exact ansatz c(0) = c_S and r(0) = r_S in floating point too, so the margin is exactly 0).
+The enclosures of c and r are already tightened by the mean-value form (see
+:func:`~pinstt_cli.intervals.tube_bounds`); the linear margins (box faces, radius) also take
+the better of the direct bound and their own mean-value form around the piece's anchor m,
+m(s) in m(anchor) + m'([s]) ([s] - anchor), which keeps the correlation between c and r.
+A piece whose bounds are all >= 0 is proved. Otherwise the true margins are evaluated
+(float64, the exact tube) at the piece's ends and midpoint: a negative one whose proved upper
+bound is negative too is a counterexample (status "violated", refined by dense sampling of its
+piece; "violated" is proved, never a rounding artefact), else the piece is bisected. Pieces are
+processed level by level, vectorized over all pieces and obstacles. A child piece inherits its
+parent's bounds (it is a subset of the parent, so they stay valid); with ``prune`` the
+obstacles already proved clear of the parent are not recomputed (the root piece [0, t_c] is
+evaluated first, so far-away obstacles are dropped at once). Γ(0) ⊆ S and Γ(t_c) ⊆ T are
+checked at s = 0 and s = 1 exactly: r_S - ||c(0) - c_S|| - r(0) >= 0 (with the exact ansatz
+c(0) = c_S and r(0) = r_S in floating point too, so the margin is exactly 0 and proved).
 
 Route 2 (the paper's Lipschitz theorem, reported beside the proof): see
 :class:`~pinstt_cli.certificate.LipschitzReport`.
@@ -189,9 +189,7 @@ def _margin_lower(prob: _Problem, tb: TubeBounds, obstacle_rows: np.ndarray | No
     c, r, dc, dr, c_at, r_at, ds = tb.c, tb.r, tb.dc, tb.dr, tb.c_at, tb.r_at, tb.ds
     p = len(tb.anchor)
     ds2 = (ds[0][:, None], ds[1][:, None])
-    dev = np.maximum(-ds[0], ds[1])  # >= |s - m| on the piece
     dr2 = (dr[0][:, None], dr[1][:, None])
-    speed = add_hi(norm_hi(dc), abs_hi(dr))  # >= |d/ds (workspace margin)| (norm-based)
     if ws.box is not None:
         lower, upper = np.asarray(ws.box.lower, float), np.asarray(ws.box.upper, float)
         naive = sub_lo(sub_lo(c[0], r[1][:, None]), lower)
@@ -203,10 +201,8 @@ def _margin_lower(prob: _Problem, tb: TubeBounds, obstacle_rows: np.ndarray | No
         wcols = np.concatenate([low, upp], axis=1)
     else:
         cy = np.asarray(ws.ball.center, float)
-        big = float(ws.ball.radius)
-        naive = sub_lo(sub_lo(big, norm_hi(iv_sub(c, (cy, cy)))), r[1])
-        at = sub_lo(sub_lo(big, norm_hi(iv_sub(c_at, (cy, cy)))), r_at[1])
-        wcols = np.maximum(naive, sub_lo(at, mul_hi(dev, speed)))[:, None]
+        dist = norm_hi(iv_sub(c, (cy, cy)))
+        wcols = sub_lo(sub_lo(float(ws.ball.radius), dist), r[1])[:, None]
     naive = sub_lo(r[0], prob.r_min)
     rcol = np.maximum(naive, add_lo(sub_lo(r_at[0], prob.r_min), iv_mul(dr, ds)[0]))[:, None]
     obs = prob.obstacles
@@ -214,16 +210,9 @@ def _margin_lower(prob: _Problem, tb: TubeBounds, obstacle_rows: np.ndarray | No
     rows = np.ones(p, bool) if obstacle_rows is None else obstacle_rows
     if obs.count and rows.any():
         idx = np.flatnonzero(rows)
-        s_rows = (tb.s[0][idx], tb.s[1][idx])
-        o = position_bounds(obs, time_interval(s_rows, prob.horizon))
-        cb = (c[0][idx, None, :], c[1][idx, None, :])
-        naive = sub_lo(clearance_lower(iv_sub(cb, o), obs.half, obs.radius), r[1][idx, None])
-        m = tb.anchor[idx]
-        oa = position_bounds(obs, time_interval((m, m), prob.horizon))
-        ca = (c_at[0][idx, None, :], c_at[1][idx, None, :])
-        at = sub_lo(clearance_lower(iv_sub(ca, oa), obs.half, obs.radius), r_at[1][idx, None])
-        lip = add_hi(speed[idx, None], mul_hi(prob.horizon, prob.speeds)[None, :])
-        ocols[idx] = np.maximum(naive, sub_lo(at, mul_hi(dev[idx, None], lip)))
+        o = position_bounds(obs, time_interval((tb.s[0][idx], tb.s[1][idx]), prob.horizon))
+        d = iv_sub((c[0][idx, None, :], c[1][idx, None, :]), o)
+        ocols[idx] = sub_lo(clearance_lower(d, obs.half, obs.radius), r[1][idx, None])
     return lower_finite(np.concatenate([wcols, rcol, ocols], axis=1))
 
 

@@ -1,4 +1,4 @@
-"""Interval arithmetic: directed rounding against exact rationals, enclosures against dense samples."""
+"""Interval arithmetic: directed rounding against exact rationals, enclosures against samples."""
 
 from __future__ import annotations
 
