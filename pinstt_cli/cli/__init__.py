@@ -39,6 +39,9 @@ def _root(
 
 from . import validate as _validate  # noqa: E402,F401  (registers commands)
 from . import train as _train  # noqa: E402,F401
+from . import report as _report  # noqa: E402,F401
+from . import run as _run  # noqa: E402,F401
+from . import verify as _verify  # noqa: E402,F401
 
 
 def main() -> None:

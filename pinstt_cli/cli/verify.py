@@ -1,0 +1,116 @@
+"""``pinstt verify``: prove a tube's constraints over the whole horizon, write certificate.json."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import typer
+from rich.markup import escape
+from rich.table import Table
+
+from ..atomic import prepare_output
+from ..errors import EXIT_OK, EXIT_TASK_FAILED
+from . import app
+from .common import console, handle_errors
+
+# the library's defaults (pinstt_cli.verification), repeated here so --help imports nothing
+DEFAULT_MAX_DEPTH = 24
+DEFAULT_TIME_BUDGET = 30.0
+STATUS_STYLE = {
+    "certified": "green",
+    "proved": "green",
+    "violated": "red",
+    "inconclusive": "yellow",
+    "unproved": "yellow",
+}
+
+
+def _margin(x: float) -> str:
+    return "-inf" if x == -math.inf else f"{x:.4g}"
+
+
+@app.command()
+@handle_errors
+def verify(
+    tube_path: Path = typer.Argument(..., metavar="TUBE", help="The tube checkpoint (tube.pt)."),
+    spec_path: Path | None = typer.Option(
+        None, "--spec", help="Refuse the tube unless it was trained for this spec (sha256)."
+    ),
+    output: Path | None = typer.Option(
+        None,
+        "-o",
+        "--output",
+        help="Certificate to write (default: certificate.json next to TUBE).",
+    ),
+    max_depth: int = typer.Option(
+        DEFAULT_MAX_DEPTH,
+        "--max-depth",
+        min=0,
+        max=60,
+        help="Finest pieces are t_c / 2^N long.",
+    ),  # fmt: skip
+    time_budget: float = typer.Option(
+        DEFAULT_TIME_BUDGET, "--time-budget", min=0.001, help="Seconds before giving up."
+    ),
+) -> None:
+    """Prove that the tube in TUBE meets every constraint at every t in [0, t_c].
+
+    Interval bounds over pieces of the horizon (bisected where needed)
+    prove the workspace, radius and obstacle constraints and Γ(0) ⊆ S,
+    Γ(t_c) ⊆ T, or find a real counterexample; the paper's Lipschitz
+    condition is reported beside the proof. Writes the certificate
+    (JSON, see docs/verify.md).
+
+    Exit 0 certified, 1 violated or inconclusive, 2 bad input.
+
+    Example: pinstt verify runs/omnibot/tube.pt --spec specs/omnibot-dynamic.yaml
+    """
+    from ..checkpoint import file_sha256, load_tube
+    from ..spec import load_spec
+
+    spec = load_spec(spec_path) if spec_path is not None else None
+    out = prepare_output(output if output is not None else tube_path.parent / "certificate.json")
+    tube = load_tube(tube_path, spec=spec)
+    sha = file_sha256(tube_path)
+
+    from ..certificate import save_certificate
+    from ..verification import verify as run_verify
+
+    cert = run_verify(tube, max_depth=max_depth, time_budget=time_budget, tube_sha256=sha)
+    save_certificate(cert, out)
+
+    table = Table(title=f"constraints of {escape(tube.spec.name or tube_path.stem)}")
+    table.add_column("constraint")
+    table.add_column("proved min margin", justify="right")
+    table.add_column("worst time (s)", justify="right")
+    table.add_column("status")
+    for c in cert.constraints:
+        style = STATUS_STYLE.get(c.status, "")
+        table.add_row(
+            escape(c.name),
+            _margin(c.min_margin),
+            f"{c.worst_time:.4g}",
+            f"[{style}]{c.status}[/{style}]",
+        )
+    console.print(table)
+    lip = cert.lipschitz
+    console.print(
+        f"Lipschitz route (paper): L_c={lip.center_bound:.4g} m/s, L_r={lip.radius_bound:.4g} "
+        f"m/s, epsilon={lip.epsilon:.4g} s, eta_hat={lip.eta_hat:.4g}: condition "
+        + ("holds" if lip.condition_holds else "does not hold"),
+        highlight=False,
+    )
+    style = STATUS_STYLE[cert.status]
+    line = (
+        f"[{style}]{cert.status}[/{style}]: {cert.pieces_proved} piece(s) proved, depth "
+        f"{cert.max_depth_reached}, {cert.elapsed_s:.3f} s"
+    )
+    if cert.counterexample is not None:
+        cex = cert.counterexample
+        line += f"; counterexample: {escape(cex.constraint)} at t={cex.time:.6g} s (margin "
+        line += f"{cex.margin:.4g})"
+    elif cert.status == "inconclusive":
+        line += f"; stopped by {cert.reason}, {len(cert.unproved_pieces)} unproved piece(s)"
+    console.print(f"{line}; wrote {escape(str(out))}", highlight=False)
+    raise typer.Exit(EXIT_OK if cert.status == "certified" else EXIT_TASK_FAILED)
