@@ -34,6 +34,8 @@ __all__ = [
     "verify",
     "Certificate",
     "load_certificate",
+    "simulate",
+    "Rollouts",
 ]
 
 # name -> module that defines it; loaded on first access (PEP 562)
@@ -46,6 +48,8 @@ _LAZY = {
     "verify": "verification",
     "Certificate": "certificate",
     "load_certificate": "certificate",
+    "simulate": "simulation",
+    "Rollouts": "simulation",
 }
 
 

@@ -27,6 +27,7 @@ Shapes: K rollouts, n output dimensions. Stage states (K, n); c (n,); r a float.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,20 +96,19 @@ class ControllerConfig:
         )
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class ControlStep:
     """One evaluation for K rollouts."""
 
     command: np.ndarray  # (K, n) r_{N+1}: the command handed to Plant.actuate
     e1: np.ndarray  # (K,) ||x_1 - c|| / r
-    e_inner: np.ndarray  # (K,) max_{k >= 2, i} |e_{k,i}| (0 when N = 1)
+    e_inner: np.ndarray | None  # (K,) max_{k >= 2, i} |e_{k,i}|; None when N = 1
     bad: np.ndarray | None  # (K,) bool: some normalized error >= 1 or not finite; None: none
     bad_stage: np.ndarray | None  # (K,) int: first stage (1-based) that failed, 0 if none
 
 
-def _artanh2(e: np.ndarray) -> np.ndarray:
-    """ln((1 + e)/(1 - e)) = 2 artanh(e) for |e| < 1."""
-    return 2.0 * np.arctanh(e)
+_sum = np.add.reduce
+_max = np.maximum.reduce
 
 
 class FunnelController:
@@ -118,9 +118,11 @@ class FunnelController:
         self.config = config
         self.n = n
         self.order = config.order
-        self._k = config.gains
-        self._q = np.asarray(config.q, dtype=float)
-        self._mu = np.asarray(config.mu, dtype=float)
+        self._q = config.q
+        self._mu = config.mu
+        # ln((1+e)/(1-e)) = 2 artanh(e): fold the 2 (and xi's 4) into the gains
+        self._m1 = -2.0 * config.gains[0]  # r_2 = m_1 artanh(e_1) (x_1 - c)
+        self._m = tuple(-8.0 * k for k in config.gains[1:])  # r_k+1 = m_k artanh(e)/(g(1-e^2))
 
     def funnel_p(self, stages: list[np.ndarray], c: np.ndarray, r: float) -> list[np.ndarray]:
         """p_k (K, n) for k = 2..N at t = 0: the given p, or 1.001 q + |x_k(0) - r_k(0)| / rho.
@@ -150,39 +152,38 @@ class FunnelController:
     ) -> ControlStep:
         """The command at time t (s) from stage states x_1..x_N (each (K, n)).
 
-        ``p`` holds p_k (K, n) for k = 2..N (from :meth:`funnel_p`). ``upto`` = k stops after
-        computing r_k (used to initialize the funnels).
+        ``c`` (n,) and ``r`` are the tube at t. ``p`` holds p_k (K, n) for k = 2..N (from
+        :meth:`funnel_p`). ``upto`` = k stops after computing r_k (to initialize funnels).
         """
         last = self.order if upto is None else upto - 1
-        bad = None
+        bad = bad_stage = None
+        # Stage 1: e_1 = ||x_1 - c|| / r, r_2 = -kappa_1 eps_1 (x_1 - c)
         d = stages[0] - c  # (K, n)
-        e1 = np.sqrt((d * d).sum(axis=1)) / r if r > 0.0 else np.full(d.shape[0], np.inf)
-        if not e1.max() < 1.0:  # also catches NaN and a tube radius r <= 0
+        e1 = np.sqrt(_sum(d * d, axis=1)) / r if r > 0.0 else np.full(d.shape[0], np.inf)
+        e1s = e1
+        if not _max(e1) < 1.0:  # also catches NaN and a tube radius r <= 0
             bad = ~(e1 < 1.0)
             bad_stage = bad.astype(np.int64)
             e1s = np.where(bad, 0.0, e1)
-        else:
-            e1s = e1
-        cmd = (-self._k[0] * _artanh2(e1s))[:, None] * d  # r_2
+        cmd = (self._m1 * np.arctanh(e1s))[:, None] * d  # r_2
         if bad is not None:
             cmd[bad] = 0.0
-        e_inner = np.zeros_like(e1)
-        if last >= 2:
-            decay = np.exp(-self._mu * t)
-            for k in range(2, last + 1):
-                j = k - 2
-                gamma = (p[j] - self._q[j]) * decay[j] + self._q[j]
-                e = (stages[k - 1] - cmd) / gamma
-                ea = np.abs(e).max(axis=1)
-                if not ea.max() < 1.0:
-                    now = ~(ea < 1.0)
-                    if bad is None:
-                        bad, bad_stage = now, np.where(now, k, 0)
-                    else:
-                        bad_stage = np.where(bad | ~now, bad_stage, k)
-                        bad = bad | now
-                    e = np.where(bad[:, None], 0.0, e)
-                e_inner = np.maximum(e_inner, ea)
-                xi = 4.0 / (gamma * (1.0 - e * e))
-                cmd = -self._k[j + 1] * xi * _artanh2(e)  # r_{k+1}
-        return ControlStep(cmd, e1, e_inner, bad, None if bad is None else bad_stage)
+        e_inner = None
+        for k in range(2, last + 1):
+            # Stage k: gamma_k(t), e_k = (x_k - r_k)/gamma_k, r_k+1 = -kappa_k xi_k eps_k
+            j = k - 2
+            q = self._q[j]
+            gamma = (p[j] - q) * math.exp(-self._mu[j] * t) + q
+            e = (stages[k - 1] - cmd) / gamma
+            ea = _max(np.abs(e), axis=1)
+            if not _max(ea) < 1.0:
+                now = ~(ea < 1.0)
+                if bad is None:
+                    bad, bad_stage = now, np.where(now, k, 0)
+                else:
+                    bad_stage = np.where(bad | ~now, bad_stage, k)
+                    bad = bad | now
+                e = np.where(bad[:, None], 0.0, e)
+            e_inner = ea if e_inner is None else np.maximum(e_inner, ea)
+            cmd = (self._m[j] * np.arctanh(e)) / (gamma * (1.0 - e * e))  # r_{k+1}
+        return ControlStep(cmd, e1, e_inner, bad, bad_stage)

@@ -39,17 +39,19 @@ def _mix(z: np.ndarray) -> np.ndarray:
     return z ^ (z >> np.uint64(31))
 
 
-def counter_uniform(seed: int, rollouts: np.ndarray, step: int, dim: int) -> np.ndarray:
-    """U[0, 1) numbers for (rollout, component) at one step: (K,) ids -> (K, dim).
+def counter_uniform(seed: int, rollouts: np.ndarray, steps: np.ndarray, dim: int) -> np.ndarray:
+    """U[0, 1) numbers for steps (C,), rollout ids (K,) and components: (C, K, dim).
 
-    A pure function of (seed, rollout id, step, component): batching cannot change it.
+    A pure function of (seed, step, rollout id, component): batching cannot change it.
     """
+    u64 = np.uint64
     with np.errstate(over="ignore"):
-        key = _mix(np.asarray([seed], dtype=np.uint64) * _GOLDEN + np.uint64(0x632BE59BD9B4E019))
-        key = _mix(key + np.asarray([step], dtype=np.uint64) * _GOLDEN)
-        row = _mix(key + np.asarray(rollouts, dtype=np.uint64) * _GOLDEN)
-        z = _mix(row[:, None] + np.arange(1, dim + 1, dtype=np.uint64) * _GOLDEN)
-    return (z >> np.uint64(11)).astype(np.float64) * (1.0 / 9007199254740992.0)
+        key = _mix(np.asarray([seed], dtype=u64) * _GOLDEN + u64(0x632BE59BD9B4E019))
+        key = _mix(key + np.asarray(steps, dtype=u64).reshape(-1) * _GOLDEN)  # (C,)
+        row = _mix(key[:, None] + np.asarray(rollouts, dtype=u64)[None, :] * _GOLDEN)
+        comp = np.arange(1, dim + 1, dtype=u64) * _GOLDEN
+        z = _mix(row[:, :, None] + comp)
+    return (z >> u64(11)).astype(np.float64) * (1.0 / 9007199254740992.0)
 
 
 @dataclass(frozen=True)
@@ -66,19 +68,29 @@ class Disturbance:
 
     @property
     def held(self) -> bool:
-        """True when w is constant over each step (then :meth:`at` ignores t within it)."""
-        return self.kind in ("none", "constant", "uniform")
+        """True when w is constant over each step (then only the step index matters)."""
+        return self.kind != "sinusoid"
 
-    def at(self, t: float, step: int) -> np.ndarray:
-        """w at time t (s) inside step ``step``: (K, D), ``||w||_inf <= bound``."""
+    def block(self, t: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """w at times t (C,) (s) lying in steps ``steps`` (C,): (C, K, D), |w_i| <= bound.
+
+        The result may be a read-only broadcast view (none, constant).
+        """
+        t = np.asarray(t, dtype=float).reshape(-1)
+        shape = (t.size, *self.signs.shape)
         if self.kind == "sinusoid":
-            return self.bound * np.sin(2.0 * np.pi * self.frequency * t + self.phases)
+            arg = (2.0 * np.pi * self.frequency) * t[:, None, None] + self.phases
+            return self.bound * np.sin(arg)
         if self.kind == "uniform":
-            u = counter_uniform(self.seed, self.rollouts, step, self.signs.shape[1])
+            u = counter_uniform(self.seed, self.rollouts, steps, self.signs.shape[1])
             return self.bound * (2.0 * u - 1.0)
         if self.kind == "constant":
-            return self.bound * self.signs
-        return np.zeros_like(self.signs)
+            return np.broadcast_to(self.bound * self.signs, shape)
+        return np.broadcast_to(np.zeros(self.signs.shape), shape)
+
+    def at(self, t: float, step: int) -> np.ndarray:
+        """w at time t (s) inside step ``step``: (K, D)."""
+        return np.array(self.block(np.asarray([t]), np.asarray([step]))[0])
 
 
 def make_disturbance(

@@ -189,23 +189,20 @@ class OmnidirectionalRobot(Plant):
     def input_dim(self) -> int:
         return 3
 
+    _FLIP = np.array([1.0, -1.0])
+
     def actuate(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
-        th = x[:, 2]
-        c, s = np.cos(th), np.sin(th)
-        u = np.empty((x.shape[0], 3))
-        u[:, 0] = c * v[:, 0] + s * v[:, 1]
-        u[:, 1] = c * v[:, 1] - s * v[:, 0]
-        u[:, 2] = -self.params["heading_gain"] * th
-        return u
+        th = x[:, 2:3]
+        # (v_1, v_2) = R_2(theta)^T v = v cos(theta) + (v_y, -v_x) sin(theta)
+        body = v * np.cos(th) + v[:, ::-1] * (np.sin(th) * self._FLIP)
+        return np.concatenate((body, (-self.params["heading_gain"]) * th), axis=1)
 
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
-        th = x[:, 2]
-        c, s = np.cos(th), np.sin(th)
-        dx = np.empty_like(x)
-        dx[:, 0] = c * u[:, 0] - s * u[:, 1]
-        dx[:, 1] = s * u[:, 0] + c * u[:, 1]
-        dx[:, 2] = u[:, 2]
-        return dx + w
+        th = x[:, 2:3]
+        v = u[:, :2]
+        # R_2(theta) (v_1, v_2) = v cos(theta) + (-v_2, v_1) sin(theta)
+        world = v * np.cos(th) - v[:, ::-1] * (np.sin(th) * self._FLIP)
+        return np.concatenate((world, u[:, 2:]), axis=1) + w
 
 
 class DoubleIntegrator(Plant):
@@ -215,11 +212,7 @@ class DoubleIntegrator(Plant):
     ORDER = 2
 
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
-        n = self.n
-        dx = np.empty_like(x)
-        dx[:, :n] = x[:, n:]
-        dx[:, n:] = u
-        return dx + w
+        return np.concatenate((x[:, self.n :], u), axis=1) + w
 
 
 class ChainIntegrator(Plant):
@@ -232,11 +225,7 @@ class ChainIntegrator(Plant):
     }
 
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
-        n = self.n
-        dx = np.empty_like(x)
-        dx[:, :-n] = x[:, n:]
-        dx[:, -n:] = u
-        return dx + w
+        return np.concatenate((x[:, self.n :], u), axis=1) + w
 
 
 class NonlinearPureFeedback(Plant):
@@ -260,15 +249,14 @@ class NonlinearPureFeedback(Plant):
     }
 
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
-        n, p = self.n, self.params
-        x1, x2 = x[:, :n], x[:, n:]
-        s, c = np.sin(x1), np.cos(x1)
-        dx = np.empty_like(x)
-        dx[:, :n] = p["a"] * s + (1.0 + p["b"] * c * c) * x2
-        dx[:, n:] = (
-            -p["damping"] * x2 - p["cubic"] * x2 * x2 * x2 + p["gain"] * (1.0 + p["b"] * s * s) * u
-        )
-        return dx + w
+        p = self.params
+        x1, x2 = x[:, : self.n], x[:, self.n :]
+        c2 = np.cos(x1) ** 2
+        g1 = 1.0 + p["b"] * c2
+        g2 = p["gain"] * (1.0 + p["b"]) - (p["gain"] * p["b"]) * c2  # gain (1 + b sin^2 x_1)
+        dx1 = p["a"] * np.sin(x1) + g1 * x2
+        dx2 = g2 * u - x2 * (p["damping"] + p["cubic"] * (x2 * x2))
+        return np.concatenate((dx1, dx2), axis=1) + w
 
 
 BUILTIN: dict[str, type[Plant]] = {

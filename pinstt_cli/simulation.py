@@ -387,77 +387,75 @@ def _batch(
     buf_x = np.empty((chunk, kk, plant.state_dim))
     buf_u = np.empty((chunk, kk, plant.input_dim))
     buf_e1 = np.empty((chunk, kk))
-    buf_ei = np.empty((chunk, kk))
+    buf_ei = np.zeros((chunk, kk))
+    outs = (out_x, out_u, out_e1, out_cl)
     ctime = 0.0
-    zero = np.zeros_like(x)
     held = dist.held
-    j0 = 0
+    rhs, actuate, control = plant.rhs, plant.actuate, ctrl.control
     perf = time.perf_counter
-    for j in range(steps + 1):
-        t = times[j]
-        c0 = perf()
-        cs = ctrl.control(t, stages_of(x), centers[j], radii[j], p)
-        u = plant.actuate(x, cs.command)
-        ctime += perf() - c0
-        if cs.bad is not None:
-            newly = cs.bad & active
-            if newly.any():
-                for i in np.flatnonzero(newly):
-                    stop[i] = j
-                    stage = int(cs.bad_stage[i])
-                    stop_kind[i] = "tube" if stage == 1 else f"stage-{stage} funnel"
-                active &= ~newly
-                all_active = False
-        if not all_active:
-            u = np.where(active[:, None], u, 0.0)
-        b = j - j0
-        buf_x[b] = x
-        buf_u[b] = u
-        buf_e1[b] = cs.e1
-        buf_ei[b] = cs.e_inner
-        if b == chunk - 1 or j == steps:
-            _flush(
-                acc,
-                times,
-                j0,
-                j + 1,
-                buf_x,
-                buf_u,
-                buf_e1,
-                buf_ei,
-                stop,
-                plant,
-                rec_pos,
-                (out_x, out_u, out_e1, out_cl),
-            )
+    slices = [slice(i * n, (i + 1) * n) for i in range(order)]
+    with np.errstate(over="ignore", invalid="ignore"):  # blow-ups are caught by isfinite below
+        for a in range(0, steps + 1, chunk):
+            b = min(a + chunk, steps + 1)
+            # disturbance samples of this chunk: at t_j (and t_{j+1}) and at mid-steps
+            jj = np.arange(a, min(b + 1, steps + 1))
+            w_at = dist.block(times[jj], np.minimum(jj, steps - 1))
+            if not held:
+                tm = 0.5 * (times[a:b] + times[np.minimum(np.arange(a, b) + 1, steps)])
+                w_mid = dist.block(tm, np.arange(a, b))
+            for j in range(a, b):
+                t = times[j]
+                stages = [x[:, sl] for sl in slices] if order > 1 else [x[:, :n]]
+                c0 = perf()
+                cs = control(t, stages, centers[j], radii[j], p)
+                u = actuate(x, cs.command)
+                ctime += perf() - c0
+                if cs.bad is not None:
+                    newly = cs.bad & active
+                    for i in np.flatnonzero(newly):
+                        stop[i] = j
+                        stage = int(cs.bad_stage[i])
+                        stop_kind[i] = "tube" if stage == 1 else f"stage-{stage} funnel"
+                    if newly.any():
+                        active &= ~newly
+                        all_active = False
+                if not all_active:
+                    u = np.where(active[:, None], u, 0.0)
+                r = j - a
+                buf_x[r] = x
+                buf_u[r] = u
+                buf_e1[r] = cs.e1
+                if order > 1:
+                    buf_ei[r] = cs.e_inner
+                if j == steps:
+                    break
+                # RK4 with the input held over [t_j, t_j+1) (zero-order hold)
+                h = times[j + 1] - t
+                w0 = w_at[r]
+                if held:
+                    wm = w1 = w0
+                else:
+                    wm, w1 = w_mid[r], w_at[r + 1]
+                th = t + 0.5 * h
+                k1 = rhs(t, x, u, w0)
+                k2 = rhs(th, x + (0.5 * h) * k1, u, wm)
+                k3 = rhs(th, x + (0.5 * h) * k2, u, wm)
+                k4 = rhs(t + h, x + h * k3, u, w1)
+                xn = x + (h / 6.0) * (k1 + k4 + 2.0 * (k2 + k3))
+                total = float(xn.sum())
+                if total - total != 0.0:  # some entry is inf or NaN
+                    bad = ~np.isfinite(xn).all(axis=1) & active
+                    for i in np.flatnonzero(bad):
+                        stop[i] = j
+                        stop_kind[i] = "non-finite state"
+                    active &= ~bad
+                    all_active = False
+                if not all_active:
+                    xn = np.where(active[:, None], xn, x)
+                x = xn
+            _flush(acc, times, a, b, buf_x, buf_u, buf_e1, buf_ei, stop, plant, rec_pos, outs)
             if progress is not None:
-                progress(j + 1 if j < steps else steps, steps)
-            j0 = j + 1
-        if j == steps:
-            break
-        h = times[j + 1] - t
-        if held:
-            w = dist.at(t, j) if dist.kind != "none" else zero
-
-            def f(tt: float, xx: np.ndarray, u=u, w=w) -> np.ndarray:
-                return plant.rhs(tt, xx, u, w)
-        else:
-
-            def f(tt: float, xx: np.ndarray, u=u, j=j) -> np.ndarray:
-                return plant.rhs(tt, xx, u, dist.at(tt, j))
-
-        with np.errstate(over="ignore", invalid="ignore"):
-            xn = rk4_step(f, t, x, h)
-        if not np.isfinite(xn).all():
-            bad = ~np.isfinite(xn).all(axis=1) & active
-            for i in np.flatnonzero(bad):
-                stop[i] = j
-                stop_kind[i] = "non-finite state"
-            active &= ~bad
-            all_active = False
-        if not all_active:
-            xn = np.where(active[:, None], xn, x)
-        x = xn
+                progress(min(b, steps), steps)
     last = np.minimum(np.searchsorted(rec_idx, stop, side="right") - 1, tr - 1)
     metrics = acc.finish(times, stop, stop_kind, centers, radii)
     metrics["controller_time"] = np.full(kk, ctime / (steps + 1) / kk)
