@@ -29,6 +29,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -151,6 +152,17 @@ def load_tube(path: str | Path, spec: Spec | None = None) -> Tube:
 
 def tube_from_bytes(raw: bytes, source: str = "<checkpoint>", spec: Spec | None = None) -> Tube:
     """Parse and check checkpoint bytes (see :func:`load_tube`)."""
+    try:
+        return _tube_from_bytes(raw, source, spec)
+    except ArtifactError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - odd content that slipped past the checks
+        raise ArtifactError(
+            f"{source}: not a valid pinstt tube checkpoint: unreadable content ({_short(exc)})"
+        ) from None
+
+
+def _tube_from_bytes(raw: bytes, source: str, spec: Spec | None) -> Tube:
     import pickle
 
     import torch
@@ -161,7 +173,9 @@ def tube_from_bytes(raw: bytes, source: str = "<checkpoint>", spec: Spec | None 
     if not raw:
         raise bad("the file is empty")
     try:
-        obj = torch.load(io.BytesIO(raw), weights_only=True, map_location="cpu")
+        with warnings.catch_warnings():  # e.g. "pickle protocol 4" notes on foreign files
+            warnings.simplefilter("ignore")
+            obj = torch.load(io.BytesIO(raw), weights_only=True, map_location="cpu")
     except pickle.UnpicklingError as exc:
         if "weights_only" in str(exc) or "Unsupported global" in str(exc):
             raise bad(
@@ -255,8 +269,8 @@ def tube_from_bytes(raw: bytes, source: str = "<checkpoint>", spec: Spec | None 
     }
     return Tube(
         embedded,
-        tuple(w.numpy().copy() for w in weights),
-        tuple(b.numpy().copy() for b in biases),
+        tuple(w.detach().numpy().copy() for w in weights),
+        tuple(b.detach().numpy().copy() for b in biases),
         arch["activation"],
         metadata,
     )

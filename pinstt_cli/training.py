@@ -302,43 +302,40 @@ class _Trainer:
         scale = (OUTPUT_SCALE if self.exact else 1.0) * workspace_extent(spec)
         self.out_scale = torch.full((n + 1,), scale, dtype=dtype, device=device)
         self.base_times = collocation_times(spec)
-        self.extra_times = np.zeros(0)
-        self.extra_margin = np.zeros(0)
         self.set_points(self.base_times, np.full(self.base_times.shape, tube.margin))
-        self.ends = None
         if not self.exact:
             self.c_start = torch.as_tensor(self.bc.c_start, dtype=dtype, device=device)
             self.c_target = torch.as_tensor(self.bc.c_target, dtype=dtype, device=device)
         self.adam = Adam(self.theta, tube.learning_rate)
 
     def set_points(self, times: np.ndarray, margin: np.ndarray) -> None:
+        """Use the collocation set ``times`` (any order) demanding ``margin`` at each."""
         order = np.argsort(times, kind="stable")
+        self.times, self.margins = times[order], margin[order]
         self.problem = self.losses.build_problem(
-            self.spec, times[order], margin[order], dtype=self.dtype, device=self.device
+            self.spec, self.times, self.margins, dtype=self.dtype, device=self.device
         )
+
+    @property
+    def extra_points(self) -> int:
+        return int(self.times.size - self.base_times.size)
 
     def add_points(self, times: np.ndarray, margin: float) -> int:
-        """Add refinement times not already present; returns how many were added."""
+        """Demand ``margin`` at ``times``: new times join the set, existing ones keep the
+        larger of their margins. Returns how many points were added or tightened."""
         horizon = float(self.spec.task.horizon)
         times = np.unique(np.clip(np.asarray(times, dtype=np.float64), 0.0, horizon))
-        have = np.concatenate([self.base_times, self.extra_times])
-        new = times[~np.isin(times, have)][:MAX_REFINE_POINTS]
-        if new.size == 0:
+        times = times[:MAX_REFINE_POINTS]
+        have = np.isin(self.times, times)
+        tighten = have & (self.margins < margin)
+        new = times[~np.isin(times, self.times)]
+        if new.size == 0 and not tighten.any():
             return 0
-        self.extra_times = np.concatenate([self.extra_times, new])
-        self.extra_margin = np.concatenate([self.extra_margin, np.full(new.shape, margin)])
-        self.truncate_extra(self.extra_times.size)
-        return int(new.size)
-
-    def truncate_extra(self, count: int) -> None:
-        """Keep only the first ``count`` refinement points."""
-        self.extra_times = self.extra_times[:count]
-        self.extra_margin = self.extra_margin[:count]
-        base_margin = np.full(self.base_times.shape, self.spec.tube.margin)
+        margins = np.where(tighten, margin, self.margins)
         self.set_points(
-            np.concatenate([self.base_times, self.extra_times]),
-            np.concatenate([base_margin, self.extra_margin]),
+            np.concatenate([self.times, new]), np.concatenate([margins, np.full(new.shape, margin)])
         )
+        return int(new.size + tighten.sum())
 
     def effective(self) -> tuple[list[Any], list[Any]]:
         views, at = [], 0
@@ -461,7 +458,7 @@ def train(
             opt_time += time.perf_counter() - t0
             if not met:
                 break
-            best = (tr.theta.detach().clone(), tr.extra_times.size, terms, viol)
+            best = (tr.theta.detach().clone(), (tr.times, tr.margins), terms, viol)
             if verifier is None:
                 break
             report(total.item(), viol, "verify")
@@ -476,7 +473,7 @@ def train(
         if not met and best is not None:  # the budget ran out in a refinement round
             with torch.no_grad():
                 tr.theta.copy_(best[0])
-            tr.truncate_extra(best[1])
+            tr.set_points(*best[1])
             met, terms, viol = True, best[2], best[3]
         final_terms = {k: v.item() for k, v in terms.items()}
         final_loss = float(sum(tr.problem.weights[k] * v for k, v in final_terms.items()))
@@ -518,9 +515,9 @@ def _metadata(tr: _Trainer, stats: dict[str, Any]) -> dict[str, Any]:
     """Tube metadata: architecture and training statistics (collocation set included)."""
     col = {
         "collocation_points": int(tr.base_times.size),
-        "collocation_extra_points": int(tr.extra_times.size),
+        "collocation_extra_points": tr.extra_points,
         "collocation_spacing": float(tr.base_times[1] - tr.base_times[0]),
-        "collocation_times": tr.problem.times.detach().cpu().tolist(),
+        "collocation_times": tr.times.tolist(),
     }
     return {"architecture": architecture(tr.spec), "training": {**col, **stats}}
 

@@ -1,0 +1,313 @@
+"""train(): convergence, determinism, budget, refinement loop, collocation rule; the CLI."""
+
+from __future__ import annotations
+
+import importlib.util
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from train_helpers import tiny_dict, tiny_spec, write_tiny
+from typer.testing import CliRunner
+
+from pinstt_cli import losses, training
+from pinstt_cli.checkpoint import load_tube
+from pinstt_cli.cli import app
+from pinstt_cli.errors import InputError
+from pinstt_cli.geometry import Obstacles, workspace_margins
+from pinstt_cli.spec import load_spec, spec_from_dict
+from pinstt_cli.training import (
+    TrainResult,
+    auto_collocation_points,
+    collocation_times,
+    train,
+)
+
+HAS_VERIFIER = importlib.util.find_spec("pinstt_cli.verification") is not None
+
+
+def _margins_at(tube, t):
+    """Every constraint margin of a tube at times t, computed with pinstt_cli.geometry."""
+    spec = tube.spec
+    c, r = tube.evaluate(t)
+    obs = Obstacles.from_task(spec.task)
+    ws = workspace_margins(c, r, spec.task.workspace)
+    return np.concatenate(
+        [ws, (r - spec.task.min_radius)[:, None], obs.signed_distance(c, t) - r[:, None]], axis=1
+    )
+
+
+# ----------------------------------------------------------------------------------------
+def test_tiny_spec_trains_to_zero_loss():
+    spec = tiny_spec()
+    res = train(spec, verifier=None)
+    assert res.converged
+    assert res.final_loss == 0.0
+    assert res.final_terms == dict.fromkeys(losses.TERMS, 0.0)
+    assert res.violated_points == dict.fromkeys(losses.TERMS, 0)
+    assert 0 < res.epochs < spec.tube.epochs
+    assert res.refinement_rounds == 0 and res.verified is None
+    # every constraint holds with the margin at every collocation point (an independent check)
+    t = np.asarray(res.collocation_times)
+    assert len(t) == 33 and t[0] == 0.0 and t[-1] == 2.0
+    assert np.all(_margins_at(res.tube, t) >= spec.tube.margin - 1e-12)
+    # the straight start needed training: the initial loss was positive
+    assert res.history["loss"][0] > 0 and res.history["loss"][-1] == 0.0
+    assert res.history["epoch"][-1] == res.epochs
+    # the tube meets the boundary conditions exactly
+    c, r = res.tube.evaluate(np.array([0.0, 2.0]))
+    assert c.tolist() == [[0.5, 0.5], [3.5, 3.5]] and r.tolist() == [0.3, 0.3]
+    assert res.tube.metadata["training"]["converged"] is True
+    assert TrainResult.from_dict(res.to_dict(), res.tube) == res
+
+
+def test_same_seed_same_weights_other_seed_other_weights():
+    spec = tiny_spec()
+    a = train(spec, seed=3, verifier=None)
+    b = train(spec, seed=3, verifier=None)
+    c = train(spec, seed=4, verifier=None)
+    assert a.epochs == b.epochs
+    for x, y in zip(a.tube.weights + a.tube.biases, b.tube.weights + b.tube.biases, strict=True):
+        assert np.array_equal(x, y)
+    assert not np.array_equal(a.tube.weights[0], c.tube.weights[0])
+    assert a.tube.metadata["training"]["seed"] == 3
+
+
+def test_budget_spent_is_reported_not_converged():
+    res = train(tiny_spec(), epochs=1, verifier=None)
+    assert not res.converged
+    assert res.epochs == 1
+    assert res.final_loss > 0
+    assert res.violated_points["obstacle"] > 0
+    assert res.tube.metadata["training"]["converged"] is False
+
+
+def test_penalty_boundary_mode_runs_and_reports_the_boundary_term():
+    res = train(tiny_spec(boundary="penalty"), epochs=30, verifier=None)
+    assert "boundary" in res.final_terms and res.final_terms["boundary"] > 0
+    assert not res.converged  # 30 epochs do not fit the boundary to BOUNDARY_TOL
+    c, _ = res.tube.evaluate(np.array([0.0]))
+    assert not np.array_equal(c[0], [0.5, 0.5])  # soft: Γ(0) is not S exactly
+
+
+def test_lbfgs_option_runs_after_adam():
+    res = train(tiny_spec(lbfgs=True), epochs=2, verifier=None)
+    # Adam spent its 2 epochs; L-BFGS continued for up to 10% more (at least one)
+    assert res.epochs >= 2
+    assert res.epochs <= 2 + max(1, int(2 * training.LBFGS_FRACTION))
+
+
+def test_bad_options_are_input_errors():
+    spec = tiny_spec()
+    with pytest.raises(InputError, match="--epochs"):
+        train(spec, epochs=0)
+    with pytest.raises(InputError, match="--seed"):
+        train(spec, seed=-1)
+    if not torch.cuda.is_available():
+        with pytest.raises(InputError, match="CUDA is not available"):
+            train(spec, device="cuda")
+    with pytest.raises(InputError, match="unknown device"):
+        train(spec, device="tpu")
+
+
+def test_progress_callback_sees_epochs_and_violations():
+    seen = []
+    train(tiny_spec(), verifier=None, progress=seen.append)
+    assert seen[0].epoch == 0 and seen[0].violated["obstacle"] > 0
+    assert seen[-1].phase == "done" and seen[-1].loss == 0.0
+    assert all(p.budget == 400 for p in seen)
+
+
+# ----------------------------------------------------------------------------------------
+# Collocation points
+def test_collocation_grid_is_even_and_includes_both_ends():
+    spec = tiny_spec(collocation_points=17)
+    t = collocation_times(spec)
+    assert t[0] == 0.0 and t[-1] == spec.task.horizon and len(t) == 17
+    np.testing.assert_allclose(np.diff(t), spec.task.horizon / 16)
+
+
+def test_auto_collocation_grows_with_horizon_and_obstacle_speed():
+    def m(horizon=None, velocity=None, **tube):
+        data = tiny_dict(collocation_points="auto", **tube)
+        if horizon is not None:
+            data["task"]["horizon"] = horizon
+        if velocity is not None:
+            data["task"]["obstacles"][1]["motion"] = {"linear": {"velocity": velocity}}
+        return auto_collocation_points(spec_from_dict(data))
+
+    base = m()
+    assert training.MIN_POINTS <= base <= training.MAX_POINTS
+    assert m(horizon=20.0) > base  # longer horizon: more points (same speeds)
+    assert m(velocity=[2.0, 0.0]) > m(velocity=[0.5, 0.0]) > m(velocity=[0.0, 0.0])
+    assert m(margin=0.1) < base  # a wider margin tolerates sparser points
+    # the documented formula
+    v_tube = 2 * np.hypot(3, 3) / 2.0
+    expect = int(np.ceil(2.0 * (v_tube + 0.1) / (2 * 0.02))) + 1
+    assert base == expect
+    assert m(horizon=1e5) == training.MAX_POINTS
+
+
+@pytest.mark.parametrize("name", ["omnibot-dynamic", "quadrotor-static"])
+def test_example_spec_collocation_and_first_steps(name):
+    spec = load_spec(Path(__file__).parents[1] / "specs" / f"{name}.yaml")
+    t = collocation_times(spec)
+    assert t[0] == 0.0 and t[-1] == spec.task.horizon
+    assert 200 < len(t) < 2000
+
+
+# ----------------------------------------------------------------------------------------
+# Verifier in the loop (with stand-in verifiers), then for real
+@dataclass
+class _Cex:
+    time: float
+
+
+@dataclass
+class _Cert:
+    status: str
+    counterexample: _Cex | None = None
+    unproved_pieces: list = field(default_factory=list)
+
+
+def test_refinement_adds_counterexample_times_until_certified():
+    calls = []
+
+    def fake(tube):
+        calls.append(tube)
+        if len(calls) == 1:
+            return _Cert("violated", _Cex(0.7777))
+        return _Cert("certified")
+
+    res = train(tiny_spec(), verifier=fake)
+    assert res.verified == "certified" and res.refinement_rounds == 1
+    assert len(calls) == 2
+    t = np.asarray(res.collocation_times)
+    assert 0.7777 in t and res.extra_points == 5 and len(t) == 33 + 5
+    assert np.all(np.diff(t) > 0)
+    # the verifier saw the collocation set the tube was trained on
+    assert (
+        calls[0].metadata["training"]["collocation_times"]
+        == collocation_times(tiny_spec()).tolist()
+    )
+    assert res.tube.metadata["training"]["collocation_times"] == list(t)
+
+
+def test_refinement_inconclusive_adds_midpoints_with_a_wider_margin():
+    def fake(tube):
+        return _Cert("inconclusive", unproved_pieces=[(0.5, 0.6), (1.2, 1.3)])
+
+    spec = tiny_spec(refinement_rounds=2)
+    res = train(spec, verifier=fake)
+    assert res.verified == "inconclusive"
+    # round 1 adds the midpoints; round 2 finds nothing new: the loop stops
+    assert res.refinement_rounds == 1
+    t = np.asarray(res.collocation_times)
+    assert 0.55 in t and 1.25 in t
+    # those points demand REFINE_MARGIN_FACTOR times the margin
+    m = _margins_at(res.tube, np.array([0.55, 1.25]))
+    assert np.all(m >= training.REFINE_MARGIN_FACTOR * spec.tube.margin - 1e-12)
+
+
+def test_refinement_stops_at_the_round_budget():
+    calls = []
+
+    def counting(tube):
+        calls.append(1)
+        return _Cert("violated", _Cex(0.1 * len(calls)))
+
+    res = train(tiny_spec(refinement_rounds=2), verifier=counting)
+    assert res.refinement_rounds == 2 and len(calls) == 3
+    assert res.verified == "violated" and res.converged
+
+
+def test_no_verifier_module_means_no_refinement(monkeypatch):
+    monkeypatch.setattr(training, "_default_verifier", lambda: None)
+    res = train(tiny_spec())
+    assert res.verified is None and res.refinement_rounds == 0
+
+
+@pytest.mark.skipif(not HAS_VERIFIER, reason="pinstt_cli.verification not available")
+def test_real_verifier_refines_a_coarse_tube_until_certified():
+    from pinstt_cli.verification import verify
+
+    spec = tiny_spec(collocation_points=4, margin=0.01, epochs=2000)
+    plain = train(spec, verifier=None)
+    assert plain.converged  # zero loss at the 4 points...
+    assert verify(plain.tube).status == "violated"  # ...but not between them
+    res = train(spec)
+    assert res.converged
+    assert res.verified == "certified"
+    assert res.refinement_rounds >= 1 and res.extra_points > 0
+    assert verify(res.tube).status == "certified"
+
+
+# ----------------------------------------------------------------------------------------
+# CLI
+runner = CliRunner()
+
+
+def test_cli_train_writes_a_converged_checkpoint(tmp_path, monkeypatch):
+    spec_path = write_tiny(tmp_path / "tiny.yaml")
+    monkeypatch.chdir(tmp_path)
+    res = runner.invoke(app, ["train", str(spec_path), "--quiet", "--seed", "2"])
+    assert res.exit_code == 0, res.output
+    assert "converged" in res.output and "tube.pt" in res.output
+    tube = load_tube(tmp_path / "tube.pt")  # default -o: tube.pt in the current folder
+    assert tube.converged and tube.metadata["training"]["seed"] == 2
+    assert tube.spec == load_spec(spec_path)
+
+
+def test_cli_train_budget_spent_exits_1_and_still_writes(tmp_path):
+    spec_path = write_tiny(tmp_path / "tiny.yaml")
+    out = tmp_path / "out" / "t.pt"
+    res = runner.invoke(app, ["train", str(spec_path), "-o", str(out), "--epochs", "1", "-q"])
+    assert res.exit_code == 1, res.output
+    assert "not converged" in res.output
+    assert load_tube(out).converged is False
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--device", "tpu"], "--device must be one of cpu, cuda"),
+        (["--epochs", "0"], "--epochs must be >= 1"),
+        (["--seed", "-3"], "--seed must be >= 0"),
+    ],
+)
+def test_cli_train_bad_options_exit_2(tmp_path, args, message):
+    spec_path = write_tiny(tmp_path / "tiny.yaml")
+    res = runner.invoke(app, ["train", str(spec_path), "-o", str(tmp_path / "t.pt"), *args])
+    assert res.exit_code == 2
+    assert message in res.output and "Traceback" not in res.output
+    assert not (tmp_path / "t.pt").exists()
+
+
+def test_cli_train_bad_inputs_exit_2(tmp_path):
+    res = runner.invoke(app, ["train", str(tmp_path / "missing.yaml")])
+    assert res.exit_code == 2 and "no such file" in res.output
+    spec_path = write_tiny(tmp_path / "tiny.yaml")
+    res = runner.invoke(app, ["train", str(spec_path), "-o", str(tmp_path)])
+    assert res.exit_code == 2 and "existing directory" in res.output
+    if not torch.cuda.is_available():
+        res = runner.invoke(app, ["train", str(spec_path), "-o", str(tmp_path / "t.pt"),
+                                  "--device", "cuda"])  # fmt: skip
+        assert res.exit_code == 2 and "CUDA is not available" in res.output
+        assert not (tmp_path / "t.pt").exists()
+
+
+def test_cli_train_ctrl_c_exits_130_and_leaves_no_file(tmp_path, monkeypatch):
+    spec_path = write_tiny(tmp_path / "tiny.yaml")
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(training, "train", interrupted)
+    out = tmp_path / "t.pt"
+    res = runner.invoke(app, ["train", str(spec_path), "-o", str(out)])
+    assert res.exit_code == 130
+    assert "interrupted" in res.output
+    assert not out.exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["tiny.yaml"]
