@@ -80,6 +80,13 @@ def _choice(d: dict[str, Any], key: str, allowed: tuple[str, ...]) -> str:
     return v
 
 
+def _sha(d: dict[str, Any], key: str, nullable: bool = False) -> str | None:
+    v = _get(d, key, str, nullable=nullable)
+    if v is not None and not (len(v) == 64 and all(ch in "0123456789abcdef" for ch in v)):
+        raise _Bad(f"field '{key}' must be a sha256 (64 lowercase hex digits)")
+    return v
+
+
 def _no_extra(d: dict[str, Any], allowed: set[str], where: str) -> None:
     extra = sorted(set(d) - allowed)
     if extra:
@@ -355,8 +362,8 @@ class Certificate:
         settings = _get(d, "settings", dict)
         return cls(
             status=_choice(d, "status", STATUSES),
-            spec_sha256=_get(d, "spec_sha256", str),
-            tube_sha256=_get(d, "tube_sha256", str, nullable=True),
+            spec_sha256=_sha(d, "spec_sha256"),
+            tube_sha256=_sha(d, "tube_sha256", nullable=True),
             pinstt_version=_get(d, "pinstt_version", str),
             horizon=_num_in(d, "horizon"),
             constraints=[ConstraintResult.from_dict(c) for c in constraints],

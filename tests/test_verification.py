@@ -372,3 +372,63 @@ def test_covering_radius() -> None:
     assert covering_radius(np.linspace(0, 10, 11), 10.0) == pytest.approx(0.5)
     assert covering_radius(np.array([1.0, 2.0]), 4.0) == pytest.approx(2.0)
     assert covering_radius(np.array([0.0, 1.0, 4.0]), 4.0) >= 1.5
+
+
+# ----------------------------------------------------------------------------------------
+# CLI
+def test_cli_verify_writes_certificates_and_exits_by_status(tmp_path) -> None:
+    from typer.testing import CliRunner
+
+    from pinstt_cli.certificate import load_certificate
+    from pinstt_cli.checkpoint import file_sha256, save_tube
+    from pinstt_cli.cli import app
+    from pinstt_cli.cli import verify as cli_verify
+    from pinstt_cli.spec import spec_sha256, spec_to_yaml
+    from pinstt_cli.verification import DEFAULT_MAX_DEPTH, DEFAULT_TIME_BUDGET
+
+    assert (cli_verify.DEFAULT_MAX_DEPTH, cli_verify.DEFAULT_TIME_BUDGET) == (
+        DEFAULT_MAX_DEPTH,
+        DEFAULT_TIME_BUDGET,
+    )
+    runner = CliRunner()
+    ok = straight_tube(make_spec())
+    good = save_tube(ok, tmp_path / "ok" / "tube.pt")
+    res = runner.invoke(app, ["verify", str(good)])
+    assert res.exit_code == 0, res.output
+    assert "certified" in res.output and "workspace.lower[0]" in res.output
+    cert = load_certificate(tmp_path / "ok" / "certificate.json")  # default: next to TUBE
+    assert cert.status == "certified" and cert.tube_sha256 == file_sha256(good)
+    assert cert.spec_sha256 == spec_sha256(ok.spec)
+
+    # the same spec as a file is accepted; a different one is refused with exit 2
+    same = tmp_path / "same.yaml"
+    same.write_text(spec_to_yaml(ok.spec))
+    out = tmp_path / "c.json"
+    res = runner.invoke(app, ["verify", str(good), "--spec", str(same), "-o", str(out)])
+    assert res.exit_code == 0 and load_certificate(out).certified
+    other = tmp_path / "other.yaml"
+    other.write_text(spec_to_yaml(make_spec(min_radius=0.15)))
+    res = runner.invoke(app, ["verify", str(good), "--spec", str(other), "-o", str(out)])
+    assert res.exit_code == 2 and "differs from the one embedded" in res.output
+    assert "Traceback" not in res.output
+
+    bad = save_tube(grazing_case(), tmp_path / "bad.pt")
+    res = runner.invoke(app, ["verify", str(bad), "-o", str(tmp_path / "bad.json")])
+    assert res.exit_code == 1 and "counterexample" in res.output
+    assert load_certificate(tmp_path / "bad.json").status == "violated"
+
+    hard = save_tube(straight_tube(make_spec(min_radius=0.2)), tmp_path / "hard.pt")
+    res = runner.invoke(app, ["verify", str(hard), "--max-depth", "7", "-o", str(out)])
+    assert res.exit_code == 1 and load_certificate(out).status == "inconclusive"
+
+    broken = tmp_path / "broken.pt"
+    broken.write_bytes(good.read_bytes()[:100])
+    for args in (
+        [str(broken)],
+        [str(tmp_path / "missing.pt")],
+        [str(good), "-o", str(tmp_path)],
+        [str(good), "--max-depth", "-1"],
+    ):
+        res = runner.invoke(app, ["verify", *args])
+        assert res.exit_code == 2, (args, res.output)
+        assert "Traceback" not in res.output
