@@ -1,0 +1,82 @@
+"""``pinstt report``: figures and tables of a run folder (or of explicit artifacts)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import typer
+from rich.markup import escape
+
+from ..errors import InputError
+from . import app
+from .common import console, handle_errors
+
+if TYPE_CHECKING:
+    from ..report import Report
+
+
+def print_summary(rep: Report, files: dict[str, Path] | None = None) -> None:
+    """The report's summary as a rich table (shared with ``pinstt run``)."""
+    from rich.table import Table
+
+    table = Table(show_header=False, box=None, padding=(0, 1))
+    table.add_column(style="bold")
+    table.add_column()
+    for label, value in rep.summary:
+        style = {"missing": "yellow", "warning": "bold red"}.get(label, "")
+        table.add_row(
+            escape(label), f"[{style}]{escape(value)}[/{style}]" if style else escape(value)
+        )
+    colour = {None: "blue", True: "green", False: "red"}[rep.ok]
+    console.print(f"[{colour}]{escape(rep.headline)}[/{colour}]")
+    console.print(table)
+    if files:
+        html = next((p for k, p in files.items() if k.endswith(".html")), None)
+        md = next((p for k, p in files.items() if k.endswith(".md")), None)
+        figs = sum(1 for k in files if k.endswith(".png"))
+        console.print(f"wrote {escape(str(html))} and {escape(str(md))} ({figs} figures)")
+
+
+@app.command()
+@handle_errors
+def report(
+    run_dir: Path | None = typer.Argument(
+        None, metavar="[RUN_DIR]", help="A run folder (tube.pt, certificate.json, rollout.mcap)."
+    ),
+    tube: Path | None = typer.Option(None, "--tube", help="A tube checkpoint."),
+    certificate: Path | None = typer.Option(None, "--certificate", help="A certificate."),
+    rollout: Path | None = typer.Option(None, "--rollout", help="A rollout log (MCAP)."),
+    spec: Path | None = typer.Option(
+        None, "--spec", help="The spec (needed only without a tube, which carries its spec)."
+    ),
+    out: Path | None = typer.Option(
+        None,
+        "-o",
+        "--out",
+        help="Folder for report.html, report.md, figures/ (default: "
+        "RUN_DIR, else the current folder).",
+    ),
+    no_animation: bool = typer.Option(False, "--no-animation", help="Skip the animated GIF."),
+) -> None:
+    """Write report.html (self-contained) and report.md (+ figures/) from whatever exists.
+
+    Any subset of the artifacts works: the report says what is missing. Explicit paths win
+    over the run folder's files. Exit 0 when the report was written, 2 for bad input.
+
+    Example: pinstt report runs/omnibot-dynamic
+    """
+    if run_dir is None and tube is None and certificate is None and rollout is None:
+        raise InputError("nothing to report: give a RUN_DIR or --tube/--certificate/--rollout")
+    from ..pipeline import generate_report
+
+    rep, files = generate_report(
+        run_dir,
+        tube=tube,
+        certificate=certificate,
+        rollout=rollout,
+        spec=spec,
+        out_dir=out,
+        animate=not no_animation,
+    )
+    print_summary(rep, files)

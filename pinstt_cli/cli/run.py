@@ -1,0 +1,80 @@
+"""``pinstt run``: train -> verify -> simulate -> report into one folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import typer
+from rich.markup import escape
+
+from . import app
+from .common import console, err_console, handle_errors, is_tty
+
+if TYPE_CHECKING:
+    from ..pipeline import RunRecord
+
+_STYLE = {"ok": "green", "failed": "red", "error": "bold red", "not_run": "dim"}
+
+
+@app.command()
+@handle_errors
+def run(
+    spec_path: Path = typer.Argument(..., metavar="SPEC", help="The spec file (YAML)."),
+    out: Path | None = typer.Option(
+        None, "-o", "--out", help="Run folder (default: runs/<spec name>)."
+    ),
+    force: bool = typer.Option(False, "--force", "-f", help="Rerun every stage."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+    no_animation: bool = typer.Option(False, "--no-animation", help="Skip the animated GIF."),
+) -> None:
+    """Run train -> verify -> simulate -> report for SPEC into one folder.
+
+    Writes tube.pt, certificate.json, rollout.mcap, report.html, report.md and run.json (each
+    stage's inputs and outputs with sha256, status and time). A stage whose inputs are
+    unchanged since its last success is skipped (--force reruns it). Stops at the first stage
+    that fails and still writes the report of what it has.
+
+    Exit 0 when every stage succeeded, 1 when one failed honestly (not converged, not
+    certified, a rollout violated the task), 2 for bad input.
+
+    Example: pinstt run specs/omnibot-dynamic.yaml
+    """
+    from ..pipeline import run_pipeline
+    from ..spec import load_spec
+    from .train import _progress_bar
+
+    def log(msg: str) -> None:
+        name, _, rest = msg.partition(": ")
+        console.print(f"[bold]{escape(name)}[/bold]: {escape(rest)}" if rest else escape(msg))
+
+    spec = load_spec(spec_path)  # bad spec: exit 2 before anything else
+    with _progress_bar(not quiet and is_tty(), max(spec.tube.epochs, 1)) as update:
+        record = run_pipeline(
+            spec_path, out, force=force, log=log, animate=not no_animation, train_progress=update
+        )
+    _print_record(record)
+    raise typer.Exit(record.exit_code)
+
+
+def _print_record(record: RunRecord) -> None:
+    from rich.table import Table
+
+    table = Table(title=None, show_edge=False, pad_edge=False)
+    table.add_column("stage")
+    table.add_column("status")
+    table.add_column("time", justify="right")
+    table.add_column("")
+    for s in record.stages:
+        style = _STYLE.get(s.status, "")
+        status = f"[{style}]{s.status}[/{style}]" + (" [dim](skipped)[/dim]" if s.skipped else "")
+        time = "-" if s.status == "not_run" else f"{s.elapsed_s:.2f} s"
+        table.add_row(s.name, status, time, escape(s.message))
+    console.print(table)
+    verdict = {"ok": "[green]ok[/green]", "failed": "[red]FAILED[/red]"}.get(
+        record.status, "[bold red]error[/bold red]"
+    )
+    html = Path(record.out_dir) / "report.html"
+    console.print(f"run {verdict} in {record.elapsed_s:.2f} s; report: {escape(str(html))}")
+    if record.status != "ok":
+        err_console.print(f"see {escape(str(html))} for what failed", highlight=False)
