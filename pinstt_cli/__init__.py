@@ -7,6 +7,7 @@ Public API (imported lazily, so ``import pinstt_cli`` does not load torch)::
     tube = load_tube("tube.pt")       # -> Tube with evaluate(t), derivative(t), spec
     cert = verify(tube)               # -> Certificate
     rollouts = simulate(tube, spec)   # -> Rollouts
+    record = run_pipeline("specs/omnibot-dynamic.yaml")  # -> RunRecord (runs/<name>/...)
 """
 
 from __future__ import annotations
@@ -36,6 +37,10 @@ __all__ = [
     "load_certificate",
     "simulate",
     "Rollouts",
+    "build_report",
+    "generate_report",
+    "run_pipeline",
+    "RunRecord",
 ]
 
 # name -> module that defines it; loaded on first access (PEP 562)
@@ -50,6 +55,10 @@ _LAZY = {
     "load_certificate": "certificate",
     "simulate": "simulation",
     "Rollouts": "simulation",
+    "build_report": "report",
+    "generate_report": "pipeline",
+    "run_pipeline": "pipeline",
+    "RunRecord": "pipeline",
 }
 
 
