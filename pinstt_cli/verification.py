@@ -280,34 +280,42 @@ def _boundary_checks(prob: _Problem) -> list[tuple[str, float, float, float, boo
     return out
 
 
-def _margin_upper_points(prob: _Problem, t: np.ndarray) -> np.ndarray:
-    """Proved upper bounds of every margin at the exact times t (T,) in [0, t_c]: (T, C).
+def _point_bounds(prob: _Problem, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Proved lower and upper bounds of every margin at the exact times t (T,) in [0, t_c].
 
-    A negative upper bound proves a violation at that time (used to confirm counterexamples,
-    so that "violated" is as sound as "certified").
+    Two (T, C) arrays (lower: -inf, upper: +inf where unknown). A negative upper bound proves
+    a violation at that time (it confirms counterexamples, so that "violated" is as sound as
+    "certified"); the lower bounds serve the Lipschitz route at the collocation points.
     """
     t = np.asarray(t, float)
     ws = prob.tube.spec.task.workspace
     c, r, _, _ = ansatz_bounds(prob.params, s_interval(t, t, prob.horizon), derivative=False)
+    rr = (r[0][:, None], r[1][:, None])
     if ws.box is not None:
         lower, upper = np.asarray(ws.box.lower, float), np.asarray(ws.box.upper, float)
-        low = sub_hi(sub_hi(c[1], r[0][:, None]), lower)
-        upp = sub_hi(sub_hi(upper, c[0]), r[0][:, None])
-        wcols = np.concatenate([low, upp], axis=1)
+        w_lo = [sub_lo(sub_lo(c[0], rr[1]), lower), sub_lo(sub_lo(upper, c[1]), rr[1])]
+        w_hi = [sub_hi(sub_hi(c[1], rr[0]), lower), sub_hi(sub_hi(upper, c[0]), rr[0])]
     else:
         cy = np.asarray(ws.ball.center, float)
-        dist = norm_lo(iv_sub(c, (cy, cy)))
-        wcols = sub_hi(sub_hi(float(ws.ball.radius), dist), r[0])[:, None]
-    rcol = sub_hi(r[1], prob.r_min)[:, None]
+        d = iv_sub(c, (cy, cy))
+        big = float(ws.ball.radius)
+        w_lo = [sub_lo(sub_lo(big, norm_hi(d)), r[1])[:, None]]
+        w_hi = [sub_hi(sub_hi(big, norm_lo(d)), r[0])[:, None]]
     obs = prob.obstacles
+    o_lo = o_hi = np.zeros((len(t), 0))
     if obs.count:
         o = position_bounds(obs, (t, t))
         d = iv_sub((c[0][:, None, :], c[1][:, None, :]), o)
-        ocols = sub_hi(clearance_upper(d, obs.half, obs.radius), r[0][:, None])
-    else:
-        ocols = np.zeros((len(t), 0))
-    out = np.concatenate([wcols, rcol, ocols], axis=1)
-    return np.where(np.isnan(out), np.inf, out)
+        o_lo = sub_lo(clearance_lower(d, obs.half, obs.radius), rr[1])
+        o_hi = sub_hi(clearance_upper(d, obs.half, obs.radius), rr[0])
+    lo = np.concatenate([*w_lo, sub_lo(r[0], prob.r_min)[:, None], o_lo], axis=1)
+    hi = np.concatenate([*w_hi, sub_hi(r[1], prob.r_min)[:, None], o_hi], axis=1)
+    return lower_finite(lo), np.where(np.isnan(hi), np.inf, hi)
+
+
+def _margin_upper_points(prob: _Problem, t: np.ndarray) -> np.ndarray:
+    """Proved upper bounds of every margin at the exact times t: (T, C)."""
+    return _point_bounds(prob, t)[1]
 
 
 def _confirmed_violations(prob: _Problem, t: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -399,9 +407,7 @@ def _lipschitz_report(
     """Route 2, and the true margins sampled at the collocation points ((C,) minima)."""
     lc, lr = derivative_bounds(prob.params)
     eps = covering_radius(times, prob.horizon)
-    s = s_interval(times, times, prob.horizon)
-    tb = tube_bounds(prob.params, s[0], s[1], s[0])
-    lb = _margin_lower(prob, tb, None).min(axis=0)
+    lb = _point_bounds(prob, times)[0].min(axis=0)
     sampled = _point_margins(prob, times).min(axis=0)
     lws = add_hi(lc, lr)
     lips = [float(lws)] * prob.n_ws + [lr]

@@ -18,7 +18,7 @@ from pinstt_cli.tube import Tube
 from pinstt_cli.verification import (
     _anchors,
     _margin_lower,
-    _margin_upper_points,
+    _point_bounds,
     _Problem,
     covering_radius,
     derivative_bounds,
@@ -328,7 +328,7 @@ def test_pruning_never_changes_the_status() -> None:
 @given(seed=st.integers(0, 100_000), depth=st.integers(0, 14))
 def test_piece_bounds_bracket_dense_samples(seed: int, depth: int) -> None:
     """Every per-piece lower bound (each of its forms can be the one that counts) is below the
-    margins sampled inside that piece, and the point upper bounds are above the margins."""
+    margins sampled inside that piece; the point bounds bracket the margins at points."""
     tube = near_tangent_case(seed)
     if tube is None:
         return
@@ -345,11 +345,12 @@ def test_piece_bounds_bracket_dense_samples(seed: int, depth: int) -> None:
         _, m = dense_margins_at(tube, t)
         for j, name in enumerate(prob.names):
             assert lb[p, j] <= m[name].min() + 1e-12, (name, p)
-    t = rng.uniform(0, t_c, size=64)
-    ub = _margin_upper_points(prob, t)
+    t = np.concatenate([[0.0, t_c], rng.uniform(0, t_c, size=64)])
+    lo_pt, hi_pt = _point_bounds(prob, t)
     _, m = dense_margins_at(tube, t)
     for j, name in enumerate(prob.names):
-        assert np.all(m[name] <= ub[:, j] + 1e-12), name
+        assert np.all(lo_pt[:, j] <= m[name] + 1e-12) and np.all(m[name] <= hi_pt[:, j] + 1e-12)
+        assert np.all(hi_pt[:, j] - lo_pt[:, j] <= 1e-9)  # a point: nearly exact
 
 
 # ----------------------------------------------------------------------------------------
