@@ -1,0 +1,201 @@
+"""The foundation of the CLI: validate, schema, start-up cost, and the example specs."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from pinstt_cli.cli import app
+from pinstt_cli.geometry import Obstacles
+from pinstt_cli.spec import load_spec, spec_json_schema
+
+ROOT = Path(__file__).resolve().parent.parent
+SPECS = sorted((ROOT / "specs").glob("*.yaml"))
+SCHEMA_FILE = ROOT / "docs" / "spec.schema.json"
+HEAVY = ("torch", "matplotlib", "mcap")
+
+
+def run(*args: str) -> tuple[int, str]:
+    result = CliRunner().invoke(app, list(args))
+    assert "Traceback" not in result.output
+    return result.exit_code, result.output
+
+
+# ----------------------------------------------------------------------------------------
+# validate
+def test_there_are_example_specs() -> None:
+    names = {p.stem for p in SPECS}
+    assert {"omnibot-dynamic", "quadrotor-static"} <= names and len(SPECS) >= 4
+
+
+def test_validate_all_example_specs() -> None:
+    code, out = run("validate", *map(str, SPECS))
+    assert code == 0, out
+    rows = out.splitlines()
+    assert len(rows) == len(SPECS)  # one summary line per file, nothing else
+    for path, row in zip(SPECS, rows, strict=True):
+        assert row.startswith(f"valid   {path}: {path.stem}, n=")
+        assert "sha256 " in row
+
+
+def test_validate_bad_spec_exits_2_and_names_the_problem(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(SPECS[0].read_text().replace("horizon: 10.0", "horizon: -1.0"))
+    code, out = run("validate", str(bad))
+    assert code == 2
+    assert f"{bad}:" in out and "task.horizon: must be > 0 (got -1.0)" in out
+    assert out.splitlines()[-1] == f"invalid {bad} (1 problem(s))"
+
+
+def test_validate_needs_an_argument() -> None:
+    code, out = run("validate")
+    assert code == 2 and "Missing argument" in out
+
+
+def test_version() -> None:
+    from pinstt_cli import __version__
+
+    code, out = run("--version")
+    assert code == 0 and out.strip() == f"pinstt {__version__}"
+
+
+# ----------------------------------------------------------------------------------------
+# schema
+def test_schema_prints_the_json_schema() -> None:
+    code, out = run("schema")
+    assert code == 0
+    schema = json.loads(out)
+    assert schema == json.loads(json.dumps(spec_json_schema()))
+    jsonschema.Draft202012Validator.check_schema(schema)
+    assert set(schema["required"]) == {"task", "system"}
+
+
+def test_docs_schema_file_is_current() -> None:
+    """docs/spec.schema.json must be regenerated whenever the spec models change."""
+    code, out = run("schema")
+    assert code == 0
+    assert SCHEMA_FILE.exists(), "run: .venv/bin/pinstt schema -o docs/spec.schema.json"
+    assert SCHEMA_FILE.read_text(encoding="utf-8") == out, (
+        "docs/spec.schema.json is stale; run: .venv/bin/pinstt schema -o docs/spec.schema.json"
+    )
+
+
+def test_schema_accepts_the_examples_and_rejects_typos() -> None:
+    validator = jsonschema.Draft202012Validator(json.loads(SCHEMA_FILE.read_text()))
+    for path in SPECS:
+        data = yaml.safe_load(path.read_text())
+        assert not list(validator.iter_errors(data)), path
+        assert "yaml-language-server: $schema=../docs/spec.schema.json" in path.read_text()
+    data = yaml.safe_load(SPECS[0].read_text())
+    data["task"]["horizn"] = data["task"].pop("horizon")
+    assert list(validator.iter_errors(data))
+
+
+def test_schema_output_file(tmp_path: Path) -> None:
+    out = tmp_path / "new" / "folder" / "schema.json"
+    code, text = run("schema", "-o", str(out))
+    assert code == 0 and f"wrote {out}" in text
+    assert json.loads(out.read_text()) == json.loads(run("schema")[1])
+    assert [p.name for p in out.parent.iterdir()] == ["schema.json"]  # no temporary left
+    code, text = run("schema", "-o", str(tmp_path))  # a directory: refused
+    assert code == 2 and "is an existing directory" in text
+
+
+# ----------------------------------------------------------------------------------------
+# Start-up: no heavy imports, fast --help
+def _python(code: str) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+    return subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, env=env, timeout=60
+    )
+
+
+COMMANDS = sorted(c.name or c.callback.__name__.replace("_", "-") for c in app.registered_commands)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["--help"], ["validate", *map(str, SPECS)], ["schema"]] + [[c, "--help"] for c in COMMANDS],
+    ids=lambda argv: " ".join(argv[:2])[:30],
+)
+def test_cli_does_not_import_heavy_modules(argv: list[str]) -> None:
+    code = f"""
+import sys
+from pinstt_cli.cli import app
+try:
+    app({argv!r}, prog_name="pinstt")
+except SystemExit as exc:
+    assert exc.code in (0, None), exc.code
+heavy = sorted(m for m in sys.modules if m.split(".")[0] in {HEAVY!r})
+print("HEAVY:", heavy)
+"""
+    proc = _python(code)
+    assert proc.returncode == 0, proc.stderr
+    assert "HEAVY: []" in proc.stdout, proc.stdout[-500:]
+
+
+def test_import_pinstt_cli_is_light() -> None:
+    proc = _python(
+        "import sys, pinstt_cli\n"
+        "pinstt_cli.load_spec\n"
+        f"print(sorted(m for m in sys.modules if m.split('.')[0] in {HEAVY!r}))"
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"
+
+
+def test_help_is_fast() -> None:
+    """``pinstt --help`` in a fresh interpreter; the bound is generous to avoid flakiness."""
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        proc = subprocess.run(
+            [sys.executable, "-m", "pinstt_cli", "--help"],
+            capture_output=True,
+            cwd=ROOT,
+            timeout=60,
+        )
+        best = min(best, time.perf_counter() - t0)
+        assert proc.returncode == 0
+    assert best < 1.5, f"pinstt --help took {best:.2f} s (best of 3)"
+
+
+def test_python_m_pinstt_cli_help() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "pinstt_cli", "--help"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=60,
+    )
+    assert proc.returncode == 0, proc.stderr
+    for command in ("validate", "schema"):
+        assert command in proc.stdout
+    assert "Exit codes" in proc.stdout
+
+
+# ----------------------------------------------------------------------------------------
+# The example specs are non-trivial: the straight line is blocked
+@pytest.mark.parametrize("path", SPECS, ids=[p.stem for p in SPECS])
+def test_straight_line_from_start_to_target_hits_an_obstacle(path: Path) -> None:
+    spec = load_spec(path)
+    task = spec.task
+    t = np.linspace(0.0, task.horizon, 4001)
+    s = t / task.horizon
+    c_s, c_t = np.asarray(task.start.center), np.asarray(task.target.center)
+    center = (1 - s)[:, None] * c_s + s[:, None] * c_t  # constant speed, start to target
+    radius = (1 - s) * task.start.radius + s * task.target.radius
+    clearance = Obstacles.from_task(task).signed_distance(center, t) - radius[:, None]  # (T, K)
+    assert clearance.min() < 0, f"{path.name}: the straight tube never touches an obstacle"
+    hit = np.argwhere(clearance < 0)
+    assert 0 < t[hit[0, 0]] < task.horizon  # blocked in between, not at the ends
