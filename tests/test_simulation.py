@@ -12,6 +12,7 @@ from sim_helpers import sim_dict, sim_spec, straight_tube, wavy_tube
 from pinstt_cli import geometry
 from pinstt_cli.disturbance import counter_uniform, make_disturbance
 from pinstt_cli.errors import InputError
+from pinstt_cli.mcap_log import read_rollouts
 from pinstt_cli.simulation import Rollouts, recorded_indices, rk4_step, simulate, time_grid
 from pinstt_cli.spec import DisturbanceSpec, spec_from_dict
 
@@ -198,3 +199,84 @@ def test_bad_settings_are_input_errors():
     other["task"]["horizon"] = 3.0
     with pytest.raises(InputError, match="task differs"):
         simulate(tube, spec_from_dict(other))
+
+
+# ----------------------------------------------------------------------------------------
+# pinstt simulate (CLI)
+def _saved_tube(tmp_path, spec=None):
+    from pinstt_cli.checkpoint import save_tube
+
+    spec = spec if spec is not None else sim_spec()
+    path = tmp_path / "tube.pt"
+    save_tube(straight_tube(spec), path)
+    return path
+
+
+def _cli(*args):
+    from typer.testing import CliRunner
+
+    from pinstt_cli.cli import app
+
+    return CliRunner().invoke(app, ["simulate", *map(str, args)])
+
+
+def test_cli_writes_the_log_and_exits_0_when_all_rollouts_satisfy(tmp_path):
+    tube = _saved_tube(tmp_path)
+    res = _cli(tube, "--rollouts", 3, "--seed", 1)
+    assert res.exit_code == 0, res.output
+    assert "3/3 rollouts" in res.output and "not certified (certificate absent)" in res.output
+    log = read_rollouts(tmp_path / "rollout.mcap")
+    assert log.metadata["rollouts"] == "3" and log.metadata["certificate_status"] == "absent"
+    assert log.t.size == 3 * 201
+
+
+def test_cli_reads_the_certificate_next_to_the_tube(tmp_path):
+    from pinstt_cli.certificate import save_certificate
+    from pinstt_cli.checkpoint import file_sha256, load_tube
+    from pinstt_cli.verification import verify
+
+    tube = _saved_tube(tmp_path)
+    cert = verify(load_tube(tube), tube_sha256=file_sha256(tube), time_budget=10)
+    assert cert.status == "certified"
+    save_certificate(cert, tmp_path / "certificate.json")
+    res = _cli(tube, "-o", tmp_path / "out" / "r.mcap", "--dt", 0.02)
+    assert res.exit_code == 0, res.output
+    assert "not certified" not in res.output
+    log = read_rollouts(tmp_path / "out" / "r.mcap")
+    assert log.metadata["certified"] == "true" and "warning" not in log.metadata
+    (tmp_path / "copy").mkdir()
+    other = _saved_tube(tmp_path / "copy")  # no certificate.json beside this one
+    res = _cli(other, "--certificate", tmp_path / "certificate.json", "--dt", 0.02)
+    assert res.exit_code == 0  # same weights, so the same file hash: still certified
+    assert _cli(tube, "--certificate", tmp_path / "nope.json").exit_code == 2
+
+
+def test_cli_exits_1_when_a_rollout_fails(tmp_path):
+    tube = _saved_tube(tmp_path)
+    data = sim_dict(disturbance={"kind": "constant", "bound": 10.0}, gains=[0.1])
+    import yaml
+
+    spec_file = tmp_path / "weak.yaml"
+    spec_file.write_text(yaml.safe_dump(data))
+    res = _cli(tube, "--spec", spec_file, "--rollouts", 2)
+    assert res.exit_code == 1, res.output
+    assert "rollout 0 violated: left the tube at t=" in res.output
+    assert (tmp_path / "rollout.mcap").exists()
+
+
+def test_cli_bad_input_exits_2_without_traceback(tmp_path):
+    import yaml
+
+    res = _cli(tmp_path / "missing.pt")
+    assert res.exit_code == 2 and "Traceback" not in res.output
+    tube = _saved_tube(tmp_path)
+    data = sim_dict()
+    data["task"]["horizon"] = 5.0
+    spec_file = tmp_path / "other.yaml"
+    spec_file.write_text(yaml.safe_dump(data))
+    res = _cli(tube, "--spec", spec_file)
+    assert res.exit_code == 2 and "task differs" in res.output
+    (tmp_path / "dir.mcap").mkdir()
+    res = _cli(tube, "-o", tmp_path / "dir.mcap")
+    assert res.exit_code == 2 and "directory" in res.output
+    assert _cli(tube, "--rollouts", 0).exit_code == 2

@@ -42,6 +42,7 @@ from . import train as _train  # noqa: E402,F401
 from . import report as _report  # noqa: E402,F401
 from . import run as _run  # noqa: E402,F401
 from . import verify as _verify  # noqa: E402,F401
+from . import simulate as _simulate  # noqa: E402,F401
 
 
 def main() -> None:

@@ -1,0 +1,212 @@
+"""``pinstt simulate``: closed-loop rollouts of the plant following the tube, written as MCAP."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.markup import escape
+from rich.table import Table
+
+from ..atomic import prepare_output
+from ..errors import EXIT_OK, EXIT_TASK_FAILED, ArtifactError, InputError
+from . import app
+from .common import console, err_console, handle_errors, is_tty
+
+MAX_LOGGED_STATES = 1_000_000  # above this many state messages the log keeps every k-th step
+TABLE_ROWS = 20
+
+
+@contextlib.contextmanager
+def _progress_bar(enabled: bool) -> Iterator[Any]:
+    """A rich progress bar on stderr over rollout-steps; None when disabled."""
+    if not enabled:
+        yield None
+        return
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    bar = Progress(
+        TextColumn("simulating"),
+        BarColumn(),
+        TextColumn("{task.percentage:>3.0f}%"),
+        TimeRemainingColumn(),
+        console=err_console,
+        transient=True,
+    )
+    with bar:
+        task = bar.add_task("simulating", total=1)
+
+        def update(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        yield update
+
+
+def _certificate_status(tube_path: Path, cert_path: Path | None, tube_sha: str) -> str:
+    """The tube's certificate status: certified / violated / inconclusive / absent / ..."""
+    explicit = cert_path is not None
+    path = cert_path if explicit else tube_path.parent / "certificate.json"
+    if not path.exists():
+        if explicit:
+            raise InputError(f"{path}: no such certificate")
+        return "absent"
+    try:
+        from ..certificate import load_certificate
+
+        cert = load_certificate(path)
+    except ArtifactError as exc:
+        if explicit:
+            raise
+        err_console.print(f"warning: ignoring {escape(str(exc))}", highlight=False)
+        return "unreadable"
+    if cert.tube_sha256 is not None and cert.tube_sha256 != tube_sha:
+        err_console.print(
+            f"warning: {escape(str(path))} certifies another tube (tube_sha256 differs)",
+            highlight=False,
+        )
+        return "for-another-tube"
+    return str(cert.status)
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return "inf" if math.isinf(v) else f"{v:.3g}"
+    return str(v)
+
+
+@app.command()
+@handle_errors
+def simulate(
+    tube_path: Path = typer.Argument(..., metavar="TUBE", help="The tube checkpoint (tube.pt)."),
+    output: Path | None = typer.Option(
+        None, "-o", "--output", help="MCAP log to write (default: rollout.mcap next to TUBE)."
+    ),
+    rollouts: int | None = typer.Option(
+        None, "--rollouts", min=1, help="Number of rollouts (default: simulation.rollouts)."
+    ),
+    seed: int | None = typer.Option(
+        None, "--seed", min=0, help="Seed of start points and disturbances."
+    ),
+    dt: float | None = typer.Option(
+        None, "--dt", min=1e-9, help="RK4 step and control period in s (default 0.001)."
+    ),
+    workers: int | None = typer.Option(
+        None, "--workers", min=1, help="Processes over rollout batches (same results as 1)."
+    ),
+    spec_path: Path | None = typer.Option(
+        None,
+        "--spec",
+        help="Simulate with this spec's system, controller and simulation sections "
+        "(its task must equal the tube's).",
+    ),
+    certificate: Path | None = typer.Option(
+        None,
+        "--certificate",
+        help="The tube's certificate (default: certificate.json next to TUBE, if any).",
+    ),
+    log_every: int | None = typer.Option(
+        None,
+        "--log-every",
+        min=1,
+        help=f"Log every N-th step's states (default 1; coarser above {MAX_LOGGED_STATES:,} "
+        "state messages).",
+    ),
+) -> None:
+    """Drive the plant along the tube in TUBE with the model-free funnel controller.
+
+    Runs K rollouts (rollout 0 from the start center, the others
+    from random points in the start ball, each with its own
+    disturbance), checks the T-RAS task at every step and writes
+    an MCAP log (/pinstt/state, /pinstt/scene for Foxglove,
+    /pinstt/summary; see docs/simulate.md).
+
+    Exit 0 when every rollout satisfies the task, 1 otherwise, 2 bad input.
+
+    Example: pinstt simulate runs/omnibot/tube.pt --rollouts 100 --workers 2
+    """
+    from ..checkpoint import file_sha256, load_tube
+    from ..spec import load_spec
+
+    spec = load_spec(spec_path) if spec_path is not None else None
+    out = prepare_output(output if output is not None else tube_path.parent / "rollout.mcap")
+    tube = load_tube(tube_path)
+    spec = spec if spec is not None else tube.spec
+    if spec.task != tube.spec.task:
+        raise InputError(
+            f"{spec_path}: its task differs from the task the tube was trained for; "
+            "train a tube for it, or change only system, controller and simulation"
+        )
+    sha = file_sha256(tube_path)
+    status = _certificate_status(tube_path, certificate, sha)
+    if status != "certified":
+        err_console.print(
+            f"[yellow]warning:[/yellow] the tube is not certified (certificate {status}); "
+            "these rollouts are evidence, not a proof",
+            highlight=False,
+        )
+
+    from ..mcap_log import write_rollouts
+    from ..simulation import simulate as run_simulation
+    from ..simulation import time_grid
+
+    k = rollouts if rollouts is not None else spec.simulation.rollouts
+    step = dt if dt is not None else spec.simulation.dt
+    samples = time_grid(spec.task.horizon, step).size
+    stride = log_every
+    if stride is None:
+        stride = max(1, math.ceil(k * samples / MAX_LOGGED_STATES))
+        if stride > 1:
+            err_console.print(
+                f"note: logging every {stride}th step's states ({k} rollouts x {samples} "
+                "steps; metrics still use every step; --log-every to change)",
+                highlight=False,
+            )
+    with _progress_bar(is_tty() and k * samples > 20_000) as progress:
+        ro = run_simulation(
+            tube,
+            spec,
+            rollouts=rollouts,
+            seed=seed,
+            dt=dt,
+            workers=workers,
+            record_every=stride,
+            progress=progress,
+        )
+    write_rollouts(out, ro, tube, spec=spec, tube_sha256=sha, certificate_status=status)
+
+    summary = ro.summary()
+    table = Table(title=f"rollouts of {escape(spec.name or tube_path.stem)} ({ro.plant})")
+    for col in ("rollout", "T-RAS", "worst e1", "min clear", "to target", "effort", "max |u|"):
+        table.add_column(col, justify="left" if col == "T-RAS" else "right", no_wrap=True)
+    rows = list(range(ro.count))
+    if ro.count > TABLE_ROWS:  # the first rollouts and then the failures
+        fails = [i for i in rows if not ro.satisfied[i]]
+        rows = sorted(set(rows[: TABLE_ROWS // 2]) | set(fails[: TABLE_ROWS // 2]))
+    for i in rows:
+        m = ro.metrics(i)
+        table.add_row(
+            str(m["rollout"]),
+            "[green]ok[/green]" if m["satisfied"] else "[red]violated[/red]",
+            *(_fmt(m[k]) for k in ("worst_e1", "min_clearance", "target_distance")),
+            *(_fmt(m[k]) for k in ("effort", "u_max")),
+        )
+    console.print(table)
+    if len(rows) < ro.count:
+        console.print(f"({ro.count - len(rows)} more rollout(s) not shown)")
+    for f in summary["failures"][:10]:
+        console.print(f"rollout {f['rollout']} violated: {escape(f['reason'])}", highlight=False)
+    us = 1e6 * (summary["controller_time_per_step"] or 0.0)
+    verdict = "[green]all satisfy[/green]" if ro.all_satisfied else "[red]not all satisfy[/red]"
+    console.print(
+        f"{verdict} the task: {summary['satisfied']}/{summary['rollouts']} rollouts; worst e1 "
+        f"{_fmt(summary['worst_e1'])}, min clearance {_fmt(summary['min_clearance'])}; "
+        f"controller {us:.1f} us/step per rollout; wrote {escape(str(out))}",
+        highlight=False,
+    )
+    raise typer.Exit(EXIT_OK if ro.all_satisfied else EXIT_TASK_FAILED)
