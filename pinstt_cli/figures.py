@@ -31,6 +31,7 @@ START = "#2e86de"
 TARGET = "#27ae60"
 TRAJ = "#e8590c"
 DPI = 100
+LAYOUT = "constrained"
 SNAPSHOTS = 14  # tube snapshots in the overview
 DENSE = 1001  # samples of the tube over [0, t_c] for curves
 
@@ -58,7 +59,7 @@ def new_figure(width: float, height: float) -> Any:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(width, height), dpi=DPI, layout="constrained")
+    fig = Figure(figsize=(width, height), dpi=DPI, layout=LAYOUT)
     FigureCanvasAgg(fig)
     return fig
 
@@ -251,13 +252,66 @@ def overview(spec: Spec, tube: Any, rollouts: Any = None) -> Any:
             fig.colorbar(m, ax=fig.axes[1:], label="t [s]", shrink=0.6)
         _legend(fig.axes[1])
         return fig
-    fig = new_figure(6.5, 5.5)  # n = 1 or n > 3: the first two axes (or y against t)
-    ax = fig.add_subplot(1, 1, 1)
     if spec.dim == 1:
-        return tube_vs_time(spec, tube, rollouts)
+        fig = new_figure(8.0, 4.0)
+        _space_time_1d(fig.add_subplot(1, 1, 1), spec, tube, rollouts)
+        return fig
+    fig = new_figure(6.5, 5.5)  # n > 3: the first two axes
+    ax = fig.add_subplot(1, 1, 1)
     top_view(ax, spec, tube, rollouts)
     ax.set_title("projection onto the first two axes")
     return fig
+
+
+def _space_time_1d(ax: Any, spec: Spec, tube: Any, rollouts: Any) -> None:
+    """n = 1: position against time; obstacles and the tube as bands, trajectories on top."""
+    task = spec.task
+    t = dense_times(task.horizon, 400)
+    obs = Obstacles.from_task(task)
+    pos = obs.position(t)
+    for k in range(obs.count):
+        ext = obs.half[k, 0] + obs.radius[k]
+        ax.fill_between(
+            t,
+            pos[:, k, 0] - ext,
+            pos[:, k, 0] + ext,
+            color=OBSTACLE,
+            alpha=0.5,
+            lw=0,
+            label="obstacles" if k == 0 else None,
+        )
+    if tube is not None:
+        c, r = tube.evaluate(t)
+        ax.fill_between(
+            t, c[:, 0] - r, c[:, 0] + r, color="#7fb3d5", alpha=0.5, lw=0, label="tube c ± r"
+        )
+        ax.plot(t, c[:, 0], color="#1f4e79", lw=1.0, ls="--")
+    for ball, col, tt in ((task.start, START, 0.0), (task.target, TARGET, task.horizon)):
+        c0, r0 = ball.center[0], ball.radius
+        ax.plot([tt, tt], [c0 - r0, c0 + r0], color=col, lw=5, solid_capstyle="butt")
+    ws = task.workspace
+    lo, hi = (
+        (ws.box.lower[0], ws.box.upper[0])
+        if ws.box is not None
+        else (ws.ball.center[0] - ws.ball.radius, ws.ball.center[0] + ws.ball.radius)
+    )
+    for v in (lo, hi):
+        ax.axhline(v, color="black", lw=1.2)
+    if rollouts is not None:
+        s = _stride(rollouts.t.size)
+        for r_ in range(min(rollouts.y.shape[0], 10)):
+            end = int(rollouts.last[r_]) + 1
+            ax.plot(
+                rollouts.t[:end:s],
+                rollouts.y[r_, :end:s, 0],
+                lw=1.0,
+                color=TRAJ if rollouts.satisfied[r_] else "black",
+                label="trajectories" if r_ == 0 else None,
+            )
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("space-time: tube, obstacles and trajectories")
+    ax.legend(loc="best")
 
 
 def _legend(ax: Any) -> None:
@@ -673,9 +727,9 @@ def e1_curves(rollouts: Any) -> Any:
             rollouts.t[:end:s],
             rollouts.e1[k, :end:s],
             lw=1.0 if k == 0 else 0.7,
-            color=TRAJ if ok else "black",
-            alpha=1.0 if k == 0 else 0.6,
-            label=f"rollout {k}" if k < 5 else None,
+            color=_rollout_color(k) if ok else "black",
+            alpha=1.0 if k == 0 else 0.7,
+            label=(f"rollout {k}" + ("" if ok else " (failed)")) if k < 5 else None,
         )
         if not ok:
             ax.plot(rollouts.t[end - 1], rollouts.e1[k, end - 1], "x", color="black")
@@ -702,12 +756,24 @@ def controls(rollouts: Any, names: list[str] | None = None) -> Any:
                 rollouts.t[:end:s],
                 rollouts.u[k, :end:s, i],
                 where="post",
+                color=_rollout_color(k),
                 lw=1.0 if k == 0 else 0.6,
-                alpha=1.0 if k == 0 else 0.6,
+                alpha=1.0 if k == 0 else 0.7,
+                label=f"rollout {k}" if i == 0 and k < 5 else None,
             )
         ax.set_xlabel("t [s]")
         ax.set_title(names[i])
+        if i == 0 and rollouts.u.shape[0] > 1:
+            ax.legend(loc="best")
     return fig
+
+
+def _rollout_color(k: int) -> Any:
+    """Rollout 0 in the trajectory colour, the others from tab10."""
+    return TRAJ if k == 0 else _OTHERS[(k - 1) % len(_OTHERS)]
+
+
+_OTHERS = ("tab:blue", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
 
 
 def loss_curve(history: dict[str, list[float]], converged: bool | None = None) -> Any:

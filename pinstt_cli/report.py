@@ -240,7 +240,10 @@ def spec_tables(spec: Spec) -> tuple[Table, ...]:
 def training_table(tube: Any) -> Table:
     tr = tube.metadata.get("training", {}) if tube is not None else {}
     arch = tube.metadata.get("architecture", {}) if tube is not None else {}
-    col = tr.get("collocation", {})
+    col = tr.get("collocation", {})  # nested (older checkpoints) or flat collocation_* keys
+    points = tr.get("collocation_points", col.get("points"))
+    extra = tr.get("collocation_extra_points", col.get("extra_points", 0))
+    spacing = tr.get("collocation_spacing", col.get("spacing"))
     pairs: list[tuple[str, Any]] = [
         ("converged", tr.get("converged")),
         ("epochs", tr.get("epochs")),
@@ -250,8 +253,7 @@ def training_table(tube: Any) -> Table:
         ("verifier in the loop", tr.get("verified") or "—"),
         (
             "collocation points",
-            f"{fmt(col.get('points'))} (+{fmt(col.get('extra_points', 0))} "
-            f"added), spacing {fmt(col.get('spacing'))} s",
+            f"{fmt(points)} (+{fmt(extra)} added by refinement), spacing {fmt(spacing)} s",
         ),
         ("final loss", tr.get("final_loss")),
         (
@@ -336,7 +338,7 @@ def certificate_tables(cert: dict[str, Any]) -> tuple[Table, ...]:
         "Holds when every sampled margin >= L * epsilon, with L = L_c + L_r (+ v_U for a moving "
         "obstacle). More conservative than the interval proof; never used for 'certified'.",
     )
-    return (_kv("Certificate", pairs), cons, lips)
+    return (_kv("Result", pairs), cons, lips)
 
 
 def rollout_tables(ro: RolloutData, most: int = 20) -> tuple[Table, ...]:
@@ -388,7 +390,7 @@ def rollout_tables(ro: RolloutData, most: int = 20) -> tuple[Table, ...]:
         tuple(rows),
         note,
     )
-    return (_kv("Rollouts", pairs), per)
+    return (_kv("Summary", pairs), per)
 
 
 def run_table(run: dict[str, Any]) -> Table:
@@ -422,11 +424,13 @@ def build_report(
     sources: dict[str, str] | None = None,
     animate: bool = True,
     frames: int = 6,
+    figures: bool = True,
 ) -> Report:
     """Figures and tables for the artifacts given (any subset; ``missing`` says what is not).
 
     ``certificate`` is the certificate's JSON data; ``run`` the run.json data. ``animate``:
-    add an animated GIF for tasks with moving obstacles (about a second of rendering).
+    add an animated GIF for tasks with moving obstacles (about a second of rendering);
+    ``figures=False``: tables only (no matplotlib).
     """
     from . import figures as F
 
@@ -434,66 +438,58 @@ def build_report(
     for what, have in (("tube", tube), ("certificate", certificate), ("rollouts", rollouts)):
         if have is None and not any(m.split(":")[0].strip() == what for m in missing):
             missing.append(f"{what}: not given")
+
+    def fig(key: str, title: str, caption: str, draw: Any, gif: Any = None) -> list[FigureItem]:
+        if not figures:
+            return []
+        return [FigureItem(key, title, caption, F.png(draw()), gif() if gif else None)]
+
     sections: list[Section] = []
     if run is not None:
         sections.append(Section("Run", (run_table(run),)))
 
-    # The first figure: the workspace, obstacles, tube and trajectories
-    over = [
-        FigureItem(
-            "overview",
-            "Workspace, tube and trajectories",
-            _overview_caption(spec, tube, rollouts),
-            F.png(F.overview(spec, tube, rollouts)),
-        )
-    ]
+    over = fig(
+        "overview",
+        "Workspace, tube and trajectories",
+        _overview_caption(spec, tube, rollouts),
+        lambda: F.overview(spec, tube, rollouts),
+    )
     if F.is_dynamic(spec) and spec.dim >= 2:
-        gif = F.animation_gif(spec, tube, rollouts) if animate else None
-        over.append(
-            FigureItem(
-                "frames",
-                "Frames at evenly spaced times",
-                "The obstacles (red) and the tube ball (coloured by time) at each "
-                "time, the tube center and the trajectories so far.",
-                F.png(F.frames(spec, tube, rollouts, frames)),
-                gif,
-            )
+        over += fig(
+            "frames",
+            "Frames at evenly spaced times",
+            "The obstacles (red) and the tube ball (coloured by time) at each time, the "
+            "tube center and the trajectories so far.",
+            lambda: F.frames(spec, tube, rollouts, frames),
+            (lambda: F.animation_gif(spec, tube, rollouts)) if animate else None,
         )
     sections.append(Section("Overview", figures=tuple(over)))
 
-    # Tube
     if tube is not None:
-        figs = [
-            FigureItem(
-                "tube",
-                "Tube center and radius over time",
-                "c(t) with the band c ± r (the tube's extent along each axis) and the "
-                "rollouts' outputs; r(t) against the minimum radius r_d.",
-                F.png(F.tube_vs_time(spec, tube, rollouts)),
-            )
-        ]
-        figs.append(
-            FigureItem(
-                "clearance",
-                "Clearance and margins over time",
-                "Solid: margins of the tube evaluated densely; dashed: the proved "
-                "lower bound over all of [0, t_c] from the certificate"
-                + ("" if certificate else " (no certificate: no bounds)")
-                + ".",
-                F.png(F.clearance(spec, tube, certificate)),
-            )
+        bounds = "" if certificate else " (no certificate: no bounds)"
+        figs = fig(
+            "tube",
+            "Tube center and radius over time",
+            "c(t) with the band c ± r (the tube's extent along each axis) and the "
+            "rollouts' outputs; r(t) against the minimum radius r_d.",
+            lambda: F.tube_vs_time(spec, tube, rollouts),
         )
-        hist = tube.metadata.get("training", {}).get("history") or {}
+        figs += fig(
+            "clearance",
+            "Clearance and margins over time",
+            "Solid: margins of the tube evaluated densely; dashed: the proved lower "
+            f"bound over all of [0, t_c] from the certificate{bounds}.",
+            lambda: F.clearance(spec, tube, certificate),
+        )
+        training = tube.metadata.get("training", {})
+        hist = training.get("history") or {}
         if hist.get("loss"):
-            conv = tube.metadata.get("training", {}).get("converged")
-            figs.append(
-                FigureItem(
-                    "loss",
-                    "Training loss",
-                    "The weighted physics loss per epoch (downsampled); training "
-                    "stops when it is exactly zero.",
-                    F.png(F.loss_curve(hist, conv)),
-                )
+            figs += fig(
+                "loss",
+                "Training loss",
+                "The weighted physics loss per epoch (downsampled); training stops "
+                "when it is exactly zero.",
+                lambda: F.loss_curve(hist, training.get("converged")),
             )
         sections.append(Section("Tube and training", (training_table(tube),), tuple(figs)))
     else:
@@ -506,22 +502,20 @@ def build_report(
 
     if rollouts is not None:
         names = input_names(rollouts.plant, rollouts.u.shape[2], spec.dim)
-        figs = (
-            FigureItem(
-                "e1",
-                "Normalized error e_1(t)",
-                "e_1 < 1 means the output is inside the tube; a rollout that reaches 1 "
-                "is stopped and reported as violating.",
-                F.png(F.e1_curves(rollouts)),
-            ),
-            FigureItem(
-                "controls",
-                "Control inputs",
-                "The inputs the controller applied (held over each step).",
-                F.png(F.controls(rollouts, names)),
-            ),
+        figs = fig(
+            "e1",
+            "Normalized error e_1(t)",
+            "e_1 < 1 means the output is inside the tube; a rollout that reaches 1 is "
+            "stopped and reported as violating.",
+            lambda: F.e1_curves(rollouts),
         )
-        sections.append(Section("Rollouts", rollout_tables(rollouts), figs))
+        figs += fig(
+            "controls",
+            "Control inputs",
+            "The inputs the controller applied (held over each step).",
+            lambda: F.controls(rollouts, names),
+        )
+        sections.append(Section("Rollouts", rollout_tables(rollouts), tuple(figs)))
     else:
         sections.append(Section("Rollouts", missing=_why(missing, "rollouts")))
 
@@ -658,6 +652,7 @@ th{background:#f0f0f0}td.num{text-align:right;font-variant-numeric:tabular-nums}
 figure{margin:.8em 0 1.4em;background:#fff;border:1px solid #e4e4e4;padding:8px;
 border-radius:6px}figure img{max-width:100%;height:auto;display:block;margin:0 auto}
 figcaption{font-size:.85em;color:#555;margin-top:.4em}.note{font-size:.8em;color:#666}
+.tables p.note{max-width:40em}
 .anim{display:flex;gap:12px;align-items:flex-end;justify-content:center;margin-top:8px}
 .tables{display:flex;flex-wrap:wrap;gap:0 28px;align-items:flex-start}
 footer{font-size:.8em;color:#888;margin-top:2em}
