@@ -28,7 +28,7 @@ def _tube(spec_path: Path, tubes: Path | None):
     if tubes is not None:
         from pinstt_cli.checkpoint import load_tube
 
-        return load_tube(tubes / f"{spec.name}.pt", spec=spec), None
+        return load_tube(tubes / f"{spec.name}.pt"), None
     from pinstt_cli.training import train
 
     t0 = time.perf_counter()

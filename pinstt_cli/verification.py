@@ -80,7 +80,7 @@ from .spec import spec_sha256
 DEFAULT_MAX_DEPTH = 24  # pieces down to t_c / 2^24
 DEFAULT_TIME_BUDGET = 30.0  # seconds
 DEFAULT_INITIAL_DEPTH = 6  # 64 pieces at the first level
-DERIVATIVE_DEPTH = 10  # route 2: derivative bounds over 2^10 pieces
+DERIVATIVE_DEPTH = 8  # route 2: derivative bounds over 2^8 pieces (2^10 tightens L by ~0.2%)
 DEFAULT_AUTO_COLLOCATION = 200  # when neither the tube nor the spec gives collocation points
 CHUNK = 1 << 14  # pieces per vectorized batch
 MAX_FRONTIER = 1 << 20  # more unproved pieces than this at one level: stop (inconclusive)
@@ -267,16 +267,19 @@ def _boundary_checks(prob: _Problem) -> list[tuple[str, float, float, float, boo
     The margin is r_S - ||c(0) - c_S|| - r(0) (likewise for T at t_c).
     """
     task = prob.tube.spec.task
+    ends = np.array([0.0, 1.0])
+    c, r, _, _ = ansatz_bounds(prob.params, (ends, ends), derivative=False)
+    cf, rf = prob.tube.evaluate(np.array([0.0, prob.horizon]))
     out = []
-    for kind, s, ball in (("start", 0.0, task.start), ("target", 1.0, task.target)):
-        c, r, _, _ = ansatz_bounds(prob.params, (np.array([s]), np.array([s])), derivative=False)
+    for k, (kind, ball) in enumerate((("start", task.start), ("target", task.target))):
         center = np.asarray(ball.center, float)
-        lb = sub_lo(sub_lo(float(ball.radius), norm_hi(iv_sub(c, (center, center)))), r[1])
-        ub = sub_hi(sub_hi(float(ball.radius), norm_lo(iv_sub(c, (center, center)))), r[0])
-        t = 0.0 if s == 0.0 else prob.horizon
-        cf, rf = prob.tube.evaluate(np.array([t]))
-        true = float(ball.radius - np.linalg.norm(cf[0] - center) - rf[0])
-        out.append((kind, float(lower_finite(lb)[0]), true, t, bool(ub[0] < 0 and true < 0)))
+        ck = (c[0][k], c[1][k])
+        radius = float(ball.radius)
+        lb = sub_lo(sub_lo(radius, norm_hi(iv_sub(ck, (center, center)))), r[1][k])
+        ub = sub_hi(sub_hi(radius, norm_lo(iv_sub(ck, (center, center)))), r[0][k])
+        true = float(radius - np.linalg.norm(cf[k] - center) - rf[k])
+        t = 0.0 if k == 0 else prob.horizon
+        out.append((kind, float(lower_finite(lb)), true, t, bool(ub < 0 and true < 0)))
     return out
 
 

@@ -20,6 +20,7 @@ from pinstt_cli.verification import (
     _margin_lower,
     _point_bounds,
     _Problem,
+    _single_threaded_blas,
     covering_radius,
     derivative_bounds,
     verify,
@@ -31,7 +32,8 @@ DENSE = 100_001
 def dense_margins_at(tube: Tube, t: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Brute force, independent of the verifier: every margin at the times t."""
     task = tube.spec.task
-    c, r = tube.evaluate(t)
+    with _single_threaded_blas():  # OpenBLAS threads on a busy 2-core machine: 50x slower
+        c, r = tube.evaluate(t)
     out: dict[str, np.ndarray] = {}
     ws = workspace_margins(c, r, task.workspace)
     if task.workspace.box is not None:
@@ -152,6 +154,32 @@ def test_ball_workspace_and_box_obstacle() -> None:
     cert = verify(straight_tube(make_spec(box=None, ball_ws=([5.0, 0.0], 5.5), obstacles=obs)))
     assert cert.status == "violated" and cert.counterexample.obstacle == "shelf"
     assert 3.8 <= cert.counterexample.time <= 6.2
+
+
+@pytest.mark.parametrize("delta", [0.01, -0.01])
+def test_three_dimensions_near_tangent_ball(delta: float) -> None:
+    ob = {"name": "ball", "ball": {"center": [5.0, 0.6 + delta, 0.0], "radius": 0.4}}
+    spec = make_spec(
+        box=([-1.0, -3.0, -3.0], [11.0, 3.0, 3.0]),
+        start=([0.0, 0.0, 0.0], 0.2),
+        target=([10.0, 0.0, 0.0], 0.2),
+        obstacles=[ob],
+    )
+    cert = verify(straight_tube(spec))
+    assert cert.status == ("certified" if delta > 0 else "violated")
+    if delta < 0:
+        assert abs(cert.counterexample.time - 5.0) < 0.5
+    else:
+        assert 0.0 < cert.constraint("obstacle:ball").min_margin <= delta
+
+
+def test_margin_exactly_zero_at_the_start_is_proved() -> None:
+    """1-D, r grows from r_S = r_d: the radius margin is 0 at t = 0 and positive after; the
+    first piece's mean-value form, anchored at s = 0 where the ansatz is exact, proves it."""
+    spec = make_spec(box=([-1.0], [11.0]), start=([0.0], 0.2), target=([10.0], 0.3), min_radius=0.2)
+    cert = verify(straight_tube(spec))
+    assert cert.status == "certified"
+    assert cert.constraint("radius").min_margin == 0.0
 
 
 def test_penalty_boundary_missing_start_and_target_is_violated_there() -> None:
@@ -363,7 +391,8 @@ def test_derivative_bounds_dominate_the_sampled_derivative(act: str) -> None:
         tube = random_tube(spec, rng, scale=rng.uniform(0.5, 2.0))
         lc, lr = derivative_bounds(TubeParams.from_tube(tube))
         t = np.linspace(0.0, spec.task.horizon, DENSE)
-        dc, dr = tube.derivative(t)
+        with _single_threaded_blas():
+            dc, dr = tube.derivative(t)
         speed, rate = np.linalg.norm(dc, axis=1).max(), np.abs(dr).max()
         assert speed <= lc and rate <= lr
         assert lc <= 1.5 * speed + 1e-9 and lr <= 1.5 * rate + 1e-9  # and not absurdly loose
