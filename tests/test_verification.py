@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,6 +28,7 @@ from pinstt_cli.verification import (
 )
 
 DENSE = 100_001
+SPECS = Path(__file__).resolve().parents[1] / "specs"
 
 
 def dense_margins_at(tube: Tube, t: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -402,6 +404,18 @@ def test_covering_radius() -> None:
     assert covering_radius(np.linspace(0, 10, 11), 10.0) == pytest.approx(0.5)
     assert covering_radius(np.array([1.0, 2.0]), 4.0) == pytest.approx(2.0)
     assert covering_radius(np.array([0.0, 1.0, 4.0]), 4.0) >= 1.5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(p.stem for p in SPECS.glob("*.yaml")))
+def test_every_example_spec_trains_to_a_certified_tube(name: str) -> None:
+    from pinstt_cli.spec import load_spec
+    from pinstt_cli.training import train
+
+    spec = load_spec(SPECS / f"{name}.yaml")
+    cert = verify(train(spec).tube)
+    assert cert.status == "certified", (cert.counterexample, cert.reason)
+    assert cert.elapsed_s < 2.0  # the benchmark's target is 0.2 s on an idle machine
 
 
 # ----------------------------------------------------------------------------------------
