@@ -469,10 +469,11 @@ def test_cli_verify_writes_certificates_and_exits_by_status(tmp_path) -> None:
     broken.write_bytes(good.read_bytes()[:100])
     for args in (
         [str(broken)],
-        [str(tmp_path / "missing.pt")],
+        [str(tmp_path / "nowhere" / "missing.pt")],
         [str(good), "-o", str(tmp_path)],
         [str(good), "--max-depth", "-1"],
     ):
         res = runner.invoke(app, ["verify", *args])
         assert res.exit_code == 2, (args, res.output)
         assert "Traceback" not in res.output
+    assert not (tmp_path / "nowhere").exists()

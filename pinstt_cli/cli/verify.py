@@ -70,9 +70,9 @@ def verify(
     from ..spec import load_spec
 
     spec = load_spec(spec_path) if spec_path is not None else None
-    out = prepare_output(output if output is not None else tube_path.parent / "certificate.json")
-    tube = load_tube(tube_path, spec=spec)
+    tube = load_tube(tube_path, spec=spec)  # first: a missing TUBE must not create folders
     sha = file_sha256(tube_path)
+    out = prepare_output(output if output is not None else tube_path.parent / "certificate.json")
 
     from ..certificate import save_certificate
     from ..verification import verify as run_verify
