@@ -715,7 +715,7 @@ def _message(err: dict[str, Any], loc: tuple[Any, ...]) -> str:
         return f"must be a mapping (got {_got(value)})"
     if kind in ("string_type",):
         return f"must be a string (got {_got(value)})"
-    if kind == "bool_type":
+    if kind in ("bool_type", "bool_parsing"):
         return f"must be true or false (got {_got(value)})"
     if kind == "literal_error" and loc == ("version",):
         return f"unsupported spec version {_got(value)} (this pinstt reads version {SPEC_VERSION})"
@@ -745,30 +745,55 @@ def _merge(messages: list[str]) -> str:
     return ", or ".join(parts) + got
 
 
+_STRUCTURAL = {"tuple_type", "list_type", "model_type", "model_attributes_type", "dict_type"}
+
+
 def _validate(data: Any, source: str, lines: dict[tuple[Any, ...], int]) -> Spec:
     try:
         spec = Spec.model_validate(data)
     except ValidationError as exc:
-        grouped: dict[tuple[Any, ...], list[str]] = {}
-        union: set[tuple[Any, ...]] = set()
-        for err in exc.errors(include_url=False):
-            loc, cut = _clean_loc(data, tuple(err["loc"]))
-            msg = _message(err, loc)
-            if cut:
-                union.add(loc)
-            if msg not in grouped.setdefault(loc, []):
-                grouped[loc].append(msg)
-        problems = []
-        for loc, msgs in grouped.items():
-            for msg in [_merge(msgs)] if loc in union else msgs:
-                problems.append((source, _line_for(lines, loc), _path_str(loc), msg))
-        raise SpecError(_by_line(problems)) from None
+        raise SpecError(_by_line(_pydantic_problems(exc, data, source, lines))) from None
     problems = [
         (source, _line_for(lines, loc), _path_str(loc), msg) for loc, msg in semantic_problems(spec)
     ]
     if problems:
         raise SpecError(_by_line(problems))
     return spec
+
+
+def _pydantic_problems(
+    exc: ValidationError, data: Any, source: str, lines: dict[tuple[Any, ...], int]
+) -> list[tuple[str, int | None, str, str]]:
+    """One problem per field; the alternatives of a union field merged into one message.
+
+    For a union (``FunnelSpec | list of FunnelSpec``) pydantic reports every branch. A branch
+    whose *shape* does not fit ("must be a list") is dropped when another branch fits the
+    shape and fails on a value, here or deeper: that failure is the real problem.
+    """
+    grouped: dict[tuple[Any, ...], list[tuple[str, str]]] = {}
+    union: set[tuple[Any, ...]] = set()
+    for err in exc.errors(include_url=False):
+        loc, cut = _clean_loc(data, tuple(err["loc"]))
+        entry = (_message(err, loc), err["type"])
+        if cut:
+            union.add(loc)
+        if entry not in grouped.setdefault(loc, []):
+            grouped[loc].append(entry)
+    problems = []
+    for loc, entries in grouped.items():
+        if any(o != loc and o[: len(loc)] == loc for o in grouped):
+            # pydantic counts only the items that validated: "at least 1 item (got 0)" next
+            # to the items' own errors is noise
+            entries = [e for e in entries if e[1] != "too_short"]
+        if loc in union:
+            fits = [e for e in entries if e[1] not in _STRUCTURAL]
+            deeper = any(o != loc and o[: len(loc)] == loc for o in union)
+            if not fits and deeper:
+                continue
+            entries = [(_merge([m for m, _ in (fits or entries)]), "")]
+        for msg, _ in entries:  # (an emptied list of entries reports nothing here)
+            problems.append((source, _line_for(lines, loc), _path_str(loc), msg))
+    return problems
 
 
 def _printable(text: str) -> str:

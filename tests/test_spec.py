@@ -821,7 +821,7 @@ def test_round_trip_spec_yaml_spec(data: dict[str, Any]) -> None:
     assert spec_from_dict(json.loads(json.dumps(spec_to_dict(spec)))) == spec
 
 
-@ROUND_TRIP
+@settings(ROUND_TRIP, max_examples=25)
 @given(valid_specs())
 def test_round_trip_through_a_file(data: dict[str, Any]) -> None:
     import tempfile

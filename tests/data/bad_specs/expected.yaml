@@ -20,6 +20,7 @@ dim-mismatch-workspace.yaml: [[5, task.workspace.box.lower, "has dimension 3, bu
 duplicate-key.yaml: [[9, task.horizon, "duplicate key (first defined on line 3)"]]
 duplicate-obstacle-name.yaml: [[12, "task.obstacles[1].name", "duplicate obstacle name 'pillar'"]]
 empty.yaml: [[null, "", "is empty"]]
+funnel-p-below-q.yaml: [[13, controller.funnel, "p must be > q (got p = 0.5, q = 1.0)"]]
 funnel-count-mismatch.yaml: [[16, controller.funnel, "lists 1 funnel(s), but plant chain_integrator has 2 stage(s) after the first"]]
 gains-count-mismatch.yaml: [[15, controller.gains, "has 3 entries, but plant double_integrator has 2 stage(s)"]]
 inf-radius.yaml: [[7, task.target.radius, "must be a finite number (got inf)"]]
