@@ -378,6 +378,7 @@ def generate_report(
     spec: str | os.PathLike[str] | None = None,
     out_dir: str | os.PathLike[str] | None = None,
     animate: bool = True,
+    figures: bool = True,
 ) -> tuple[Any, dict[str, Path]]:
     """``pinstt report``: load what exists, build the report, write it. -> (Report, files)."""
     from .report import build_report
@@ -395,6 +396,7 @@ def generate_report(
         warnings=art.warnings,
         sources=art.sources,
         animate=animate,
+        figures=figures,
     )
     return rep, write_report(rep, out)
 
@@ -485,13 +487,15 @@ def run_pipeline(
     force: bool = False,
     log: Log | None = None,
     animate: bool = True,
+    figures: bool = True,
     train_progress: Callable[[Any], None] | None = None,
     simulate_progress: Callable[[int, int], None] | None = None,
 ) -> RunRecord:
     """Run train -> verify -> simulate -> report for the spec into ``out_dir``; -> RunRecord.
 
     ``out_dir`` defaults to ``runs/<spec name>`` (the file's stem without a name). ``log``
-    receives one line per stage (ran, skipped and why, failed). Raises SpecError for a bad spec
+    receives one line per stage (ran, skipped and why, failed). ``animate`` / ``figures``:
+    the report's GIF / all its figures (False: tables only). Raises SpecError for a bad spec
     (before anything is written) and PinsttError from a stage (after run.json is written).
     """
     log = log or (lambda _msg: None)
@@ -506,7 +510,8 @@ def run_pipeline(
         failed = False
         for name in STAGES[:-1]:
             if failed or error is not None:
-                run.records[name] = StageRecord(name, "not_run", message="an earlier stage failed")
+                why = next(f"{r.name} {r.status}" for r in run.records.values() if r.status != "ok")
+                run.records[name] = StageRecord(name, "not_run", message=f"not run: {why}")
                 continue
             try:
                 rec = _STAGE_FUNCS[name](run, train_progress, simulate_progress)
@@ -517,7 +522,7 @@ def run_pipeline(
             run.records[name] = rec
             failed = rec.status == "failed"
         try:
-            run.records["report"] = _report_stage(run, animate)
+            run.records["report"] = _report_stage(run, animate, figures)
         except Exception as exc:
             run.records["report"] = StageRecord("report", "error", message=_describe(exc))
             error = error or exc
@@ -685,7 +690,7 @@ def _simulate_stage(run: _Run, _progress: Any, sim_progress: Any) -> StageRecord
     )
 
 
-def _report_stage(run: _Run, animate: bool) -> StageRecord:
+def _report_stage(run: _Run, animate: bool, figures: bool) -> StageRecord:
     inputs = run.base_inputs()
     upstream = []
     for name, fname in (("train", TUBE), ("verify", CERTIFICATE), ("simulate", ROLLOUT)):
@@ -694,6 +699,7 @@ def _report_stage(run: _Run, animate: bool) -> StageRecord:
         if rec is not None and rec.status in ("ok", "failed") and fname in rec.outputs:
             inputs[fname] = rec.outputs[fname]
     inputs["stages"] = " ".join(upstream)
+    inputs["figures"] = "animated" if figures and animate else ("static" if figures else "none")
     prev = _skip(run, "report", inputs)
     if prev is not None:
         return prev
@@ -731,6 +737,7 @@ def _report_stage(run: _Run, animate: bool) -> StageRecord:
         missing=missing,
         sources={f: f"{run.path(f)} (sha256 {inputs[f][:12]})" for f in sorted(have)},
         animate=animate,
+        figures=figures,
     )
     files = write_report(rep, run.out)
     outputs = {name: file_sha256(p) for name, p in files.items()}

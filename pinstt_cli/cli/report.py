@@ -58,6 +58,9 @@ def report(
         "RUN_DIR, else the current folder).",
     ),
     no_animation: bool = typer.Option(False, "--no-animation", help="Skip the animated GIF."),
+    no_figures: bool = typer.Option(
+        False, "--no-figures", help="Tables only (no figures; faster, for CI logs)."
+    ),
 ) -> None:
     """Write report.html (self-contained) and report.md (+ figures/) from whatever exists.
 
@@ -78,5 +81,6 @@ def report(
         spec=spec,
         out_dir=out,
         animate=not no_animation,
+        figures=not no_figures,
     )
     print_summary(rep, files)

@@ -27,6 +27,9 @@ def run(
     force: bool = typer.Option(False, "--force", "-f", help="Rerun every stage."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
     no_animation: bool = typer.Option(False, "--no-animation", help="Skip the animated GIF."),
+    no_figures: bool = typer.Option(
+        False, "--no-figures", help="Tables only (no figures; faster, for CI logs)."
+    ),
 ) -> None:
     """Run train -> verify -> simulate -> report for SPEC into one folder.
 
@@ -51,7 +54,13 @@ def run(
     spec = load_spec(spec_path)  # bad spec: exit 2 before anything else
     with _progress_bar(not quiet and is_tty(), max(spec.tube.epochs, 1)) as update:
         record = run_pipeline(
-            spec_path, out, force=force, log=log, animate=not no_animation, train_progress=update
+            spec_path,
+            out,
+            force=force,
+            log=log,
+            animate=not no_animation,
+            figures=not no_figures,
+            train_progress=update,
         )
     _print_record(record)
     raise typer.Exit(record.exit_code)

@@ -1,0 +1,291 @@
+"""``pinstt run`` / ``pinstt report`` end to end on a tiny spec (2 s horizon, dt 0.01, 1 rollout).
+
+One real run is shared by the module (train, verify, simulate, report with every figure); the
+other tests copy its folder and rerun what they change, mostly with ``figures=False``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from pinstt_cli.checkpoint import file_sha256
+from pinstt_cli.cli import app
+from pinstt_cli.errors import InputError
+from pinstt_cli.pipeline import (
+    FIGURE_KEYS,
+    STAGES,
+    generate_report,
+    load_run,
+    run_pipeline,
+)
+from pinstt_cli.spec import load_spec, spec_sha256
+
+TINY = """\
+version: 1
+name: tiny
+task:
+  horizon: 2.0
+  workspace:
+    box: {lower: [0, 0], upper: [4, 4]}
+  start: {center: [0.5, 0.5], radius: 0.3}
+  target: {center: [3.5, 3.5], radius: 0.3}
+  min_radius: 0.1
+  obstacles:
+    - name: bob
+      ball: {center: [2.0, 2.0], radius: 0.4}
+      motion:
+        oscillate: {axis: 1, amplitude: 0.3, period: 2.0}
+tube:
+  hidden: [16, 16]
+  epochs: 400
+system:
+  plant: single_integrator
+  disturbance: {kind: constant, bound: 0.05}
+simulation:
+  dt: 0.01
+  rollouts: 1
+"""
+ARTIFACTS = ("tube.pt", "certificate.json", "rollout.mcap", "report.html", "report.md", "run.json")
+
+
+@pytest.fixture(scope="module")
+def first(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, list[str], object]:
+    """(spec path, run folder, log lines, RunRecord) of one complete run with every figure."""
+    base = tmp_path_factory.mktemp("pipeline")
+    spec = base / "tiny.yaml"
+    spec.write_text(TINY)
+    lines: list[str] = []
+    record = run_pipeline(spec, base / "run", log=lines.append)
+    return spec, base / "run", lines, record
+
+
+def copy_run(src: Path, dst: Path) -> Path:
+    shutil.copytree(src, dst, ignore=shutil.ignore_patterns(".run.lock"))
+    return dst
+
+
+def statuses(record: object) -> dict[str, tuple[str, bool]]:
+    return {s.name: (s.status, s.skipped) for s in record.stages}
+
+
+def test_first_run_writes_every_artifact(first: tuple) -> None:
+    spec_path, out, _lines, record = first
+    assert record.ok and record.exit_code == 0
+    assert statuses(record) == {name: ("ok", False) for name in STAGES}
+    for name in ARTIFACTS:
+        assert (out / name).is_file(), name
+    cert = json.loads((out / "certificate.json").read_text())
+    assert cert["status"] == "certified"
+    assert cert["tube_sha256"] == file_sha256(out / "tube.pt")
+
+
+def test_run_json_records_inputs_outputs_status_and_time(first: tuple) -> None:
+    spec_path, out, _lines, record = first
+    data = json.loads((out / "run.json").read_text())
+    assert data["schema_version"] == 1 and data["status"] == "ok" and data["exit_code"] == 0
+    assert [s["name"] for s in data["stages"]] == list(STAGES)
+    sha = spec_sha256(load_spec(spec_path))
+    assert data["spec_sha256"] == sha
+    by = {s["name"]: s for s in data["stages"]}
+    tube_sha = file_sha256(out / "tube.pt")
+    assert by["train"]["inputs"]["spec"] == sha
+    assert by["train"]["outputs"] == {"tube.pt": tube_sha}
+    assert by["verify"]["inputs"]["tube.pt"] == tube_sha
+    assert by["simulate"]["inputs"]["tube.pt"] == tube_sha
+    assert by["verify"]["outputs"] == {"certificate.json": file_sha256(out / "certificate.json")}
+    assert by["simulate"]["outputs"] == {"rollout.mcap": file_sha256(out / "rollout.mcap")}
+    for name in ("tube.pt", "certificate.json", "rollout.mcap"):
+        assert by["report"]["inputs"][name] == file_sha256(out / name)
+    assert by["report"]["outputs"]["report.html"] == file_sha256(out / "report.html")
+    for s in data["stages"]:
+        assert s["status"] == "ok" and s["skipped"] is False
+        assert s["elapsed_s"] > 0 and s["started_at"]
+    assert by["verify"]["summary"]["status"] == "certified"
+    assert by["simulate"]["summary"]["all_satisfied"] is True
+    assert load_run(out / "run.json").to_dict() == record.to_dict()  # the file is the record
+
+
+def test_html_contains_every_figure(first: tuple) -> None:
+    _spec, out, _lines, _record = first
+    html = (out / "report.html").read_text()
+    for key in FIGURE_KEYS:
+        assert f"id='fig-{key}'" in html, key
+        assert (out / "figures" / f"{key}.png").is_file()
+    assert "data:image/gif;base64," in html and (out / "figures" / "frames.gif").is_file()
+    assert not re.search(r"(src|href)=['\"]?(https?:|file:|figures/)", html)  # self-contained
+    md = (out / "report.md").read_text()
+    for key in FIGURE_KEYS:
+        assert f"(figures/{key}.png)" in md
+    assert "certified" in md and "1/1 rollouts satisfy the task" in md
+
+
+def test_second_run_skips_every_stage(first: tuple) -> None:
+    spec_path, out, _lines, _record = first
+    before = {name: (out / name).stat().st_mtime_ns for name in ARTIFACTS[:-1]}
+    lines: list[str] = []
+    record = run_pipeline(spec_path, out, log=lines.append)
+    assert record.exit_code == 0
+    assert statuses(record) == {name: ("ok", True) for name in STAGES}
+    assert [ln.split(":")[0] for ln in lines if "skipped (inputs unchanged" in ln] == list(STAGES)
+    assert {name: (out / name).stat().st_mtime_ns for name in ARTIFACTS[:-1]} == before
+    assert all(s["skipped"] for s in json.loads((out / "run.json").read_text())["stages"])
+
+
+def test_force_reruns_every_stage(first: tuple, tmp_path: Path) -> None:
+    spec_path, out, _lines, _record = first
+    run = copy_run(out, tmp_path / "run")
+    record = run_pipeline(spec_path, run, force=True, figures=False)
+    assert statuses(record) == {name: ("ok", False) for name in STAGES}
+    assert record.force and json.loads((run / "run.json").read_text())["force"] is True
+
+
+def test_changed_spec_reruns_everything(first: tuple, tmp_path: Path) -> None:
+    _spec, out, _lines, _record = first
+    run = copy_run(out, tmp_path / "run")
+    changed = tmp_path / "tiny.yaml"
+    changed.write_text(TINY.replace("rollouts: 1", "rollouts: 1\n  seed: 7"))
+    record = run_pipeline(changed, run, figures=False)
+    assert statuses(record) == {name: ("ok", False) for name in STAGES}
+    assert record.stage("train").inputs["spec"] == spec_sha256(load_spec(changed))
+    assert json.loads((run / "certificate.json").read_text())["tube_sha256"] == file_sha256(
+        run / "tube.pt"
+    )
+
+
+def test_an_edited_output_is_not_trusted(first: tuple, tmp_path: Path) -> None:
+    """Only the stage whose output changed, and the report that reads it, run again."""
+    spec_path, out, _lines, _record = first
+    run = copy_run(out, tmp_path / "run")
+    cert = run / "certificate.json"
+    cert.write_text(cert.read_text().replace('"certified"', '"violated"', 1))
+    record = run_pipeline(spec_path, run, figures=False)
+    assert statuses(record) == {
+        "train": ("ok", True),
+        "verify": ("ok", False),
+        "simulate": ("ok", True),
+        "report": ("ok", False),
+    }
+    assert json.loads(cert.read_text())["status"] == "certified"
+
+
+def test_a_corrupt_run_json_means_everything_reruns(first: tuple, tmp_path: Path) -> None:
+    spec_path, out, _lines, _record = first
+    run = copy_run(out, tmp_path / "run")
+    (run / "run.json").write_text("{not json")
+    lines: list[str] = []
+    record = run_pipeline(spec_path, run, log=lines.append, figures=False)
+    assert any("ignoring the previous run record" in ln for ln in lines)
+    assert not any(s.skipped for s in record.stages)
+
+
+def test_failed_training_stops_and_still_reports(tmp_path: Path) -> None:
+    spec = tmp_path / "fail.yaml"
+    spec.write_text(TINY.replace("epochs: 400", "epochs: 1"))
+    result = CliRunner().invoke(app, ["run", str(spec), "--out", str(tmp_path / "run"),
+                                      "--no-figures", "--quiet"])  # fmt: skip
+    assert result.exit_code == 1, result.output
+    data = json.loads((tmp_path / "run" / "run.json").read_text())
+    st = {s["name"]: s["status"] for s in data["stages"]}
+    assert st == {"train": "failed", "verify": "not_run", "simulate": "not_run", "report": "ok"}
+    assert data["status"] == "failed" and data["exit_code"] == 1
+    assert not (tmp_path / "run" / "certificate.json").exists()
+    html = (tmp_path / "run" / "report.html").read_text()
+    assert "NOT converged" in html and "certificate: stage verify: not_run" in html
+    # running again retries the failed stage (it never succeeded), not skipping it
+    again = run_pipeline(spec, tmp_path / "run", figures=False)
+    assert again.stage("train").skipped is False and again.exit_code == 1
+
+
+def test_report_from_a_folder_with_only_a_tube(first: tuple, tmp_path: Path) -> None:
+    _spec, out, _lines, _record = first
+    only = tmp_path / "only"
+    only.mkdir()
+    shutil.copy(out / "tube.pt", only / "tube.pt")
+    result = CliRunner().invoke(app, ["report", str(only), "--no-animation"])
+    assert result.exit_code == 0, result.output
+    said = " ".join(result.output.split())
+    assert "missing certificate:" in said and "missing rollouts:" in said
+    html = (only / "report.html").read_text()
+    assert "Not available" in html and "rollout.mcap not found" in html
+    for key in ("overview", "tube", "clearance", "loss"):
+        assert f"id='fig-{key}'" in html
+    assert "id='fig-e1'" not in html
+    assert "certificate.json not found" in (only / "report.md").read_text()
+
+
+def test_report_refuses_to_pass_off_another_tubes_certificate(first: tuple, tmp_path: Path) -> None:
+    _spec, out, _lines, _record = first
+    other = copy_run(out, tmp_path / "other")
+    cert = json.loads((other / "certificate.json").read_text())
+    cert["tube_sha256"] = "0" * 64
+    (other / "certificate.json").write_text(json.dumps(cert))
+    rep, _files = generate_report(other, figures=False)
+    assert rep.ok is False and rep.warnings
+    assert "made for another tube" in rep.warnings[0]
+    assert "WARNING" in (other / "report.html").read_text()
+
+
+def test_bad_input_exits_2_without_traceback(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(TINY.replace("horizon: 2.0", "horizon: -2.0"))
+    result = CliRunner().invoke(app, ["run", str(bad), "--out", str(tmp_path / "run")])
+    assert result.exit_code == 2
+    assert "Traceback" not in result.output and "task.horizon" in result.output
+    assert not (tmp_path / "run").exists()
+    result = CliRunner().invoke(app, ["report"])
+    assert result.exit_code == 2 and "nothing to report" in result.output
+    result = CliRunner().invoke(app, ["report", "--tube", str(tmp_path / "nope.pt")])
+    assert result.exit_code == 2 and "no such tube file" in result.output
+
+
+def test_one_run_per_folder_at_a_time(first: tuple, tmp_path: Path) -> None:
+    fcntl = pytest.importorskip("fcntl")
+    spec_path, out, _lines, _record = first
+    run = copy_run(out, tmp_path / "run")
+    with open(run / ".run.lock", "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(InputError, match="another pinstt run"):
+            run_pipeline(spec_path, run, figures=False)
+
+
+def test_cli_run_says_what_it_skipped(first: tuple) -> None:
+    spec_path, out, _lines, _record = first
+    result = CliRunner().invoke(app, ["run", str(spec_path), "--out", str(out), "--quiet"])
+    assert result.exit_code == 0, result.output
+    assert result.output.count("skipped (inputs unchanged") == len(STAGES)
+    assert str(out / "report.html") in result.output.replace("\n", "")
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (apt-get install chromium)")
+def test_chromium_renders_the_report(first: tuple, tmp_path: Path) -> None:
+    """Render report.html headless, as a person would open it, and check it is not blank."""
+    from PIL import Image, ImageStat
+
+    _spec, out, _lines, _record = first
+    png = tmp_path / "report.png"
+    with tempfile.TemporaryDirectory() as profile:
+        subprocess.run(
+            [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+             "--no-first-run", "--disable-background-networking", "--disable-component-update",
+             "--disable-sync", f"--user-data-dir={profile}", f"--screenshot={png}",
+             "--window-size=1280,2400", (out / "report.html").resolve().as_uri()],
+            check=True, capture_output=True, timeout=120, env={**os.environ, "HOME": profile},
+        )  # fmt: skip
+    im = Image.open(png).convert("RGB")
+    assert im.size == (1280, 2400)
+    stat = ImageStat.Stat(im)
+    assert max(stat.stddev) > 20  # figures and text, not an empty page
+    # the first figure is drawn near the top: its region is far from uniform
+    assert max(ImageStat.Stat(im.crop((0, 150, 1280, 800))).stddev) > 20
