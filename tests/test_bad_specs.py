@@ -166,9 +166,95 @@ def test_every_spec_command_exits_2_with_file_line_field(
     assert result.exit_code == 2, result.output
     assert result.exception is None or isinstance(result.exception, SystemExit), result.exception
     _assert_reported(result.output, path, expected)
-    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").rglob("*")), (
-        "a command wrote an artifact for a bad spec"
+    _assert_nothing_written(tmp_path / "out")
+
+
+def _assert_nothing_written(out: Path) -> None:
+    """No file under ``out`` (an output folder created up front is fine)."""
+    written = [p for p in out.rglob("*") if p.is_file()] if out.exists() else []
+    assert not written, f"a command wrote {written} for a bad spec"
+
+
+# Commands that take a spec through --spec next to another input (a tube). They share
+# load_spec with the commands above, so a sample of the corpus, one per kind of problem, runs
+# through them; the list is checked against the app like SPEC_COMMANDS.
+SPEC_OPTION_COMMANDS = ("verify", "simulate", "report")
+OPTION_CASES = [
+    "empty.yaml",
+    "binary.yaml",
+    "tab-indentation.yaml",
+    "yaml-bomb.yaml",
+    "several-errors.yaml",
+    "misspelled-key.yaml",
+    "start-inside-obstacle.yaml",
+    "gains-count-mismatch.yaml",
+    *(f"generated:{g}" for g in GENERATED),
+]
+
+
+def _spec_option(cmd: Any) -> Any:
+    for param in cmd.params:
+        if param.param_type_name == "option" and "--spec" in param.opts:
+            return param
+    return None
+
+
+def test_spec_option_command_list_matches_the_app() -> None:
+    commands = _click_commands()
+    reading = {name for name, cmd in commands.items() if _spec_option(cmd) is not None}
+    missing = reading - set(SPEC_OPTION_COMMANDS)
+    assert not missing, f"commands with --spec that are not tested here: {missing}"
+    for name in set(SPEC_OPTION_COMMANDS) & set(commands):
+        assert name in reading, f"`{name}` is listed as taking --spec but has no such option"
+
+
+@pytest.fixture(scope="module")
+def tube_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A valid checkpoint (the straight tube of an example spec: all-zero network)."""
+    import numpy as np
+
+    from pinstt_cli.checkpoint import save_tube
+    from pinstt_cli.tube import Tube, layer_shapes
+
+    spec = load_spec(EXAMPLE_SPECS[0])
+    shapes = layer_shapes(spec)
+    weights = tuple(np.zeros(s) for s in shapes)
+    biases = tuple(np.zeros(s[0]) for s in shapes)
+    return save_tube(
+        Tube(spec, weights, biases, spec.tube.activation, {}),
+        tmp_path_factory.mktemp("tube") / "tube.pt",
     )
+
+
+def _option_invocation(name: str, tube: Path, spec: Path, tmp: Path) -> list[str]:
+    cmd = _click_commands()[name]
+    args = [name]
+    positional = [p for p in cmd.params if p.param_type_name == "argument"]
+    if positional and positional[0].required:
+        args.append(str(tube))  # the TUBE argument
+    else:
+        tube_opt = [p for p in cmd.params if "--tube" in getattr(p, "opts", [])]
+        assert tube_opt, f"`pinstt {name}`: teach _option_invocation how to pass a tube"
+        args += ["--tube", str(tube)]
+    args += ["--spec", str(spec)]
+    for param in cmd.params:
+        if param.param_type_name == "option" and "-o" in param.opts:
+            args += ["-o", str(tmp / "out" / (param.name or "artifact"))]
+    return args
+
+
+@pytest.mark.parametrize("command", SPEC_OPTION_COMMANDS)
+@pytest.mark.parametrize("name", OPTION_CASES)
+def test_commands_with_a_spec_option_exit_2_with_file_line_field(
+    command: str, name: str, tube_file: Path, tmp_path: Path
+) -> None:
+    if command not in _click_commands():
+        pytest.skip(f"`pinstt {command}` is not registered yet")
+    path, expected = _case(name, tmp_path)
+    result = CliRunner().invoke(app, _option_invocation(command, tube_file, path, tmp_path))
+    assert result.exit_code == 2, result.output
+    _assert_reported(result.output, path, expected)
+    _assert_nothing_written(tmp_path / "out")
 
 
 def test_validate_reports_each_file_and_goes_on_after_a_bad_one(tmp_path: Path) -> None:
