@@ -4,7 +4,8 @@ Usage: .venv/bin/python benchmarks/verify.py [--tubes DIR] [--repeat N]
 
 Trains every spec in specs/ with its defaults (pinstt_cli.training.train), or reads
 DIR/<spec name>.pt when --tubes is given, then times ``verify(tube)`` (median and best of N
-warm runs, with and without pruning) and prints a markdown table.
+warm runs, with and without pruning; CPU time too, since the wall time on a shared machine
+depends on its load) and prints a markdown table.
 """
 
 from __future__ import annotations
@@ -38,12 +39,13 @@ def _tube(spec_path: Path, tubes: Path | None):
 
 def _timed(tube, repeat: int, prune: bool):
     verify(tube, prune=prune)  # warm-up (imports, caches)
-    times, cert = [], None
+    times, cpu, cert = [], [], None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         cert = verify(tube, prune=prune)
         times.append(time.perf_counter() - t0)
-    return cert, times
+        cpu.append(time.process_time() - c0)
+    return cert, times, cpu
 
 
 def main() -> int:
@@ -54,8 +56,8 @@ def main() -> int:
     rows, ok = [], True
     for path in sorted((ROOT / "specs").glob("*.yaml")):
         tube, train_s = _tube(path, args.tubes)
-        cert, times = _timed(tube, args.repeat, prune=True)
-        _, times_np = _timed(tube, args.repeat, prune=False)
+        cert, times, cpu = _timed(tube, args.repeat, prune=True)
+        _, times_np, _ = _timed(tube, args.repeat, prune=False)
         inner = [c for c in cert.constraints if c.kind not in ("start", "target")]
         worst = min(inner, key=lambda c: c.min_margin)
         med = statistics.median(times)
@@ -64,6 +66,7 @@ def main() -> int:
         rows.append(
             f"| {path.stem} | {cert.status} | {cert.pieces_proved} / {cert.pieces_evaluated} "
             f"| {cert.max_depth_reached} | {med * 1e3:.1f} ({min(times) * 1e3:.1f}) "
+            f"| {statistics.median(cpu) * 1e3:.1f} "
             f"| {statistics.median(times_np) * 1e3:.1f} | {worst.min_margin:.4f} ({worst.name}) "
             f"| {'holds' if lip.condition_holds else 'fails'} (L_c {lip.center_bound:.3g}, "
             f"eps {lip.epsilon:.3g}) | {'-' if train_s is None else f'{train_s:.1f}'} |"
@@ -72,9 +75,10 @@ def main() -> int:
           f"python {platform.python_version()}, {args.repeat} warm runs each\n")  # fmt: skip
     print(
         "| spec | status | pieces proved / evaluated | depth | verify ms median (best) "
-        "| ms, prune off | min proved margin (constraint) | route 2 (Lipschitz) | train s |"
+        "| CPU ms | ms, prune off | min proved margin (constraint) | route 2 (Lipschitz) "
+        "| train s |"
     )
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     print("\n".join(rows))
     return 0 if ok else 1
 
