@@ -48,6 +48,7 @@ RUN_FIELDS = (
     "steps",
     "record_every",
     "disturbance",
+    "start_fraction",
 )
 TRAIL_POINTS = 250  # the trail shows the last 250 scene samples (10 s at 25 Hz)
 FRAME = "world"
@@ -348,6 +349,7 @@ def write_rollouts(
         "seed": str(ro.seed),
         "dt": repr(ro.dt),
         "state_stride": str(max(ro.record_every, 0)),
+        "start_fraction": repr(float(ro.start_fraction)),
         "scene_rate": repr(float(scene_rate)),
         "certified": "true" if certified else "false",
         "certificate_status": certificate_status or "absent",

@@ -95,6 +95,7 @@ class Rollouts:
     steps: int
     record_every: int
     disturbance: str
+    start_fraction: float
     rollout_ids: np.ndarray
     t: np.ndarray
     x: np.ndarray
@@ -211,7 +212,18 @@ METRIC_FIELDS = (
     "u_max",
     "controller_time",
 )
-_SCALARS = ("plant", "n", "order", "dt", "horizon", "seed", "steps", "record_every", "disturbance")
+_SCALARS = (
+    "plant",
+    "n",
+    "order",
+    "dt",
+    "horizon",
+    "seed",
+    "steps",
+    "record_every",
+    "disturbance",
+    "start_fraction",
+)
 _BOOLS = ("satisfied", "in_tube", "collision_free", "in_workspace", "in_target")
 _INTS = ("rollout_ids", "last")
 
@@ -255,16 +267,18 @@ def simulate(
     seed: int | None = None,
     dt: float | None = None,
     workers: int | None = None,
+    start_fraction: float | None = None,
     record_every: int = 1,
     progress: Progress | None = None,
 ) -> Rollouts:
     """Run K closed-loop rollouts of ``spec.system`` following ``tube`` (see the module doc).
 
     ``spec`` defaults to the tube's own spec; when given, its task must equal the tube's (its
-    system, controller and simulation sections may differ). ``rollouts``, ``seed``, ``dt`` and
-    ``workers`` override ``spec.simulation``. ``record_every`` = s keeps every s-th sample of
-    the trajectories (0: only t = 0 and t_c); metrics always use every step. ``progress`` is
-    called with (rollout-steps done, total). Raises InputError for inconsistent settings.
+    system, controller and simulation sections may differ). ``rollouts``, ``seed``, ``dt``,
+    ``workers`` and ``start_fraction`` override ``spec.simulation``. ``record_every`` = s
+    keeps every s-th sample of the trajectories (0: only t = 0 and t_c); metrics always use
+    every step. ``progress`` is called with (rollout-steps done, total). Raises InputError
+    for inconsistent settings.
     """
     spec = tube.spec if spec is None else spec
     if spec.task != tube.spec.task:
@@ -274,6 +288,9 @@ def simulate(
     seed = sim.seed if seed is None else int(seed)
     dt = sim.dt if dt is None else float(dt)
     workers = sim.workers if workers is None else int(workers)
+    frac = sim.start_fraction if start_fraction is None else float(start_fraction)
+    if not 0.0 < frac <= 1.0:
+        raise InputError(f"start_fraction must be in (0, 1] (got {frac})")
     if k < 1:
         raise InputError(f"rollouts must be >= 1 (got {k})")
     if not (dt > 0 and math.isfinite(dt)):
@@ -289,12 +306,12 @@ def simulate(
         raise InputError(str(exc.args[0] if exc.args else exc)) from None
     ids = np.arange(k, dtype=np.int64)
     workers = min(workers, k)
-    args = (tube, spec, seed, dt, record_every)
+    args = (tube, spec, seed, dt, record_every, frac)
     if workers == 1:
         parts = [_batch(*args, ids, progress)]
     else:
         parts = _parallel(args, np.array_split(ids, workers), progress)
-    return _merge(parts, spec, plant, seed, dt, record_every)
+    return _merge(parts, spec, plant, seed, dt, record_every, frac)
 
 
 _QUEUE: Any = None
@@ -347,6 +364,7 @@ def _batch(
     seed: int,
     dt: float,
     record_every: int,
+    start_fraction: float,
     ids: np.ndarray,
     progress: Progress | None,
 ) -> dict[str, Any]:
@@ -359,7 +377,7 @@ def _batch(
     times = time_grid(task.horizon, dt)
     steps = times.size - 1
     centers, radii = tube.evaluate(times)  # the tube at every control time
-    x = _initial_states(plant, spec, ids, seed)
+    x = _initial_states(plant, spec, ids, seed, start_fraction)
     dist = make_disturbance(spec.system.disturbance, plant.state_dim, ids, seed)
     obstacles = geometry.Obstacles.from_task(task)
 
@@ -473,8 +491,9 @@ def _batch(
     }
 
 
-def _initial_states(plant, spec: Spec, ids: np.ndarray, seed: int) -> np.ndarray:
-    """x(0) per rollout: rollout 0 at the start center / initial_state, others sampled."""
+def _initial_states(plant, spec: Spec, ids: np.ndarray, seed: int, frac: float) -> np.ndarray:
+    """x(0) per rollout: rollout 0 at the start center / initial_state, others uniform in the
+    ball B(c_S, frac * r_S) (strictly inside the start ball)."""
     task = spec.task
     n = plant.n
     center = np.asarray(task.start.center, dtype=float)
@@ -488,7 +507,7 @@ def _initial_states(plant, spec: Spec, ids: np.ndarray, seed: int) -> np.ndarray
         rng = np.random.default_rng((int(seed), int(i), 0))
         d = rng.standard_normal(n)
         d /= max(float(np.linalg.norm(d)), 1e-300)
-        rad = task.start.radius * rng.random() ** (1.0 / n) * (1.0 - 1e-9)  # strictly inside
+        rad = task.start.radius * frac * rng.random() ** (1.0 / n) * (1.0 - 1e-9)
         y0[row] = center + rad * d
     return plant.initial_state(
         y0, None if rest is None else np.broadcast_to(rest, (ids.size, rest.size))
@@ -638,7 +657,7 @@ def _flush(acc: _Accumulator, times, a, b, bx, bu, be1, bei, stop, plant, rec_po
 
 
 def _merge(
-    parts: list[dict], spec: Spec, plant, seed: int, dt: float, record_every: int
+    parts: list[dict], spec: Spec, plant, seed: int, dt: float, record_every: int, frac: float
 ) -> Rollouts:
     first = parts[0]
 
@@ -658,6 +677,7 @@ def _merge(
         steps=int(time_grid(spec.task.horizon, dt).size - 1),
         record_every=int(record_every),
         disturbance=spec.system.disturbance.kind,
+        start_fraction=float(frac),
         rollout_ids=cat("ids"),
         t=first["t"],
         x=cat("x"),

@@ -287,12 +287,17 @@ class ControllerSpec(_Model):
 
 
 class SimulationSpec(_Model):
-    """Fixed-step RK4 with step ``dt`` (s); ``rollouts`` runs over ``workers`` processes."""
+    """Fixed-step RK4 with step ``dt`` (s); ``rollouts`` runs over ``workers`` processes.
+
+    Rollouts i > 0 start uniformly in the ball of radius ``start_fraction`` * r_S around the
+    start center (1: the whole open start ball; docs/simulate.md says why the default is 0.9).
+    """
 
     dt: PosReal = 0.001
     rollouts: PosInt = 1
     seed: NonNegInt = 0
     workers: PosInt = 1
+    start_fraction: Annotated[float, Field(strict=True, gt=0, le=1)] = 0.9
 
 
 class Spec(_Model):

@@ -95,7 +95,11 @@ def test_rollout_zero_starts_at_the_center_and_others_inside_the_start_ball():
     y0 = ro.x[:, 0, :2]
     np.testing.assert_array_equal(y0[0], [1.0, 1.0])
     dist = np.linalg.norm(y0 - [1.0, 1.0], axis=1)
-    assert (dist[1:] < 0.3).all() and dist[1:].max() > 0.2  # spread over the whole ball
+    assert (dist[1:] < 0.9 * 0.3).all() and dist[1:].max() > 0.2  # start_fraction 0.9
+    half = simulate(straight_tube(spec), rollouts=40, seed=4, record_every=0, start_fraction=0.5)
+    dist_half = np.linalg.norm(half.x[:, 0, :2] - [1.0, 1.0], axis=1)
+    np.testing.assert_allclose(dist_half, dist * 0.5 / 0.9, rtol=1e-12)  # same directions
+    assert half.start_fraction == 0.5
     again = simulate(straight_tube(spec), rollouts=40, seed=4, record_every=0)
     np.testing.assert_array_equal(again.x[:, 0], ro.x[:, 0])
     other = simulate(straight_tube(spec), rollouts=40, seed=5, record_every=0)

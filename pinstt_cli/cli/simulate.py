@@ -99,6 +99,13 @@ def simulate(
     workers: int | None = typer.Option(
         None, "--workers", min=1, help="Processes over rollout batches (same results as 1)."
     ),
+    start_fraction: float | None = typer.Option(
+        None,
+        "--start-fraction",
+        min=1e-9,
+        max=1.0,
+        help="Random starts fill the ball of this fraction of the start radius (default 0.9).",
+    ),
     spec_path: Path | None = typer.Option(
         None,
         "--spec",
@@ -175,6 +182,7 @@ def simulate(
             seed=seed,
             dt=dt,
             workers=workers,
+            start_fraction=start_fraction,
             record_every=stride,
             progress=progress,
         )
