@@ -62,6 +62,13 @@ class LossProblem:
     obs_pos: torch.Tensor  # (M, K, n) obstacle centers at the collocation times
     obs_half: torch.Tensor  # (K, n) box half-widths (0 for balls)
     obs_radius: torch.Tensor  # (K,) ball radii (0 for boxes)
+    obs_is_box: tuple[bool, ...]  # (K,) which obstacles are boxes
+    ball_pos: torch.Tensor  # (M, Kb, n) the ball obstacles' centers
+    ball_radius: torch.Tensor  # (Kb,)
+    box_pos: torch.Tensor  # (M, Kx, n) the box obstacles' centers
+    box_half: torch.Tensor  # (Kx, n)
+    box_radius: torch.Tensor  # (Kx,) zeros
+    obs_order: torch.Tensor  # (K,) column order: cat([balls, boxes])[:, obs_order] = obstacles
     lip_center: float  # L_c
     lip_radius: float  # L_r
     weights: dict[str, float]  # w_p per term (and w_b for "boundary")
@@ -95,6 +102,7 @@ def build_problem(
 
     obs = Obstacles.from_task(task)
     pos = obs.position(t) if obs.count else np.zeros((t.shape[0], 0, n))
+    is_box = np.asarray(obs.is_box, dtype=bool).reshape(-1)
     ws = task.workspace
     zero = np.zeros(n)
     w = tube.weights
@@ -110,6 +118,16 @@ def build_problem(
         obs_pos=ten(pos),
         obs_half=ten(obs.half.reshape(-1, n)),
         obs_radius=ten(obs.radius),
+        obs_is_box=tuple(bool(b) for b in obs.is_box),
+        ball_pos=ten(pos[:, ~is_box]),
+        ball_radius=ten(obs.radius[~is_box]),
+        box_pos=ten(pos[:, is_box]),
+        box_half=ten(obs.half.reshape(-1, n)[is_box]),
+        box_radius=ten(obs.radius[is_box]),
+        obs_order=torch.as_tensor(
+            np.argsort(np.concatenate([np.flatnonzero(~is_box), np.flatnonzero(is_box)])),
+            device=device,
+        ),
         lip_center=float(tube.lipschitz.center),
         lip_radius=float(tube.lipschitz.radius),
         weights={
@@ -139,6 +157,22 @@ def signed_distance(
     return outside + inside - radius
 
 
+def obstacle_distance(c: torch.Tensor, p: LossProblem) -> torch.Tensor:
+    """Signed distance of the centers c (M, n) to every obstacle of ``p``: (M, K).
+
+    Balls take the short form ||c - o|| - rho (the same value as :func:`signed_distance` with
+    zero half-widths, in fewer operations); boxes the general one. Columns in obstacle order.
+    """
+    parts = []
+    if p.ball_pos.shape[1]:
+        parts.append(torch.linalg.vector_norm(c[:, None, :] - p.ball_pos, dim=-1) - p.ball_radius)
+    if p.box_pos.shape[1] or not parts:
+        parts.append(signed_distance(c, p.box_pos, p.box_half, p.box_radius))
+    if len(parts) == 1:
+        return parts[0]
+    return torch.cat(parts, dim=1)[:, p.obs_order]
+
+
 def workspace_margin(c: torch.Tensor, r: torch.Tensor, p: LossProblem) -> torch.Tensor:
     """Workspace margins (M, m), >= 0 iff B(c, r) lies in the workspace: ball m=1, box m=2n."""
     if p.ws_kind == "ball":
@@ -159,9 +193,7 @@ def violations(
     out = {
         "workspace": torch.relu(mg - workspace_margin(c, r, p)),
         "radius": torch.relu(p.min_radius + mg - r[:, None]),
-        "obstacle": torch.relu(
-            mg + r[:, None] - signed_distance(c, p.obs_pos, p.obs_half, p.obs_radius)
-        ),
+        "obstacle": torch.relu(mg + r[:, None] - obstacle_distance(c, p)),
         "lipschitz_center": torch.relu(
             torch.linalg.vector_norm(dc, dim=-1, keepdim=True) - p.lip_center
         ),
@@ -203,7 +235,7 @@ def weighted_total(terms: dict[str, torch.Tensor], weights: dict[str, float]) ->
     """sum_k w_k L_k over the given terms."""
     total = None
     for k, v in terms.items():
-        x = weights[k] * v
+        x = v if weights[k] == 1.0 else weights[k] * v  # (1.0 * v == v: skip the op)
         total = x if total is None else total + x
     assert total is not None
     return total

@@ -222,7 +222,7 @@ class TubeConfig(_Model):
     margin: NonNegReal = 0.02
     lipschitz: LipschitzSpec = LipschitzSpec()
     epochs: PosInt = 5000
-    learning_rate: PosReal = 0.02
+    learning_rate: PosReal = 0.05
     seed: NonNegInt = 0
     device: Literal["cpu", "cuda"] = "cpu"
     dtype: Literal["float64", "float32"] = "float64"

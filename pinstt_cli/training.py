@@ -315,6 +315,24 @@ class _Trainer:
         self.problem = self.losses.build_problem(
             self.spec, self.times, self.margins, dtype=self.dtype, device=self.device
         )
+        torch, bc = self.torch, self.bc
+        t = self.problem.times
+        s = t / bc.horizon
+        sc = s[:, None]
+        cs = torch.as_tensor(bc.c_start, dtype=t.dtype, device=t.device)
+        ct = torch.as_tensor(bc.c_target, dtype=t.dtype, device=t.device)
+        g, dg = s * (1.0 - s), 1.0 - 2.0 * s
+        self.ansatz = {  # the time-only parts of tube.forward, in its order of operations
+            "s": s,
+            "g": g,
+            "dg": dg,
+            "g_col": g[:, None],
+            "dg_col": dg[:, None],
+            "base_c": (1.0 - sc) * cs + sc * ct,
+            "base_r": (1.0 - s) * bc.r_start + s * bc.r_target,
+            "slope_c": ct - cs,
+            "slope_r": bc.r_target - bc.r_start,
+        }
 
     @property
     def extra_points(self) -> int:
@@ -348,13 +366,32 @@ class _Trainer:
         bs[-1] = bs[-1] * self.out_scale
         return ws, bs
 
-    def evaluate(self) -> tuple[Any, dict[str, Any], dict[str, Any], float]:
-        """(total loss, terms, per-point violations, boundary error) at the current weights."""
-        from .tube import forward
+    def forward(self) -> tuple[Any, Any, Any, Any]:
+        """c, r, dc/dt, dr/dt at the collocation points: :func:`pinstt_cli.tube.forward`.
+
+        With the exact ansatz the parts that depend on time only are precomputed once per
+        collocation set (:meth:`set_points`); the operations left are those of tube.forward in
+        the same order, so the values are identical (tested).
+        """
+        from .tube import forward, network
 
         ws, bs = self.effective()
+        act = self.spec.tube.activation
+        if not self.exact:
+            return forward(ws, bs, act, self.bc, self.problem.times, True)
+        a = self.ansatz
+        out, dout = network(ws, bs, act, a["s"], True)
+        nc, nr, dnc, dnr = out[:, :-1], out[:, -1], dout[:, :-1], dout[:, -1]
+        c = a["base_c"] + a["g_col"] * nc
+        r = a["base_r"] + a["g"] * nr
+        dc = a["slope_c"] + a["dg_col"] * nc + a["g_col"] * dnc
+        dr = a["slope_r"] + a["dg"] * nr + a["g"] * dnr
+        return c, r, dc / self.bc.horizon, dr / self.bc.horizon
+
+    def evaluate(self) -> tuple[Any, dict[str, Any], dict[str, Any], float]:
+        """(total loss, terms, per-point violations, boundary error) at the current weights."""
         p = self.problem
-        c, r, dc, dr = forward(ws, bs, self.spec.tube.activation, self.bc, p.times, True)
+        c, r, dc, dr = self.forward()
         viol = self.losses.violations(c, r, dc, dr, p)
         terms = {k: v.sum() for k, v in viol.items()}
         bc_err = 0.0

@@ -311,3 +311,22 @@ def test_cli_train_ctrl_c_exits_130_and_leaves_no_file(tmp_path, monkeypatch):
     assert "interrupted" in res.output
     assert not out.exists()
     assert [p.name for p in tmp_path.iterdir()] == ["tiny.yaml"]
+
+
+@pytest.mark.parametrize("activation", ["tanh", "softplus", "sin"])
+def test_training_forward_is_tube_forward(activation):
+    """The trainer's precomputed ansatz gives exactly tube.forward's values (bit for bit)."""
+    from pinstt_cli.tube import forward
+
+    spec = tiny_spec(activation=activation, hidden=[16, 16])
+    tr = training._Trainer(spec, 1, torch.device("cpu"), torch.float64)
+    with torch.no_grad():
+        tr.theta.mul_(3.0)
+    ws, bs = tr.effective()
+    ref = forward(ws, bs, activation, tr.bc, tr.problem.times, True)
+    for a, b in zip(tr.forward(), ref, strict=True):
+        assert torch.equal(a, b)
+    # and the exported tube (numpy) agrees to rounding
+    c, r = tr.tube({}).evaluate(tr.times)
+    np.testing.assert_allclose(c, ref[0].detach().numpy(), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(r, ref[1].detach().numpy(), rtol=0, atol=1e-14)

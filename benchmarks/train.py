@@ -1,0 +1,111 @@
+"""Benchmark of ``pinstt train``: time to zero loss per example spec, over seeds.
+
+Prints a markdown table per run: for each spec, the number of collocation points, the median
+and worst optimization time (optimizer steps only, the issue's target: < 0.5 s median on the
+paper's two specs), median epochs, how many seeds converged (zero loss) and how many the
+verifier certified (verifier in the loop), the median train() call (verifier included) and
+the wall time of a whole ``pinstt train`` process (target: < 4 s; torch's import is ~2.5 s).
+
+    .venv/bin/python benchmarks/train.py                 # 5 seeds, every spec in specs/
+    .venv/bin/python benchmarks/train.py --seeds 20 --process-runs 3
+    .venv/bin/python benchmarks/train.py --penalty       # also the paper's soft boundary mode
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from pinstt_cli.spec import load_spec, spec_from_dict, spec_to_dict  # noqa: E402
+from pinstt_cli.training import auto_collocation_points, train  # noqa: E402
+
+
+def process_time(spec_path: Path, runs: int) -> float:
+    """Median wall time of ``pinstt train SPEC -q`` as a fresh process."""
+    exe = Path(sys.executable).with_name("pinstt")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "pinstt_cli"]
+    times = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(runs):
+            t0 = time.perf_counter()
+            subprocess.run(
+                [*cmd, "train", str(spec_path), "-q", "-o", os.path.join(tmp, "tube.pt")],
+                check=False,
+                capture_output=True,
+            )
+            times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def bench(spec, seeds: int) -> dict:
+    results = [train(spec, seed=s) for s in range(seeds)]
+    opt = [r.optimization_time_s for r in results]
+    return {
+        "points": auto_collocation_points(spec),
+        "opt_med": statistics.median(opt),
+        "opt_max": max(opt),
+        "epochs": statistics.median(r.epochs for r in results),
+        "converged": sum(r.converged for r in results),
+        "certified": sum(r.verified == "certified" for r in results),
+        "verified": any(r.verified is not None for r in results),
+        "rounds": sum(r.refinement_rounds for r in results),
+        "wall_med": statistics.median(r.wall_time_s for r in results),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--process-runs", type=int, default=1, help="0 skips the process timing")
+    ap.add_argument("--penalty", action="store_true", help="also run tube.boundary: penalty")
+    ap.add_argument("specs", nargs="*", type=Path, help="default: specs/*.yaml")
+    args = ap.parse_args()
+    paths = args.specs or sorted((ROOT / "specs").glob("*.yaml"))
+
+    import torch
+
+    print(
+        f"pinstt train benchmark: {args.seeds} seeds per spec; {platform.processor() or 'cpu'}, "
+        f"{os.cpu_count()} cores, torch {torch.__version__}, python {platform.python_version()}"
+    )
+    modes = ["exact"] + (["penalty"] if args.penalty else [])
+    for mode in modes:
+        print(f"\n### tube.boundary: {mode}\n")
+        print(
+            "| spec | M | opt. time median (s) | opt. time max (s) | epochs median | converged "
+            "| certified | refinement rounds | train() median (s) | `pinstt train` process (s) |"
+        )
+        print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+        for path in paths:
+            spec = load_spec(path)
+            if mode != "exact":
+                data = spec_to_dict(spec)
+                data["tube"]["boundary"] = mode
+                spec = spec_from_dict(data)
+            b = bench(spec, args.seeds)
+            proc = (
+                f"{process_time(path, args.process_runs):.2f}"
+                if args.process_runs and mode == "exact"
+                else "-"
+            )
+            cert = f"{b['certified']}/{args.seeds}" if b["verified"] else "n/a"
+            print(
+                f"| {spec.name} | {b['points']} | {b['opt_med']:.3f} | {b['opt_max']:.3f} "
+                f"| {b['epochs']:.0f} | {b['converged']}/{args.seeds} | {cert} | {b['rounds']} "
+                f"| {b['wall_med']:.3f} | {proc} |",
+                flush=True,
+            )
+
+
+if __name__ == "__main__":
+    main()
