@@ -34,6 +34,7 @@ import numpy as np
 from ._version import __version__
 from .atomic import atomic_open
 from .errors import ArtifactError
+from .foxglove_scene import scene_update, scene_update_schema, trail_entity, vec3
 
 SCHEMA_VERSION = 1
 STATE_TOPIC, SCENE_TOPIC, SUMMARY_TOPIC = "/pinstt/state", "/pinstt/scene", "/pinstt/summary"
@@ -51,7 +52,6 @@ RUN_FIELDS = (
     "start_fraction",
 )
 TRAIL_POINTS = 250  # the trail shows the last 250 scene samples (10 s at 25 Hz)
-FRAME = "world"
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 _NUM = {"type": "number"}
@@ -91,208 +91,6 @@ SUMMARY_SCHEMA: dict[str, Any] = {
     },
     "required": ["schema_version", "summary", "rollouts"],
 }
-
-
-def _obj(title: str, props: dict[str, Any]) -> dict[str, Any]:
-    return {"title": title, "type": "object", "properties": props, "required": list(props)}
-
-
-def scene_update_schema() -> dict[str, Any]:
-    """JSON Schema of the foxglove.SceneUpdate fields pinstt writes (Foxglove's field names)."""
-    time_ = _obj("time", {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer"}})
-    dur = _obj("duration", {"sec": {"type": "integer"}, "nsec": {"type": "integer"}})
-    vec3 = _obj("foxglove.Vector3", {"x": _NUM, "y": _NUM, "z": _NUM})
-    point = _obj("foxglove.Point3", {"x": _NUM, "y": _NUM, "z": _NUM})
-    quat = _obj("foxglove.Quaternion", {"x": _NUM, "y": _NUM, "z": _NUM, "w": _NUM})
-    color = _obj("foxglove.Color", {"r": _NUM, "g": _NUM, "b": _NUM, "a": _NUM})
-    pose = _obj("foxglove.Pose", {"position": vec3, "orientation": quat})
-    arr = lambda item: {"type": "array", "items": item}  # noqa: E731
-    sphere = _obj("foxglove.SpherePrimitive", {"pose": pose, "size": vec3, "color": color})
-    cube = _obj("foxglove.CubePrimitive", {"pose": pose, "size": vec3, "color": color})
-    line = _obj(
-        "foxglove.LinePrimitive",
-        {
-            "type": {"type": "integer", "enum": [0, 1, 2]},
-            "pose": pose,
-            "thickness": _NUM,
-            "scale_invariant": {"type": "boolean"},
-            "points": arr(point),
-            "color": color,
-            "colors": arr(color),
-            "indices": arr({"type": "integer", "minimum": 0}),
-        },
-    )
-    arrow = _obj(
-        "foxglove.ArrowPrimitive",
-        {
-            "pose": pose,
-            "shaft_length": _NUM,
-            "shaft_diameter": _NUM,
-            "head_length": _NUM,
-            "head_diameter": _NUM,
-            "color": color,
-        },
-    )
-    entity = _obj(
-        "foxglove.SceneEntity",
-        {
-            "timestamp": time_,
-            "frame_id": {"type": "string"},
-            "id": {"type": "string"},
-            "lifetime": dur,
-            "frame_locked": {"type": "boolean"},
-            "metadata": arr(
-                _obj(
-                    "foxglove.KeyValuePair",
-                    {"key": {"type": "string"}, "value": {"type": "string"}},
-                )
-            ),
-            "arrows": arr(arrow),
-            "cubes": arr(cube),
-            "spheres": arr(sphere),
-            "cylinders": arr({"type": "object"}),
-            "lines": arr(line),
-            "triangles": arr({"type": "object"}),
-            "texts": arr({"type": "object"}),
-            "models": arr({"type": "object"}),
-        },
-    )
-    deletion = {"type": "object"}
-    schema = _obj("foxglove.SceneUpdate", {"deletions": arr(deletion), "entities": arr(entity)})
-    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-    schema["description"] = "An update to the entities displayed in a 3D scene"
-    return schema
-
-
-# ----------------------------------------------------------------------------------------
-# Scene building blocks (Foxglove JSON layout)
-def _stamp(ns: int) -> dict[str, int]:
-    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
-
-
-def _v3(p: Any) -> dict[str, float]:
-    p = [float(v) for v in p][:3]
-    p += [0.0] * (3 - len(p))
-    return {"x": p[0], "y": p[1], "z": p[2]}
-
-
-_IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
-
-
-def _color(r: float, g: float, b: float, a: float) -> dict[str, float]:
-    return {"r": r, "g": g, "b": b, "a": a}
-
-
-def _pose(p: Any, orientation: dict[str, float] | None = None) -> dict[str, Any]:
-    return {"position": _v3(p), "orientation": orientation or _IDENTITY}
-
-
-def _sphere(center: Any, radius: float, color: dict[str, float]) -> dict[str, Any]:
-    d = 2.0 * float(radius)  # Foxglove's size is the diameter
-    return {"pose": _pose(center), "size": {"x": d, "y": d, "z": d}, "color": color}
-
-
-def _cube(center: Any, size: Any, color: dict[str, float]) -> dict[str, Any]:
-    return {"pose": _pose(center), "size": _v3(size), "color": color}
-
-
-def _entity(ns: int, eid: str, **prims: list[dict[str, Any]]) -> dict[str, Any]:
-    out: dict[str, Any] = {
-        "timestamp": _stamp(ns),
-        "frame_id": FRAME,
-        "id": eid,
-        "lifetime": {"sec": 0, "nsec": 0},
-        "frame_locked": False,
-        "metadata": [],
-    }
-    for key in ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models"):
-        out[key] = prims.get(key, [])
-    return out
-
-
-GREEN, BLUE, TUBE = (
-    _color(0.1, 0.8, 0.2, 0.35),
-    _color(0.1, 0.4, 0.9, 0.35),
-    _color(1, 0.8, 0, 0.25),
-)
-RED, GREY, ROBOT = _color(0.9, 0.15, 0.1, 0.8), _color(0.6, 0.6, 0.6, 0.08), _color(0, 0, 0, 1)
-
-
-def _flat_size(size: list[float], n: int, thickness: float) -> list[float]:
-    return [*size[:3], *([thickness] * max(0, 3 - n))]
-
-
-def scene_update(
-    ns: int, t: float, ro: Any, spec: Any, i: int, rows: list[int], obs: Any = None
-) -> dict:
-    """The SceneUpdate at recorded sample i (time t, log time ns) for rollout rows ``rows``."""
-    from . import geometry
-
-    task = spec.task
-    obs = geometry.Obstacles.from_task(task) if obs is None else obs
-    n = task.dim
-    ws = task.workspace
-    scale = max(float(task.min_radius), 1e-3)
-    thin = 0.1 * scale
-    ents = []
-    if ws.box is not None:
-        lo, hi = np.asarray(ws.box.lower), np.asarray(ws.box.upper)
-        size = _flat_size(list(hi - lo), n, thin)
-        ents.append(_entity(ns, "workspace", cubes=[_cube((lo + hi) / 2, size, GREY)]))
-    else:
-        ents.append(
-            _entity(ns, "workspace", spheres=[_sphere(ws.ball.center, ws.ball.radius, GREY)])
-        )
-    ents.append(
-        _entity(ns, "start", spheres=[_sphere(task.start.center, task.start.radius, GREEN)])
-    )
-    ents.append(
-        _entity(ns, "target", spheres=[_sphere(task.target.center, task.target.radius, BLUE)])
-    )
-    ents.append(_entity(ns, "tube", spheres=[_sphere(ro.center[i], ro.radius[i], TUBE)]))
-    if obs.count:
-        pos = obs.position(np.asarray([t]))[0]
-        for j in range(obs.count):
-            if obs.is_box[j]:
-                size = _flat_size(list(2.0 * obs.half[j]), n, thin)
-                prim = {"cubes": [_cube(pos[j], size, RED)]}
-            else:
-                prim = {"spheres": [_sphere(pos[j], obs.radius[j], RED)]}
-            ents.append(_entity(ns, f"obstacle/{obs.names[j]}", **prim))
-    for row in rows:
-        k = min(i, int(ro.last[row]))
-        y = ro.x[row, k, :n]
-        color = ROBOT if (ro.satisfied[row] or i <= ro.last[row]) else RED
-        prims: dict[str, list] = {"spheres": [_sphere(y, 0.25 * scale, color)]}
-        if ro.plant == "omnidirectional_robot":
-            th = float(ro.x[row, k, 2])
-            quat = {"x": 0.0, "y": 0.0, "z": math.sin(th / 2), "w": math.cos(th / 2)}
-            prims["arrows"] = [
-                {
-                    "pose": _pose(y, quat),
-                    "shaft_length": 1.0 * scale,
-                    "shaft_diameter": 0.15 * scale,
-                    "head_length": 0.4 * scale,
-                    "head_diameter": 0.35 * scale,
-                    "color": color,
-                }
-            ]
-        ents.append(_entity(ns, f"robot/{int(ro.rollout_ids[row])}", **prims))
-    return {"deletions": [], "entities": ents}
-
-
-def _trail(ns: int, ro: Any, row: int, points: list[dict[str, float]], scale: float) -> dict:
-    line = {
-        "type": 0,  # LINE_STRIP
-        "pose": _pose([0.0, 0.0, 0.0]),
-        "thickness": 0.05 * scale,
-        "scale_invariant": False,
-        "points": points,
-        "color": _color(0.1, 0.1, 0.1, 0.9),
-        "colors": [],
-        "indices": [],
-    }
-    return _entity(ns, f"trail/{int(ro.rollout_ids[row])}", lines=[line])
 
 
 # ----------------------------------------------------------------------------------------
@@ -399,9 +197,9 @@ def write_rollouts(
                 w.add_message(c_state, ns, msg.encode(), ns, seq)
                 seq += 1
             if i in scene_set:
-                trail.append(_v3(xs[0][min(i, last[0])][:n]))
+                trail.append(vec3(xs[0][min(i, last[0])][:n]))
                 scene = scene_update(ns, t, ro, spec, i, scene_rows, obstacles)
-                scene["entities"].append(_trail(ns, ro, 0, trail[-TRAIL_POINTS:], scale))
+                scene["entities"].append(trail_entity(ns, ro, 0, trail[-TRAIL_POINTS:], scale))
                 w.add_message(c_scene, ns, _dump(scene), ns, seq)
                 seq += 1
         summary = {
