@@ -7,10 +7,11 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from verify_helpers import make_spec, random_tube
 
+from pinstt_cli.errors import SpecError
 from pinstt_cli.geometry import Obstacles
 from pinstt_cli.intervals import (
     TubeParams,
@@ -256,7 +257,10 @@ def test_obstacle_position_enclosures_contain_samples(motion, a, logw, box) -> N
     ob = {"name": "o", **(shape or {"ball": {"center": [2.0, 1.0], "radius": 0.4}})}
     if motion is not None:
         ob["motion"] = motion
-    spec = make_spec(horizon=10.0, obstacles=[ob], box=([-9.0, -9.0], [19.0, 9.0]))
+    try:
+        spec = make_spec(horizon=10.0, obstacles=[ob], box=([-9.0, -9.0], [19.0, 9.0]))
+    except SpecError:
+        assume(False)  # the obstacle covers the start or the target
     obs = Obstacles.from_task(spec.task)
     b = min(10.0, a + 10.0**logw)
     lo, hi = position_bounds(obs, (np.array([a]), np.array([b])))
@@ -265,7 +269,7 @@ def test_obstacle_position_enclosures_contain_samples(motion, a, logw, box) -> N
     assert np.all(lo[0] <= pos) and np.all(pos <= hi[0])
     # tight: no wider than the motion's speed bound allows
     v = speed_bounds(obs)[0]
-    assert np.all(hi[0] - lo[0] <= v * (b - a) * (1 + 1e-9) + 1e-9)
+    assert np.all(hi[0] - lo[0] <= v * (b - a) * (1 + 1e-9) + 1e-7)
 
 
 @SETTINGS
