@@ -6,7 +6,7 @@ PINSTT := $(VENV)/bin/pinstt
 SPECS  := $(wildcard specs/*.yaml)
 STAMP  := $(VENV)/.installed
 
-.PHONY: install demo test lint format specs-check schema clean
+.PHONY: install demo examples report-png test lint format specs-check schema clean
 
 install: $(STAMP)
 
@@ -18,8 +18,31 @@ $(STAMP): pyproject.toml constraints.txt
 	$(PY) -m pip install --quiet -c constraints.txt -e '.[dev]'
 	@touch $@
 
+# The paper's first case end to end: train -> verify -> simulate -> report (runs/omnibot-dynamic).
+DEMO := runs/omnibot-dynamic
 demo: $(STAMP)
-	$(PINSTT) validate $(SPECS)
+	$(PINSTT) run specs/omnibot-dynamic.yaml --out $(DEMO)
+	@echo "open $(abspath $(DEMO)/report.html)"
+
+# Every spec in specs/, one target (and one run folder runs/<stem>) per spec: `make -j examples`.
+EXAMPLES := $(patsubst specs/%.yaml,example-%,$(SPECS))
+.PHONY: $(EXAMPLES)
+examples: $(EXAMPLES)
+$(EXAMPLES): example-%: $(STAMP)
+	$(PINSTT) run specs/$*.yaml --out runs/$* --quiet
+
+# Render a report with headless Chromium (Debian: apt-get install chromium) to report.png.
+REPORT   ?= $(DEMO)
+CHROMIUM ?= $(shell command -v chromium || command -v chromium-browser || command -v google-chrome)
+report-png: $(STAMP)
+	@test -f $(REPORT)/report.html || $(MAKE) --no-print-directory demo
+	@if [ -z "$(CHROMIUM)" ]; then echo "report-png: skipped, chromium not found"; exit 0; fi; \
+	profile=$$(mktemp -d) && trap 'rm -rf "$$profile"' EXIT && \
+	timeout 120 $(CHROMIUM) --headless --no-sandbox --disable-gpu --disable-quic --no-first-run \
+	  --disable-background-networking --disable-component-update --disable-sync \
+	  --user-data-dir="$$profile" --screenshot=$(abspath $(REPORT))/report.png \
+	  --window-size=1280,4000 file://$(abspath $(REPORT))/report.html >/dev/null 2>&1 && \
+	echo "wrote $(REPORT)/report.png"
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -376,20 +376,30 @@ def _space_time(ax: Any, spec: Spec, tube: Any, rollouts: Any) -> None:
             color=col,
             lw=2.0,
         )
-    ws = t.workspace
-    if ws.box is not None:
-        ax.set_xlim(ws.box.lower[0], ws.box.upper[0])
-        ax.set_ylim(ws.box.lower[1], ws.box.upper[1])
-    else:
-        ax.set_xlim(ws.ball.center[0] - ws.ball.radius, ws.ball.center[0] + ws.ball.radius)
-        ax.set_ylim(ws.ball.center[1] - ws.ball.radius, ws.ball.center[1] + ws.ball.radius)
+    lo, hi = _workspace_bounds(spec)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
     ax.set_zlim(0.0, horizon)
+    from matplotlib.ticker import MaxNLocator
+
+    xr, yr = hi[0] - lo[0], hi[1] - lo[1]
+    m = max(xr, yr)  # space roughly to scale (no side under half the other), time a bit taller
+    ax.set_box_aspect((max(xr, 0.5 * m), max(yr, 0.5 * m), 1.15 * m))
+    ax.xaxis.set_major_locator(MaxNLocator(5, steps=[1, 2, 5, 10]))
+    ax.yaxis.set_major_locator(MaxNLocator(5, steps=[1, 2, 5, 10]))
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("t [s]")
     ax.set_title("space-time: tube (by time) and moving obstacles (red)")
     ax.view_init(elev=22, azim=-58)
-    ax.set_box_aspect((1, 1, 1.15))
+
+
+def _workspace_bounds(spec: Spec) -> tuple[np.ndarray, np.ndarray]:
+    ws = spec.task.workspace
+    if ws.box is not None:
+        return np.asarray(ws.box.lower, float), np.asarray(ws.box.upper, float)
+    c = np.asarray(ws.ball.center, float)
+    return c - ws.ball.radius, c + ws.ball.radius
 
 
 def _box_outline(half: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
@@ -446,15 +456,11 @@ def _view_3d(ax: Any, spec: Spec, tube: Any, rollouts: Any) -> None:
             ax.plot(
                 y[:, 0], y[:, 1], y[:, 2], color=TRAJ if rollouts.satisfied[r_] else "black", lw=1.2
             )
-    ws = spec.task.workspace
-    lo, hi = (
-        (ws.box.lower, ws.box.upper)
-        if ws.box is not None
-        else (np.subtract(ws.ball.center, ws.ball.radius), np.add(ws.ball.center, ws.ball.radius))
-    )
+    lo, hi = _workspace_bounds(spec)
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_zlim(lo[2], hi[2])
+    ax.set_box_aspect(tuple(hi[:3] - lo[:3]))  # equal scales: balls look round
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")

@@ -223,7 +223,7 @@ def spec_tables(spec: Spec) -> tuple[Table, ...]:
         ("simulation", f"dt {fmt(spec.simulation.dt)} s, {spec.simulation.rollouts} rollout(s)"),
         ("spec sha256", spec_sha256(spec)[:16]),
     ]
-    out = [_kv("Spec", pairs)]
+    out = [_kv("Task and settings", pairs)]
     if t.obstacles:
         rows = []
         for j, ob in enumerate(t.obstacles):
