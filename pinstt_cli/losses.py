@@ -31,7 +31,7 @@ Shapes: M collocation points, K obstacles, n the task dimension.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -182,18 +182,26 @@ def workspace_margin(c: torch.Tensor, r: torch.Tensor, p: LossProblem) -> torch.
 
 
 def violations(
-    c: torch.Tensor, r: torch.Tensor, dc: torch.Tensor, dr: torch.Tensor, p: LossProblem
+    c: torch.Tensor,
+    r: torch.Tensor,
+    dc: torch.Tensor,
+    dr: torch.Tensor,
+    p: LossProblem,
+    active: ActiveSet | None = None,
 ) -> dict[str, torch.Tensor]:
     """Per-point violations, each >= 0 and 0 iff the constraint holds (with the margin).
 
     Returns term -> (M, m) tensor: workspace (M, 1 or 2n), radius (M, 1), obstacle (M, K),
-    lipschitz_center (M, 1), lipschitz_radius (M, 1).
+    lipschitz_center (M, 1), lipschitz_radius (M, 1). With an ``active`` set (large tasks,
+    :func:`active_set`) the obstacle term is its per-point sum over the active pairs, (M, 1).
     """
     mg = p.margin[:, None]
     out = {
         "workspace": torch.relu(mg - workspace_margin(c, r, p)),
         "radius": torch.relu(p.min_radius + mg - r[:, None]),
-        "obstacle": torch.relu(mg + r[:, None] - obstacle_distance(c, p)),
+        "obstacle": (
+            obstacle_violations(c, r, p) if active is None else pair_violations(c, r, active)
+        ),
         "lipschitz_center": torch.relu(
             torch.linalg.vector_norm(dc, dim=-1, keepdim=True) - p.lip_center
         ),
@@ -244,3 +252,151 @@ def weighted_total(terms: dict[str, torch.Tensor], weights: dict[str, float]) ->
 def violated_points(viol: dict[str, torch.Tensor]) -> dict[str, int]:
     """Number of collocation points at which each constraint is violated."""
     return {k: int((v > 0).any(dim=1).sum()) for k, v in viol.items()}
+
+
+# ----------------------------------------------------------------------------------------
+# Large tasks: the obstacle term in chunks of points, and an active set of pairs
+CHUNK_ELEMENTS = 1 << 21  # points x obstacles x n per chunk (16 MiB per float64 temporary)
+ACTIVE_GROUP = 16  # consecutive points per group in the bounding test of active_set
+
+
+def _chunk_rows(p: LossProblem, chunk_elements: int) -> int:
+    m, k, n = p.obs_pos.shape
+    return max(1, chunk_elements // max(1, k * n))
+
+
+def _obstacle_argument(c: torch.Tensor, r: torch.Tensor, p: LossProblem, a: int, b: int):
+    """margin + r - d(c, U_j) for the points a..b-1 and every obstacle: (b - a, K)."""
+    part = replace(p, times=p.times[a:b], margin=p.margin[a:b], obs_pos=p.obs_pos[a:b])
+    return p.margin[a:b, None] + r[a:b, None] - obstacle_distance(c[a:b], part)
+
+
+def obstacle_violations(
+    c: torch.Tensor, r: torch.Tensor, p: LossProblem, chunk_elements: int = CHUNK_ELEMENTS
+) -> torch.Tensor:
+    """ReLU(margin + r - d(c, U_j)) for every point and obstacle: (M, K), in chunks of points.
+
+    Chunks of at most ``chunk_elements // (K n)`` points go through the same element-wise
+    operations as one unchunked evaluation (each entry depends on its own point only, and the
+    norm and max reduce over the last axis per entry), so the values, and their gradients
+    through torch.cat, are bitwise identical for every chunk size (tests/test_scale.py).
+    Without a graph (torch.no_grad) the temporaries stay below ``chunk_elements`` each.
+    """
+    m = p.obs_pos.shape[0]
+    rows = _chunk_rows(p, chunk_elements)
+    if rows >= m:
+        return torch.relu(_obstacle_argument(c, r, p, 0, m))
+    parts = [_obstacle_argument(c, r, p, a, min(a + rows, m)) for a in range(0, m, rows)]
+    return torch.relu(torch.cat(parts))
+
+
+@dataclass(frozen=True)
+class ActiveSet:
+    """The (point, obstacle) pairs within ``buffer`` of a violation when the set was built.
+
+    A pair left out had margin + r_ref - d_ref <= -buffer at the tube (c_ref, r_ref) of the
+    build. d is 1-Lipschitz in the center (an exact signed distance), so while
+    drift = max_m ||c_m - c_ref,m|| + |r_m - r_ref,m| < buffer / 2 (:meth:`valid`) every pair
+    left out has margin + r - d <= -buffer / 2 < 0: its violation is exactly 0 (the float error
+    of the formula, ~1e-15 of the magnitudes, is far below buffer / 2), and the pruned term is
+    the full one up to the order of summation. Each pair's violation is computed by the same
+    operations as its entry of :func:`obstacle_violations`. Shapes: P pairs, M points.
+    """
+
+    point: torch.Tensor  # (P,) int64 collocation point index
+    obstacle: torch.Tensor  # (P,) int64 obstacle index
+    pos: torch.Tensor  # (P, n) obstacle center at the point's time
+    half: torch.Tensor  # (P, n) box half-widths (0 for balls)
+    radius: torch.Tensor  # (P,) ball radii (0 for boxes)
+    margin: torch.Tensor  # (P,)
+    c_ref: torch.Tensor  # (M, n) the tube at the build
+    r_ref: torch.Tensor  # (M,)
+    buffer: float
+    boxes: tuple[torch.Tensor, torch.Tensor]  # per group of points, obstacle center boxes
+
+    @property
+    def pairs(self) -> int:
+        return int(self.point.shape[0])
+
+    def drift(self, c: torch.Tensor, r: torch.Tensor) -> float:
+        """max over points of ||c - c_ref|| + |r - r_ref|."""
+        with torch.no_grad():
+            d = torch.linalg.vector_norm(c - self.c_ref, dim=-1) + (r - self.r_ref).abs()
+            return float(d.max()) if d.numel() else 0.0
+
+    def valid(self, c: torch.Tensor, r: torch.Tensor) -> bool:
+        """True while every pair left out provably has zero violation (see the class doc)."""
+        return self.drift(c, r) < 0.5 * self.buffer
+
+
+def _group_boxes(p: LossProblem, size: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per group of ``size`` consecutive points, the box of every obstacle's center: 2 (G, K, n)."""
+    m, k, n = p.obs_pos.shape
+    g = -(-m // size)
+    pad = g * size - m
+    pos = p.obs_pos
+    if pad:  # repeat the last point: the boxes stay the same
+        pos = torch.cat([pos, pos[-1:].expand(pad, k, n)])
+    pos = pos.reshape(g, size, k, n)
+    return pos.amin(dim=1), pos.amax(dim=1)
+
+
+def active_set(
+    c: torch.Tensor,
+    r: torch.Tensor,
+    p: LossProblem,
+    buffer: float,
+    previous: ActiveSet | None = None,
+    group: int = ACTIVE_GROUP,
+) -> ActiveSet:
+    """The pairs with margin + r - d > -buffer at the tube (c, r).
+
+    A cheap bounding test first: per group of ``group`` consecutive points, the box of the
+    tube's centers and the box of each obstacle's centers (``previous`` carries those of the
+    same problem over) give a lower bound of d for every pair of the group; only the
+    (point, obstacle) pairs of groups that pass are evaluated. Memory O(pairs tested).
+    """
+    m, k, n = p.obs_pos.shape
+    with torch.no_grad():
+        c, r = c.detach(), r.detach()
+        boxes = previous.boxes if previous is not None else _group_boxes(p, group)
+        g = boxes[0].shape[0]
+        pad = g * group - m
+        cc = torch.cat([c, c[-1:].expand(pad, n)]) if pad else c
+        rr = torch.cat([r, r[-1:].expand(pad)]) if pad else r
+        mm = torch.cat([p.margin, p.margin[-1:].expand(pad)]) if pad else p.margin
+        c_lo = cc.reshape(g, group, n).amin(dim=1)[:, None]  # (G, 1, n)
+        c_hi = cc.reshape(g, group, n).amax(dim=1)[:, None]
+        reach = (rr.reshape(g, group).amax(dim=1) + mm.reshape(g, group).amax(dim=1))[:, None]
+        lo, hi = boxes[0] - p.obs_half, boxes[1] + p.obs_half  # obstacle boxes (G, K, n)
+        gap = torch.maximum(lo - c_hi, c_lo - hi).clamp(min=0.0)
+        lower = torch.linalg.vector_norm(gap, dim=-1) - p.obs_radius  # <= d in the group
+        cand = torch.nonzero(reach - lower > -buffer)  # (group, obstacle) pairs that may hit
+        offs = torch.arange(group, device=c.device)
+        pt = (cand[:, :1] * group + offs).reshape(-1)
+        ob = cand[:, 1:].expand(-1, group).reshape(-1)
+        keep = pt < m
+        pt, ob = pt[keep], ob[keep]
+        pos, half, rad, mg = p.obs_pos[pt, ob], p.obs_half[ob], p.obs_radius[ob], p.margin[pt]
+        q = (c[pt] - pos).abs() - half
+        sd = torch.linalg.vector_norm(q.clamp(min=0.0), dim=-1) + q.amax(dim=-1).clamp(max=0.0)
+        hit = mg + r[pt] - (sd - rad) > -buffer
+        pt, ob = pt[hit], ob[hit]
+        return ActiveSet(
+            pt, ob, pos[hit], half[hit], rad[hit], mg[hit], c.clone(), r.clone(), float(buffer),
+            boxes,
+        )  # fmt: skip
+
+
+def pair_violations(c: torch.Tensor, r: torch.Tensor, act: ActiveSet) -> torch.Tensor:
+    """The obstacle violations of the active pairs, summed per point: (M, 1).
+
+    The general signed distance (a ball is a box with zero half-widths: ||max(|d|, 0)|| + 0
+    - rho is bitwise ||d|| - rho), so balls and boxes go in one pass.
+    """
+    q = (c[act.point] - act.pos).abs() - act.half
+    outside = torch.linalg.vector_norm(q.clamp(min=0.0), dim=-1)
+    inside = q.amax(dim=-1).clamp(max=0.0)
+    v = torch.relu(act.margin + r[act.point] - (outside + inside - act.radius))
+    out = torch.zeros(r.shape[0], dtype=r.dtype, device=r.device)
+    return out.index_add(0, act.point, v)[:, None]

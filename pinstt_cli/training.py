@@ -54,6 +54,8 @@ BOUNDARY_TOL = 1e-3  # penalty mode: converged when max |Γ(0) - S|, |Γ(t_c) - 
 REFINE_MARGIN_FACTOR = 2.0  # margin demanded at midpoints of pieces the verifier left unproved
 MAX_REFINE_POINTS = 256  # points added per refinement round at most
 LBFGS_FRACTION = 0.1  # with tube.lbfgs: L-BFGS iterations after Adam, as a fraction of epochs
+ACTIVE_MIN_PAIRS = 20_000  # points x obstacles from which the obstacle term uses an active set
+ACTIVE_BUFFER = 0.05  # active-set buffer, as a fraction of the workspace extent (metres)
 
 
 @dataclass(frozen=True)
@@ -302,6 +304,7 @@ class _Trainer:
         scale = (OUTPUT_SCALE if self.exact else 1.0) * workspace_extent(spec)
         self.out_scale = torch.full((n + 1,), scale, dtype=dtype, device=device)
         self.base_times = collocation_times(spec)
+        self.active_builds = 0
         self.set_points(self.base_times, np.full(self.base_times.shape, tube.margin))
         if not self.exact:
             self.c_start = torch.as_tensor(self.bc.c_start, dtype=dtype, device=device)
@@ -310,6 +313,7 @@ class _Trainer:
 
     def set_points(self, times: np.ndarray, margin: np.ndarray) -> None:
         """Use the collocation set ``times`` (any order) demanding ``margin`` at each."""
+        self.active = None  # the active set belongs to one collocation set
         order = np.argsort(times, kind="stable")
         self.times, self.margins = times[order], margin[order]
         self.problem = self.losses.build_problem(
@@ -392,7 +396,7 @@ class _Trainer:
         """(total loss, terms, per-point violations, boundary error) at the current weights."""
         p = self.problem
         c, r, dc, dr = self.forward()
-        viol = self.losses.violations(c, r, dc, dr, p)
+        viol = self.losses.violations(c, r, dc, dr, p, self._active_pairs(c, r))
         terms = {k: v.sum() for k, v in viol.items()}
         bc_err = 0.0
         if not self.exact:
@@ -426,7 +430,27 @@ class _Trainer:
             return False  # the common case, without a sync per term
         physics = [v for k, v in terms.items() if k != self.losses.BOUNDARY_TERM]
         zero = all(v.detach().item() == 0.0 for v in physics)
+        if zero and self.active is not None:  # implied by the active set's invariant; checked
+            c, r = self.active_at
+            with self.torch.no_grad():
+                zero = not bool((self.losses.obstacle_violations(c, r, self.problem) > 0).any())
+            if not zero:
+                self.active = None  # rebuild at the next evaluation
         return zero and (self.exact or bc_err <= BOUNDARY_TOL)
+
+    def _active_pairs(self, c: Any, r: Any) -> Any:
+        """On large tasks (M K >= ACTIVE_MIN_PAIRS) the active set of (point, obstacle) pairs
+        near a violation (:class:`pinstt_cli.losses.ActiveSet`), rebuilt whenever the tube
+        has drifted far enough that a pair left out could be violated; else None (dense)."""
+        p = self.problem
+        if p.obs_pos.shape[0] * p.obs_pos.shape[1] < ACTIVE_MIN_PAIRS:
+            return None
+        if self.active is None or not self.active.valid(c, r):
+            buffer = ACTIVE_BUFFER * workspace_extent(self.spec)
+            self.active = self.losses.active_set(c, r, p, buffer, self.active)
+            self.active_builds += 1
+        self.active_at = (c.detach(), r.detach())
+        return self.active
 
     def tube(self, metadata: dict[str, Any]) -> Tube:
         ws, bs = self.effective()
