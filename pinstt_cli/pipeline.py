@@ -29,6 +29,7 @@ import datetime
 import json
 import math
 import os
+import re
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
@@ -501,7 +502,7 @@ def run_pipeline(
     log = log or (lambda _msg: None)
     spec_path = Path(spec_path)
     spec = load_spec(spec_path)
-    out = Path(out_dir) if out_dir is not None else Path("runs") / (spec.name or spec_path.stem)
+    out = Path(out_dir) if out_dir is not None else default_run_dir(spec, spec_path)
     prepare_output(out / RUN_JSON)
     t0, started = time.perf_counter(), _now()
     with _folder_lock(out):
@@ -551,6 +552,12 @@ def _describe(exc: BaseException) -> str:
     if isinstance(exc, PinsttError):
         return str(exc)
     return f"internal error ({type(exc).__name__}: {exc})"
+
+
+def default_run_dir(spec: Spec, spec_path: Path) -> Path:
+    """``runs/<spec name>`` (the file's stem without a name), as one safe folder name."""
+    name = re.sub(r"[^A-Za-z0-9._-]+", "-", spec.name or "").strip("-.")
+    return Path("runs") / (name or re.sub(r"[^A-Za-z0-9._-]+", "-", spec_path.stem) or "run")
 
 
 def _skip(run: _Run, name: str, inputs: dict[str, str]) -> StageRecord | None:

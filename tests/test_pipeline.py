@@ -23,6 +23,7 @@ from pinstt_cli.errors import InputError
 from pinstt_cli.pipeline import (
     FIGURE_KEYS,
     STAGES,
+    default_run_dir,
     generate_report,
     load_run,
     run_pipeline,
@@ -245,6 +246,14 @@ def test_bad_input_exits_2_without_traceback(tmp_path: Path) -> None:
     assert result.exit_code == 2 and "nothing to report" in result.output
     result = CliRunner().invoke(app, ["report", "--tube", str(tmp_path / "nope.pt")])
     assert result.exit_code == 2 and "no such tube file" in result.output
+
+
+def test_default_run_folder_is_one_safe_name(tmp_path: Path) -> None:
+    spec = tmp_path / "my spec.yaml"
+    spec.write_text(TINY.replace("name: tiny", "name: ../omni bot/x"))
+    assert default_run_dir(load_spec(spec), spec) == Path("runs/omni-bot-x")
+    spec.write_text(TINY.replace("name: tiny\n", ""))
+    assert default_run_dir(load_spec(spec), spec) == Path("runs/my-spec")
 
 
 def test_one_run_per_folder_at_a_time(first: tuple, tmp_path: Path) -> None:
