@@ -107,8 +107,26 @@ class ControlStep:
     bad_stage: np.ndarray | None  # (K,) int: first stage (1-based) that failed, 0 if none
 
 
-_sum = np.add.reduce
 _max = np.maximum.reduce
+
+
+def _row_sumsq(d: np.ndarray) -> np.ndarray:
+    """sum_i d_i^2 per row, (K, n) -> (K,), column by column: the same rounding for a row
+    whatever K is (so batching cannot change results), and faster than a reduction over a
+    short last axis."""
+    s = d[:, 0] * d[:, 0]
+    for i in range(1, d.shape[1]):
+        s = s + d[:, i] * d[:, i]
+    return s
+
+
+def _row_absmax(e: np.ndarray) -> np.ndarray:
+    """max_i |e_i| per row, (K, n) -> (K,), column by column (see :func:`_row_sumsq`)."""
+    a = np.abs(e)
+    m = a[:, 0]
+    for i in range(1, a.shape[1]):
+        m = np.maximum(m, a[:, i])
+    return m
 
 
 class FunnelController:
@@ -159,7 +177,7 @@ class FunnelController:
         bad = bad_stage = None
         # Stage 1: e_1 = ||x_1 - c|| / r, r_2 = -kappa_1 eps_1 (x_1 - c)
         d = stages[0] - c  # (K, n)
-        e1 = np.sqrt(_sum(d * d, axis=1)) / r if r > 0.0 else np.full(d.shape[0], np.inf)
+        e1 = np.sqrt(_row_sumsq(d)) / r if r > 0.0 else np.full(d.shape[0], np.inf)
         e1s = e1
         if not _max(e1) < 1.0:  # also catches NaN and a tube radius r <= 0
             bad = ~(e1 < 1.0)
@@ -175,7 +193,7 @@ class FunnelController:
             q = self._q[j]
             gamma = (p[j] - q) * math.exp(-self._mu[j] * t) + q
             e = (stages[k - 1] - cmd) / gamma
-            ea = _max(np.abs(e), axis=1)
+            ea = _row_absmax(e)
             if not _max(ea) < 1.0:
                 now = ~(ea < 1.0)
                 if bad is None:

@@ -229,12 +229,16 @@ class MetricAccumulator:
             shape = y.shape[:2]
             return np.full(shape, np.inf), np.full(shape, -1)
         pos = ob.position(t)  # (C, M, n)
-        q = np.abs(y[:, :, None, :] - pos[:, None, :, :]) - ob.half
-        sd = (
-            np.sqrt((np.maximum(q, 0.0) ** 2).sum(axis=-1))
-            + np.minimum(q.max(axis=-1), 0.0)
-            - ob.radius
-        )  # (C, K, M): geometry.Obstacles.signed_distance, batched over rollouts
+        # geometry.Obstacles.signed_distance batched over rollouts, one axis at a time
+        # (reductions over a short last axis are slow in numpy):
+        # q_i = |y_i - o_i| - half_i, sd = ||max(q, 0)|| + min(max_i q_i, 0) - radius
+        out2 = qmax = None
+        for i in range(y.shape[2]):
+            q = np.abs(y[:, :, None, i] - pos[:, None, :, i]) - ob.half[:, i]  # (C, K, M)
+            pq = np.maximum(q, 0.0)
+            out2 = pq * pq if out2 is None else out2 + pq * pq
+            qmax = q if qmax is None else np.maximum(qmax, q)
+        sd = np.sqrt(out2) + np.minimum(qmax, 0.0) - ob.radius  # (C, K, M)
         return sd.min(axis=-1), sd.argmin(axis=-1)
 
     def finish(self, times, stop, stop_kind, centers, radii) -> dict[str, Any]:
