@@ -56,7 +56,7 @@ def rk4_step(f: Callable[[float, np.ndarray], np.ndarray], t: float, x: np.ndarr
     k2 = f(t + 0.5 * h, x + (0.5 * h) * k1)
     k3 = f(t + 0.5 * h, x + (0.5 * h) * k2)
     k4 = f(t + h, x + h * k3)
-    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x + (h / 6.0) * (k1 + k4 + 2.0 * (k2 + k3))  # the same sum as simulate's loop
 
 
 def time_grid(horizon: float, dt: float) -> np.ndarray:
@@ -141,9 +141,12 @@ def _init_worker(queue: Any) -> None:
 
 
 def _worker(args: tuple, ids: np.ndarray) -> dict[str, Any]:
-    def report(done: int, total: int) -> None:
+    last = [0]
+
+    def report(done: int, total: int) -> None:  # the parent sums increments of all batches
         if _QUEUE is not None:
-            _QUEUE.put(done)
+            _QUEUE.put(done - last[0])
+            last[0] = done
 
     return _batch(*args, ids, report)
 
@@ -293,7 +296,7 @@ def _batch(
                 acc, times, a, b, buf_x, buf_u, buf_e1, buf_ei, stop, plant, rec_pos, outs
             )
             if progress is not None:
-                progress(min(b, steps), steps)
+                progress(min(b, steps) * kk, steps * kk)
     last = np.minimum(np.searchsorted(rec_idx, stop, side="right") - 1, tr - 1)
     metrics = acc.finish(times, stop, stop_kind, centers, radii)
     metrics["controller_time"] = np.full(kk, ctime / (steps + 1) / kk)

@@ -183,11 +183,30 @@ def test_rollouts_round_trip_through_json():
         Rollouts.from_dict({**data, "schema_version": 99})
 
 
-def test_progress_reaches_the_total():
+def test_progress_counts_rollout_steps():
     spec = sim_spec()
     seen: list[tuple[int, int]] = []
-    simulate(straight_tube(spec), progress=lambda d, t: seen.append((d, t)))
-    assert seen[-1] == (200, 200) and all(d <= t for d, t in seen)
+    simulate(straight_tube(spec), rollouts=3, progress=lambda d, t: seen.append((d, t)))
+    assert seen[-1] == (600, 600) and all(d <= t for d, t in seen)
+
+
+@pytest.mark.parametrize("kind", ["uniform", "sinusoid"])
+def test_the_step_loop_is_rk4_with_the_input_held(kind):
+    """x_{j+1} = rk4_step of the plant with u_j held and the logged disturbance law."""
+    from pinstt_cli.plants import make_plant
+
+    spec = sim_spec("nonlinear_pure_feedback", disturbance={"kind": kind, "bound": 0.2})
+    ro = simulate(wavy_tube(spec, amplitude=0.3), rollouts=2, seed=3)
+    plant = make_plant(spec)
+    dist = make_disturbance(spec.system.disturbance, plant.state_dim, ro.rollout_ids, 3)
+    for j in (0, 57, 199):
+        t, h = ro.t[j], ro.t[j + 1] - ro.t[j]
+
+        def f(tt, xx, j=j, t=t):
+            w = dist.block(np.array([tt if kind == "sinusoid" else t]), np.array([j]))[0]
+            return plant.rhs(tt, xx, ro.u[:, j], w)
+
+        np.testing.assert_allclose(rk4_step(f, t, ro.x[:, j], h), ro.x[:, j + 1], rtol=1e-13)
 
 
 def test_bad_settings_are_input_errors():
