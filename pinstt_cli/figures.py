@@ -237,7 +237,7 @@ def overview(spec: Spec, tube: Any, rollouts: Any = None) -> Any:
         ax.set_title("top view: tube snapshots coloured by time")
         if m is not None:
             fig.colorbar(m, ax=ax, label="t [s]", shrink=0.85)
-        _legend(ax)
+        _legend(ax, is_dynamic(spec))
         return fig
     if spec.dim == 3:
         fig = new_figure(12.0, 9.5)
@@ -250,7 +250,7 @@ def overview(spec: Spec, tube: Any, rollouts: Any = None) -> Any:
             ax.set_title(f"projection {'xyz'[i]}{'xyz'[j]}")
         if m is not None:
             fig.colorbar(m, ax=fig.axes[1:], label="t [s]", shrink=0.6)
-        _legend(fig.axes[1])
+        _legend(fig.axes[1], is_dynamic(spec))
         return fig
     if spec.dim == 1:
         fig = new_figure(8.0, 4.0)
@@ -314,14 +314,16 @@ def _space_time_1d(ax: Any, spec: Spec, tube: Any, rollouts: Any) -> None:
     ax.legend(loc="best")
 
 
-def _legend(ax: Any) -> None:
+def _legend(ax: Any, moving: bool) -> None:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
     handles = [
         Patch(fc=START, alpha=0.4, label="start S"),
         Patch(fc=TARGET, alpha=0.4, label="target T"),
-        Patch(fc=OBSTACLE, alpha=0.5, label="obstacle (band: its motion)"),
+        Patch(
+            fc=OBSTACLE, alpha=0.5, label="obstacle (band: its motion)" if moving else "obstacle"
+        ),
         Line2D([], [], color="#444444", ls="--", lw=0.8, label="tube center"),
     ]
     handles += [h for h in ax.get_legend_handles_labels()[0] if h.get_label() != "tube center"]
