@@ -205,7 +205,8 @@ def scene_update(
     return {"deletions": [], "entities": ents}
 
 
-def trail_entity(ns: int, ro: Any, row: int, points: list[dict[str, float]], scale: float) -> dict:
+def trail_entity(ns: int, ro: Any, row: int, points: Any, scale: float) -> dict:
+    """Rollout ``row``'s trail: a LINE_STRIP through ``points`` (a list of Point3 dicts)."""
     line = {
         "type": 0,  # LINE_STRIP
         "pose": _pose([0.0, 0.0, 0.0]),

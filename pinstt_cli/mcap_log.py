@@ -52,6 +52,7 @@ RUN_FIELDS = (
     "start_fraction",
 )
 TRAIL_POINTS = 250  # the trail shows the last 250 scene samples (10 s at 25 Hz)
+_POINTS = "@pinstt-trail-points@"  # placeholder replaced by the serialized trail
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 _NUM = {"type": "number"}
@@ -177,7 +178,7 @@ def write_rollouts(
         w.add_metadata(METADATA_NAME, meta)
         scale = max(float(spec.task.min_radius), 1e-3)
         scene_set = set(scene_idx)
-        trail: list[dict[str, float]] = []
+        trail: list[str] = []
         obstacles = geometry.Obstacles.from_task(spec.task)
         finite = bool(np.isfinite(ro.x).all() and np.isfinite(ro.u).all())
         vec = str if finite else (lambda row: f"[{_fmt_list(row)}]")  # str(list) is JSON
@@ -197,10 +198,14 @@ def write_rollouts(
                 w.add_message(c_state, ns, msg.encode(), ns, seq)
                 seq += 1
             if i in scene_set:
-                trail.append(vec3(xs[0][min(i, last[0])][:n]))
+                # the trail's points are serialized once each and spliced in (a 250-point
+                # trail re-encoded in every scene message would dominate the writing time)
+                trail.append(json.dumps(vec3(xs[0][min(i, last[0])][:n]), separators=(",", ":")))
                 scene = scene_update(ns, t, ro, spec, i, scene_rows, obstacles)
-                scene["entities"].append(trail_entity(ns, ro, 0, trail[-TRAIL_POINTS:], scale))
-                w.add_message(c_scene, ns, _dump(scene), ns, seq)
+                scene["entities"].append(trail_entity(ns, ro, 0, _POINTS, scale))
+                text = json.dumps(scene, separators=(",", ":"), allow_nan=False)
+                points = "[" + ",".join(trail[-TRAIL_POINTS:]) + "]"
+                w.add_message(c_scene, ns, text.replace(f'"{_POINTS}"', points).encode(), ns, seq)
                 seq += 1
         summary = {
             "schema_version": SCHEMA_VERSION,

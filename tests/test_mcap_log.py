@@ -112,6 +112,12 @@ def test_scene_is_foxglove_scene_update(logged):
     assert sphere["pose"]["position"]["x"] == pytest.approx(c[0, 0])
     (robot,) = [e for e in msg["entities"] if e["id"] == "robot/0"]
     assert robot["arrows"]  # the omnidirectional robot's heading
+    for k, (_n, _s, _lt, m) in enumerate(scenes):  # rollout 0's trail grows by one point
+        (trail,) = [e for e in m["entities"] if e["id"] == "trail/0"]
+        points = trail["lines"][0]["points"]
+        assert len(points) == k + 1 and set(points[-1]) == {"x", "y", "z"}
+    last = [e for e in scenes[-1][3]["entities"] if e["id"] == "trail/0"][0]["lines"][0]
+    assert last["points"][-1]["x"] == pytest.approx(ro.x[0, -1, 0])
 
 
 def test_read_rollouts_rebuilds_the_run(logged):
