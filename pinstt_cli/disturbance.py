@@ -66,6 +66,10 @@ class Disturbance:
     rollouts: np.ndarray  # (K,) rollout ids
     seed: int
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_cos_phase", np.cos(self.phases))
+        object.__setattr__(self, "_sin_phase", np.sin(self.phases))
+
     @property
     def held(self) -> bool:
         """True when w is constant over each step (then only the step index matters)."""
@@ -79,8 +83,14 @@ class Disturbance:
         t = np.asarray(t, dtype=float).reshape(-1)
         shape = (t.size, *self.signs.shape)
         if self.kind == "sinusoid":
-            arg = (2.0 * np.pi * self.frequency) * t[:, None, None] + self.phases
-            return self.bound * np.sin(arg)
+            # sin(a + phi) = sin a cos phi + cos a sin phi: two transcendental calls per time,
+            # not per element; the clip only removes rounding beyond |sin| = 1
+            a = (2.0 * np.pi * self.frequency) * t
+            w = (
+                np.sin(a)[:, None, None] * self._cos_phase
+                + np.cos(a)[:, None, None] * self._sin_phase
+            )
+            return np.clip(self.bound * w, -self.bound, self.bound, out=w)
         if self.kind == "uniform":
             u = counter_uniform(self.seed, self.rollouts, steps, self.signs.shape[1])
             return self.bound * (2.0 * u - 1.0)

@@ -301,6 +301,25 @@ class MetricAccumulator:
         }
 
 
+def workspace_margin(y: np.ndarray, ws: Any) -> np.ndarray:
+    """Smallest workspace margin of points y (..., n), >= 0 iff inside: (...).
+
+    The same margins as geometry.workspace_margins with r = 0 (ball: r_Y - ||y - c_Y||; box:
+    min_i min(y_i - lower_i, upper_i - y_i)), one axis at a time.
+    """
+    if ws.ball is not None:
+        s = None
+        for i, ci in enumerate(ws.ball.center):
+            d = y[..., i] - ci
+            s = d * d if s is None else s + d * d
+        return ws.ball.radius - np.sqrt(s)
+    out = None
+    for i, (lo, hi) in enumerate(zip(ws.box.lower, ws.box.upper, strict=True)):
+        mi = np.minimum(y[..., i] - lo, hi - y[..., i])
+        out = mi if out is None else np.minimum(out, mi)
+    return out
+
+
 def accumulate_chunk(
     acc: MetricAccumulator, times, a, b, bx, bu, be1, bei, stop, plant, rec_pos, outs
 ) -> None:
@@ -313,13 +332,7 @@ def accumulate_chunk(
     applied = valid & (idx[:, None] < stop[None, :])  # u_j was applied over [t_j, t_j+1)
     y = bx[:m, :, :n]
     clear, which = acc.clearance(y, tt)
-    ws = (
-        geometry.workspace_margins(
-            y.reshape(-1, n), np.zeros(y.shape[0] * y.shape[1]), acc.task.workspace
-        )
-        .min(axis=1)
-        .reshape(m, -1)
-    )
+    ws = workspace_margin(y, acc.task.workspace)
     e1 = np.where(valid, be1[:m], 0.0)
     acc.worst_e1 = np.maximum(acc.worst_e1, np.nan_to_num(e1, nan=np.inf).max(axis=0))
     acc.worst_ei = np.maximum(acc.worst_ei, np.where(valid, bei[:m], 0.0).max(axis=0))

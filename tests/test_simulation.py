@@ -303,3 +303,17 @@ def test_cli_bad_input_exits_2_without_traceback(tmp_path):
     res = _cli(tube, "-o", tmp_path / "dir.mcap")
     assert res.exit_code == 2 and "directory" in res.output
     assert _cli(tube, "--rollouts", 0).exit_code == 2
+
+
+@pytest.mark.parametrize("kind", ["box", "ball"])
+def test_workspace_margin_equals_geometry(kind):
+    from pinstt_cli.rollout_metrics import workspace_margin
+    from pinstt_cli.spec import WorkspaceSpec
+
+    if kind == "box":
+        ws = WorkspaceSpec.model_validate({"box": {"lower": [0, -1, 2], "upper": [4, 1, 3]}})
+    else:
+        ws = WorkspaceSpec.model_validate({"ball": {"center": [1, 0, -2], "radius": 3.0}})
+    y = np.random.default_rng(1).uniform(-3, 5, size=(7, 11, 3))
+    ref = geometry.workspace_margins(y.reshape(-1, 3), np.zeros(77), ws).min(axis=1)
+    np.testing.assert_allclose(workspace_margin(y, ws).reshape(-1), ref, rtol=1e-14, atol=1e-14)
