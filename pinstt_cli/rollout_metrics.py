@@ -229,17 +229,25 @@ class MetricAccumulator:
             shape = y.shape[:2]
             return np.full(shape, np.inf), np.full(shape, -1)
         pos = ob.position(t)  # (C, M, n)
-        # geometry.Obstacles.signed_distance batched over rollouts, one axis at a time
-        # (reductions over a short last axis are slow in numpy):
+        # geometry.Obstacles.signed_distance batched over rollouts, obstacle by obstacle and
+        # axis by axis (numpy reductions over a short last axis are slow):
         # q_i = |y_i - o_i| - half_i, sd = ||max(q, 0)|| + min(max_i q_i, 0) - radius
-        out2 = qmax = None
-        for i in range(y.shape[2]):
-            q = np.abs(y[:, :, None, i] - pos[:, None, :, i]) - ob.half[:, i]  # (C, K, M)
-            pq = np.maximum(q, 0.0)
-            out2 = pq * pq if out2 is None else out2 + pq * pq
-            qmax = q if qmax is None else np.maximum(qmax, q)
-        sd = np.sqrt(out2) + np.minimum(qmax, 0.0) - ob.radius  # (C, K, M)
-        return sd.min(axis=-1), sd.argmin(axis=-1)
+        best = which = None
+        for j in range(ob.count):
+            out2 = qmax = None
+            for i in range(y.shape[2]):
+                q = np.abs(y[:, :, i] - pos[:, j, i, None]) - ob.half[j, i]  # (C, K)
+                pq = np.maximum(q, 0.0)
+                out2 = pq * pq if out2 is None else out2 + pq * pq
+                qmax = q if qmax is None else np.maximum(qmax, q)
+            sd = np.sqrt(out2) + np.minimum(qmax, 0.0) - ob.radius[j]
+            if best is None:
+                best, which = sd, np.zeros(sd.shape, dtype=np.int64)
+            else:
+                closer = sd < best
+                best = np.where(closer, sd, best)
+                which = np.where(closer, j, which)
+        return best, which
 
     def finish(self, times, stop, stop_kind, centers, radii) -> dict[str, Any]:
         task = self.task
