@@ -406,7 +406,11 @@ def run_table(run: dict[str, Any]) -> Table:
         "Pipeline stages",
         ("stage", "status", "time [s]", "message"),
         tuple(rows),
-        f"run.json: {run.get('status', '?')}, spec {run.get('spec_path', '?')}",
+        (
+            f"spec {run.get('spec_path', '?')}; the stages before the report (it runs last)"
+            if run.get("status") == "running"
+            else f"run.json: {run.get('status', '?')}, spec {run.get('spec_path', '?')}"
+        ),
     )
 
 
