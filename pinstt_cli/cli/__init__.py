@@ -7,6 +7,8 @@ and prints. Heavy imports (torch, matplotlib, mcap) happen inside the commands, 
 
 from __future__ import annotations
 
+import importlib
+
 import typer
 
 from .._version import __version__
@@ -37,12 +39,10 @@ def _root(
     """pinstt: learn, certify and follow spatiotemporal tubes (PINSTT)."""
 
 
-from . import validate as _validate  # noqa: E402,F401  (registers commands)
-from . import train as _train  # noqa: E402,F401
-from . import report as _report  # noqa: E402,F401
-from . import run as _run  # noqa: E402,F401
-from . import verify as _verify  # noqa: E402,F401
-from . import simulate as _simulate  # noqa: E402,F401
+# Each command module registers itself on `app`; this order is the order of `pinstt --help`.
+COMMAND_MODULES = ("validate", "train", "verify", "simulate", "report", "run")
+for _module in COMMAND_MODULES:
+    importlib.import_module(f"{__name__}.{_module}")
 
 
 def main() -> None:
