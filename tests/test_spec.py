@@ -815,10 +815,19 @@ def test_round_trip_spec_yaml_spec(data: dict[str, Any]) -> None:
     assert spec_sha256(again) == spec_sha256(spec)
     assert spec_to_dict(again) == spec_to_dict(spec)
     # the user's own YAML (before defaults are filled in) gives the same spec too
-    user = load_spec_text(yaml.safe_dump(data, allow_unicode=True, sort_keys=False))
+    user = load_spec_text(yaml.safe_dump(data, sort_keys=False))
     assert spec_sha256(user) == spec_sha256(spec)
     # and the JSON form embedded in artifacts
     assert spec_from_dict(json.loads(json.dumps(spec_to_dict(spec)))) == spec
+
+
+def test_spec_to_yaml_keeps_line_break_characters() -> None:
+    """PyYAML with allow_unicode=True writes U+0085 raw and reads it back as a space; the
+    ASCII-escaped output of spec_to_yaml keeps every character (keep it that way)."""
+    spec = load_spec_text('description: "a\\Nb\\Lc\\Pd\\x00e"\n' + BASE)
+    assert spec.description == "a\x85b\u2028c\u2029d\x00e"
+    assert load_spec_text(spec_to_yaml(spec)) == spec
+    assert spec_to_yaml(spec).isascii()
 
 
 @settings(ROUND_TRIP, max_examples=25)
