@@ -4,7 +4,9 @@ Prints a markdown table per run: for each spec, the number of collocation points
 and worst optimization time (optimizer steps only, the issue's target: < 0.5 s median on the
 paper's two specs), median epochs, how many seeds converged (zero loss) and how many the
 verifier certified (verifier in the loop), the median train() call (verifier included) and
-the wall time of a whole ``pinstt train`` process (target: < 4 s; torch's import is ~2.5 s).
+the wall and CPU time of a whole ``pinstt train`` process (target: < 4 s; importing torch takes
+about 2.4 s of it). The machine's load average is printed: other work on the two cores
+stretches wall times, not CPU times.
 
     .venv/bin/python benchmarks/train.py                 # 5 seeds, every spec in specs/
     .venv/bin/python benchmarks/train.py --seeds 20 --process-runs 3
@@ -16,6 +18,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import resource
 import statistics
 import subprocess
 import sys
@@ -30,21 +33,26 @@ from pinstt_cli.spec import load_spec, spec_from_dict, spec_to_dict  # noqa: E40
 from pinstt_cli.training import auto_collocation_points, train  # noqa: E402
 
 
-def process_time(spec_path: Path, runs: int) -> float:
-    """Median wall time of ``pinstt train SPEC -q`` as a fresh process."""
+def process_time(spec_path: Path, runs: int) -> tuple[float, float]:
+    """Median wall time and CPU time (user + system) of ``pinstt train SPEC -q`` as a fresh
+    process. On a machine shared with other work the CPU time is the steadier number: on an
+    idle machine the wall time is about the CPU time (training runs on one thread)."""
     exe = Path(sys.executable).with_name("pinstt")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "pinstt_cli"]
-    times = []
+    walls, cpus = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(runs):
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
             t0 = time.perf_counter()
             subprocess.run(
                 [*cmd, "train", str(spec_path), "-q", "-o", os.path.join(tmp, "tube.pt")],
                 check=False,
                 capture_output=True,
             )
-            times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+            walls.append(time.perf_counter() - t0)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return statistics.median(walls), statistics.median(cpus)
 
 
 def bench(spec, seeds: int) -> dict:
@@ -76,16 +84,18 @@ def main() -> None:
 
     print(
         f"pinstt train benchmark: {args.seeds} seeds per spec; {platform.processor() or 'cpu'}, "
-        f"{os.cpu_count()} cores, torch {torch.__version__}, python {platform.python_version()}"
+        f"{os.cpu_count()} cores, torch {torch.__version__}, python {platform.python_version()}, "
+        f"load average {os.getloadavg()[0]:.1f}"
     )
     modes = ["exact"] + (["penalty"] if args.penalty else [])
     for mode in modes:
         print(f"\n### tube.boundary: {mode}\n")
         print(
             "| spec | M | opt. time median (s) | opt. time max (s) | epochs median | converged "
-            "| certified | refinement rounds | train() median (s) | `pinstt train` process (s) |"
+            "| certified | refinement rounds | train() median (s) | `pinstt train` wall (s) "
+            "| `pinstt train` CPU (s) |"
         )
-        print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+        print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
         for path in paths:
             spec = load_spec(path)
             if mode != "exact":
@@ -93,11 +103,10 @@ def main() -> None:
                 data["tube"]["boundary"] = mode
                 spec = spec_from_dict(data)
             b = bench(spec, args.seeds)
-            proc = (
-                f"{process_time(path, args.process_runs):.2f}"
-                if args.process_runs and mode == "exact"
-                else "-"
-            )
+            proc = "- | -"
+            if args.process_runs and mode == "exact":
+                wall, cpu = process_time(path, args.process_runs)
+                proc = f"{wall:.2f} | {cpu:.2f}"
             cert = f"{b['certified']}/{args.seeds}" if b["verified"] else "n/a"
             print(
                 f"| {spec.name} | {b['points']} | {b['opt_med']:.3f} | {b['opt_max']:.3f} "
