@@ -63,7 +63,7 @@ def with_horizon(spec: Spec, horizon: float) -> Spec:
 
 
 def controller_us(tube: Tube, reps: int = 10_000, per_step_tube: bool = False) -> float:
-    """Wall time of one controller evaluation (+ actuation) for one rollout, in us."""
+    """CPU time of one controller evaluation (+ actuation) for one rollout, in us."""
     spec = tube.spec
     plant = make_plant(spec)
     ctrl = FunnelController(ControllerConfig.from_spec(spec.controller, plant.order, 1e-3), plant.n)
@@ -72,7 +72,7 @@ def controller_us(tube: Tube, reps: int = 10_000, per_step_tube: bool = False) -
     x = plant.initial_state(np.asarray(spec.task.start.center, float)[None])
     stages = [x[:, i * plant.n : (i + 1) * plant.n] for i in range(plant.order)]
     p = ctrl.funnel_p(stages, c[0], float(r[0]))
-    t0 = time.perf_counter()
+    t0 = time.process_time()  # CPU time: robust to other processes on a shared machine
     for j in range(reps):
         if per_step_tube:
             cj, rj = tube.evaluate(t[j : j + 1])
@@ -81,7 +81,7 @@ def controller_us(tube: Tube, reps: int = 10_000, per_step_tube: bool = False) -
             cj, rj = c[j], r[j]
         out = ctrl.control(t[j], stages, cj, rj, p)
         plant.actuate(x, out.command)
-    return (time.perf_counter() - t0) / reps * 1e6
+    return (time.process_time() - t0) / reps * 1e6
 
 
 def row(case: str, target: str, value: str, ok: bool | None) -> str:
@@ -103,7 +103,7 @@ def main() -> None:
         plant = tube.spec.system.plant
         us = min(controller_us(tube) for _ in range(args.repeat))
         lines.append(
-            row(f"controller, 1 rollout, {plant}", "< 50 us/step", f"{us:.1f} us", us < 50)
+            row(f"controller, 1 rollout, {plant}", "< 50 us/step", f"{us:.1f} us (CPU)", us < 50)
         )
     us = controller_us(tubes["omnibot-dynamic"], per_step_tube=True)
     lines.append(
@@ -114,20 +114,20 @@ def main() -> None:
         tube = Tube(spec, tube.weights, tube.biases, tube.activation, tube.metadata)
         best = None
         for _ in range(args.repeat):  # best of N: the machine is shared
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             ro = simulate(tube, spec, rollouts=1, dt=1e-3)
             t1 = time.perf_counter()
             path = write_rollouts(tmp / f"{name}.mcap", ro, tube)
-            t2 = time.perf_counter()
+            t2, c2 = time.perf_counter(), time.process_time()
             if best is None or t2 - t0 < best[0]:
-                best = (t2 - t0, t1 - t0, t2 - t1)
+                best = (t2 - t0, t1 - t0, t2 - t1, c2 - c0)
         size = os.path.getsize(path) / 1e6
         lines.append(
             row(
                 f"10 s at 1 kHz + MCAP, {spec.system.plant}",
                 "< 1 s",
-                f"{best[0]:.2f} s (sim {best[1]:.2f}, MCAP {best[2]:.2f}, {size:.1f} MB)"
-                + ("" if ro.all_satisfied else f"; {ro.reason[0]}"),
+                f"{best[0]:.2f} s (sim {best[1]:.2f}, MCAP {best[2]:.2f}; CPU {best[3]:.2f} s; "
+                f"{size:.1f} MB)" + ("" if ro.all_satisfied else f"; {ro.reason[0]}"),
                 best[0] < 1.0,
             )
         )

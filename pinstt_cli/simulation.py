@@ -233,6 +233,7 @@ def _batch(
     rhs, actuate, control = plant.rhs, plant.actuate, ctrl.control
     perf = time.perf_counter
     slices = [slice(i * n, (i + 1) * n) for i in range(order)]
+    tlist, rlist = times.tolist(), radii.tolist()  # Python floats: cheaper scalar arithmetic
     with np.errstate(over="ignore", invalid="ignore"):  # blow-ups are caught by isfinite below
         for a in range(0, steps + 1, chunk):
             b = min(a + chunk, steps + 1)
@@ -243,10 +244,10 @@ def _batch(
                 tm = 0.5 * (times[a:b] + times[np.minimum(np.arange(a, b) + 1, steps)])
                 w_mid = dist.block(tm, np.arange(a, b))
             for j in range(a, b):
-                t = times[j]
+                t = tlist[j]
                 stages = [x[:, sl] for sl in slices] if order > 1 else [x[:, :n]]
                 c0 = perf()
-                cs = control(t, stages, centers[j], radii[j], p)
+                cs = control(t, stages, centers[j], rlist[j], p)
                 u = actuate(x, cs.command)
                 ctime += perf() - c0
                 if cs.bad is not None:
@@ -269,7 +270,7 @@ def _batch(
                 if j == steps:
                     break
                 # RK4 with the input held over [t_j, t_j+1) (zero-order hold)
-                h = times[j + 1] - t
+                h = tlist[j + 1] - t
                 w0 = w_at[r]
                 if held:
                     wm = w1 = w0
