@@ -35,7 +35,7 @@ import functools
 import math
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -86,6 +86,10 @@ CHUNK = 1 << 14  # pieces per vectorized batch
 MAX_FRONTIER = 1 << 20  # more unproved pieces than this at one level: stop (inconclusive)
 MAX_LISTED_PIECES = 10_000  # more unproved pieces than this are listed as merged intervals
 REFINE_SAMPLES = 257  # dense samples of the piece where a counterexample was found
+BLOCK_ELEMENTS = 1 << 21  # pieces (or points) x obstacles x n per block of obstacle bounds
+BLOCK_PIECES = 64  # consecutive pieces per block when only some obstacle columns are needed
+PRUNE_GROUP = 16  # route 2: consecutive collocation points per group in the bounding test
+PRUNE_MIN_PAIRS = 20_000  # route 2: points x obstacles from which the bounding test is used
 
 
 @dataclass(frozen=True)
@@ -182,8 +186,10 @@ def _check_tube(tube: Any) -> None:
 def _margin_lower(prob: _Problem, tb: TubeBounds, obstacle_rows: np.ndarray | None) -> np.ndarray:
     """Proved lower bounds of every margin over each piece: (P, C).
 
-    Obstacle columns are computed only for ``obstacle_rows`` (bool (P,), None: all); the
-    others are -inf (the caller keeps the inherited bounds there).
+    Obstacle columns are computed only for ``obstacle_rows`` (bool (P,): those rows, or
+    (P, K): those (piece, obstacle) pairs, in blocks of BLOCK_PIECES consecutive pieces with
+    the columns any of them needs; None: all); the others are -inf (the caller keeps the
+    inherited bounds there). Each entry computed is the same whichever form is used.
     """
     ws = prob.tube.spec.task.workspace
     c, r, dc, dr, c_at, r_at, ds = tb.c, tb.r, tb.dc, tb.dr, tb.c_at, tb.r_at, tb.ds
@@ -207,19 +213,62 @@ def _margin_lower(prob: _Problem, tb: TubeBounds, obstacle_rows: np.ndarray | No
     rcol = np.maximum(naive, add_lo(sub_lo(r_at[0], prob.r_min), iv_mul(dr, ds)[0]))[:, None]
     obs = prob.obstacles
     ocols = np.full((p, obs.count), -np.inf)
+    mask = None if obstacle_rows is None or obstacle_rows.ndim == 1 else obstacle_rows
     rows = np.ones(p, bool) if obstacle_rows is None else obstacle_rows
+    rows = rows if mask is None else mask.any(axis=1)
     if obs.count and rows.any():
         idx = np.flatnonzero(rows)
-        o = position_bounds(obs, time_interval((tb.s[0][idx], tb.s[1][idx]), prob.horizon))
-        d = iv_sub((c[0][idx, None, :], c[1][idx, None, :]), o)
-        ocols[idx] = sub_lo(clearance_lower(d, obs.half, obs.radius), r[1][idx, None])
+        t = time_interval((tb.s[0], tb.s[1]), prob.horizon)
+        step = max(1, BLOCK_ELEMENTS // (obs.count * obs.dim))
+        if mask is not None:
+            step = min(step, BLOCK_PIECES)
+        for a in range(0, len(idx), step):
+            blk = idx[a : a + step]
+            cols = None if mask is None else np.flatnonzero(mask[blk].any(axis=0))
+            sub = obs if cols is None or len(cols) == obs.count else _take(obs, cols)
+            o = position_bounds(sub, (t[0][blk], t[1][blk]))
+            d = iv_sub((c[0][blk, None, :], c[1][blk, None, :]), o)
+            val = sub_lo(clearance_lower(d, sub.half, sub.radius), r[1][blk, None])
+            if sub is obs:
+                ocols[blk] = val
+            else:
+                ocols[blk[:, None], cols] = val
     return lower_finite(np.concatenate([wcols, rcol, ocols], axis=1))
 
 
-def _point_margins(prob: _Problem, t: np.ndarray) -> np.ndarray:
-    """True margins (float64 evaluation of the tube) at times t (T,): (T, C)."""
+def _take(obs: Obstacles, idx: np.ndarray) -> Obstacles:
+    """The obstacles ``idx`` (sorted indices) as their own Obstacles, in that order.
+
+    Every bound and distance of :mod:`pinstt_cli.intervals` and :mod:`pinstt_cli.geometry`
+    is computed per obstacle, so a subset gives the same numbers for its columns.
+    """
+    where = {int(j): i for i, j in enumerate(idx)}
+    wp = [(where[j], t, o) for j, t, o in zip(obs.wp_index, obs.wp_times, obs.wp_offsets,
+                                               strict=True) if j in where]  # fmt: skip
+    return replace(
+        obs,
+        names=tuple(obs.names[j] for j in idx),
+        is_box=obs.is_box[idx],
+        center=obs.center[idx],
+        half=obs.half[idx],
+        radius=obs.radius[idx],
+        amp=obs.amp[idx],
+        omega=obs.omega[idx],
+        phase=obs.phase[idx],
+        velocity=obs.velocity[idx],
+        wp_index=tuple(w[0] for w in wp),
+        wp_times=tuple(w[1] for w in wp),
+        wp_offsets=tuple(w[2] for w in wp),
+    )
+
+
+def _point_margins(prob: _Problem, t: np.ndarray, cr: tuple | None = None) -> np.ndarray:
+    """True margins (float64 evaluation of the tube) at times t (T,): (T, C).
+
+    ``cr``: the tube's (c, r) at t when already evaluated.
+    """
     t = np.asarray(t, float)
-    c, r = prob.tube.evaluate(t)
+    c, r = prob.tube.evaluate(t) if cr is None else cr
     ws = workspace_margins(c, r, prob.tube.spec.task.workspace)
     rad = (r - prob.r_min)[:, None]
     if prob.obstacles.count:
@@ -254,7 +303,7 @@ def _evaluate(
             break
         sl = slice(i, min(i + CHUNK, len(lo)))
         tb = tube_bounds(prob.params, lo[sl], hi[sl], _anchors(lo[sl], hi[sl]))
-        rows = (inherited[sl, ocols] < 0).any(axis=1) if prune else None
+        rows = inherited[sl, ocols] < 0 if prune else None  # (piece, obstacle) pairs to do
         fresh = _margin_lower(prob, tb, rows)
         out[sl] = np.maximum(inherited[sl], fresh)
         done = sl.stop
@@ -283,12 +332,15 @@ def _boundary_checks(prob: _Problem) -> list[tuple[str, float, float, float, boo
     return out
 
 
-def _point_bounds(prob: _Problem, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _point_bounds(
+    prob: _Problem, t: np.ndarray, with_obstacles: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
     """Proved lower and upper bounds of every margin at the exact times t (T,) in [0, t_c].
 
     Two (T, C) arrays (lower: -inf, upper: +inf where unknown). A negative upper bound proves
     a violation at that time (it confirms counterexamples, so that "violated" is as sound as
     "certified"); the lower bounds serve the Lipschitz route at the collocation points.
+    ``with_obstacles=False`` leaves the obstacle columns out.
     """
     t = np.asarray(t, float)
     ws = prob.tube.spec.task.workspace
@@ -306,7 +358,7 @@ def _point_bounds(prob: _Problem, t: np.ndarray) -> tuple[np.ndarray, np.ndarray
         w_hi = [sub_hi(sub_hi(big, norm_lo(d)), r[0])[:, None]]
     obs = prob.obstacles
     o_lo = o_hi = np.zeros((len(t), 0))
-    if obs.count:
+    if obs.count and with_obstacles:
         o = position_bounds(obs, (t, t))
         d = iv_sub((c[0][:, None, :], c[1][:, None, :]), o)
         o_lo = sub_lo(clearance_lower(d, obs.half, obs.radius), rr[1])
@@ -410,8 +462,7 @@ def _lipschitz_report(
     """Route 2, and the true margins sampled at the collocation points ((C,) minima)."""
     lc, lr = derivative_bounds(prob.params)
     eps = covering_radius(times, prob.horizon)
-    lb = _point_bounds(prob, times)[0].min(axis=0)
-    sampled = _point_margins(prob, times).min(axis=0)
+    lb, sampled = _collocation_minima(prob, times)
     lws = add_hi(lc, lr)
     lips = [float(lws)] * prob.n_ws + [lr]
     lips += [float(add_hi(lws, v)) for v in prob.speeds]
@@ -437,6 +488,60 @@ def _lipschitz_report(
         checks=checks,
     )
     return report, sampled
+
+
+def _collocation_minima(prob: _Problem, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per constraint, the minimum over the collocation times of the proved lower bound and
+    of the sampled (float) margin: two (C,).
+
+    Both in blocks of points (bounded memory). On large tasks the obstacle lower bounds skip
+    what cannot be the minimum: per group of PRUNE_GROUP consecutive points, a proved lower
+    bound of every obstacle's margin over the group (the hull of the points' enclosures
+    against the obstacle's enclosure over the group's time span) is computed first; the
+    points of a group are evaluated for obstacle j only if that group bound is <= the best
+    point bound found for j (starting from the group of its sampled minimum). A group left
+    out has every point bound >= its group bound > the minimum, so the minima are the same
+    as the dense evaluation's, and in any case proved lower bounds.
+    """
+    obs = prob.obstacles
+    k, m = obs.count, len(times)
+    if m * k < PRUNE_MIN_PAIRS:
+        return _point_bounds(prob, times)[0].min(axis=0), _point_margins(prob, times).min(axis=0)
+    step = max(1, BLOCK_ELEMENTS // max(1, k * obs.dim))
+    cf, rf = prob.tube.evaluate(times)  # once: the blocks below are per point
+    sampled = np.full(prob.count, np.inf)
+    arg = np.zeros(k, np.int64)  # the time index of each obstacle column's sampled minimum
+    for a in range(0, m, step):
+        b = min(a + step, m)
+        mm = _point_margins(prob, times[a:b], (cf[a:b], rf[a:b]))
+        ob = mm[:, prob.n_ws + 1 :]
+        sel = ob.min(axis=0) < sampled[prob.n_ws + 1 :]
+        arg[sel] = (a + ob.argmin(axis=0))[sel]
+        sampled = np.minimum(sampled, mm.min(axis=0))
+    base = _point_bounds(prob, times, with_obstacles=False)[0].min(axis=0)
+    c, r, _, _ = ansatz_bounds(prob.params, s_interval(times, times, prob.horizon), False)
+    g = PRUNE_GROUP
+    groups = np.minimum(np.arange(-(-m // g) * g), m - 1).reshape(-1, g)  # (G, g) rows
+    c_box = (c[0][groups].min(axis=1), c[1][groups].max(axis=1))  # (G, n)
+    r_hi = r[1][groups].max(axis=1)
+    o = position_bounds(obs, (times[groups].min(axis=1), times[groups].max(axis=1)))
+    d = iv_sub((c_box[0][:, None, :], c_box[1][:, None, :]), o)
+    glb = lower_finite(sub_lo(clearance_lower(d, obs.half, obs.radius), r_hi[:, None]))
+    best = np.full(k, np.inf)
+    first = np.zeros(glb.shape, bool)  # the group of each sampled minimum starts best
+    first[arg // g, np.arange(k)] = True
+    for need in (first, None):
+        if need is None:
+            need = (glb <= best) & ~first
+        for gi in np.flatnonzero(need.any(axis=1)):
+            cols = np.flatnonzero(need[gi])
+            rows = np.unique(groups[gi])
+            sub = obs if len(cols) == k else _take(obs, cols)
+            oo = position_bounds(sub, (times[rows], times[rows]))
+            dd = iv_sub((c[0][rows, None, :], c[1][rows, None, :]), oo)
+            val = sub_lo(clearance_lower(dd, sub.half, sub.radius), r[1][rows, None])
+            best[cols] = np.minimum(best[cols], lower_finite(val).min(axis=0))
+    return np.concatenate([base, best]), sampled
 
 
 # ----------------------------------------------------------------------------------------
@@ -539,7 +644,10 @@ def _verify(
             if time.perf_counter() > deadline:
                 reason = "time_budget"
                 break
-            new, done = _evaluate(prob, lo, hi, lb, prune, deadline)
+            # the first level is evaluated in full (its bounds are the ones reported for
+            # obstacles far from the tube); below it, only pairs unproved in the parent
+            first = depth == min(initial_depth, max_depth)
+            new, done = _evaluate(prob, lo, hi, lb, prune and not first, deadline)
             evaluated += done
             depth_reached = depth
             lb = new
