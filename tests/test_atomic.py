@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import stat
 import subprocess
 import sys
 import textwrap
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -189,11 +191,28 @@ def test_prepare_output_refuses_an_unwritable_folder(tmp_path: Path) -> None:
             folder.chmod(0o700)
 
 
-def test_prepare_output_refuses_a_read_only_file(tmp_path: Path) -> None:
-    if os.geteuid() == 0:
-        pytest.skip("running as root: a mode-0444 file is writable to root")
+@pytest.fixture
+def read_only_file(tmp_path: Path) -> Iterator[Path]:
+    """A file that refuses writes: mode 0444 for a normal user; for root, who may write any
+    mode-0444 file, the file is also made immutable (chattr +i) and released afterwards."""
     target = tmp_path / "tube.pt"
     target.write_bytes(OLD)
     target.chmod(0o444)
+    immutable = False
+    if os.access(target, os.W_OK) and shutil.which("chattr"):
+        immutable = (
+            subprocess.run(["chattr", "+i", str(target)], capture_output=True).returncode == 0
+        )
+    try:
+        if os.access(target, os.W_OK):
+            pytest.fail("cannot make a file that refuses writes (root without chattr +i)")
+        yield target
+    finally:
+        if immutable:
+            subprocess.run(["chattr", "-i", str(target)], check=False)
+
+
+def test_prepare_output_refuses_a_read_only_file(read_only_file: Path) -> None:
     with pytest.raises(InputError, match="file exists and is not writable"):
-        prepare_output(target)
+        prepare_output(read_only_file)
+    assert read_only_file.read_bytes() == OLD
