@@ -45,7 +45,7 @@ report-png: $(STAMP)
 	echo "wrote $(REPORT)/report.png"
 
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check pinstt_cli tests benchmarks
@@ -58,7 +58,7 @@ format: $(STAMP)
 specs-check: $(STAMP)
 	$(PINSTT) validate $(SPECS)
 
-# docs/spec.schema.json is generated; tests/test_schema.py fails when it is stale.
+# docs/spec.schema.json is generated; tests/test_cli_foundation.py fails when it is stale.
 schema: $(STAMP)
 	$(PINSTT) schema -o docs/spec.schema.json
 

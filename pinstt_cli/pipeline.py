@@ -385,8 +385,10 @@ def generate_report(
     from .report import build_report
 
     out = Path(out_dir) if out_dir is not None else (Path(run_dir) if run_dir else Path("."))
-    prepare_output(out / HTML)
+    # inputs first (quick), so bad input creates no output folder; then the output path,
+    # before the figures (the slow part)
     art = load_artifacts(run_dir, tube=tube, certificate=certificate, rollout=rollout, spec=spec)
+    prepare_output(out / HTML)
     rep = build_report(
         art.spec,
         tube=art.tube,

@@ -228,7 +228,7 @@ class TubeConfig(_Model):
     dtype: Literal["float64", "float32"] = "float64"
     boundary: Literal["exact", "penalty"] = "exact"
     weights: LossWeights = LossWeights()
-    lbfgs: bool = False
+    lbfgs: Annotated[bool, Field(strict=True)] = False
     refinement_rounds: NonNegInt = 10
 
 

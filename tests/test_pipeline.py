@@ -246,6 +246,11 @@ def test_bad_input_exits_2_without_traceback(tmp_path: Path) -> None:
     assert result.exit_code == 2 and "nothing to report" in result.output
     result = CliRunner().invoke(app, ["report", "--tube", str(tmp_path / "nope.pt")])
     assert result.exit_code == 2 and "no such tube file" in result.output
+    out = tmp_path / "never" / "made"
+    args = ["report", "--certificate", str(tmp_path / "nope.json"), "--spec", str(bad)]
+    result = CliRunner().invoke(app, [*args, "--out", str(out)])
+    assert result.exit_code == 2 and "Traceback" not in result.output, result.output
+    assert not (tmp_path / "never").exists()  # bad input creates no output folder
 
 
 def test_default_run_folder_is_one_safe_name(tmp_path: Path) -> None:

@@ -574,6 +574,15 @@ def test_strings_that_look_like_numbers_get_a_hint(tmp_path: Path) -> None:
     assert_problem(problems, tmp_path / "spec.yaml", 3, "task.horizon", "write it without quotes")
 
 
+@pytest.mark.parametrize("value", ['"yes"', "1", "0", '"true"'])
+def test_booleans_are_strict(tmp_path: Path, value: str) -> None:
+    text = edit("system:\n", f"tube: {{lbfgs: {value}}}\nsystem:\n")
+    problems = problems_of(text, tmp_path)
+    assert_problem(
+        problems, tmp_path / "spec.yaml", line_of(text, "lbfgs"), "tube.lbfgs", "true or false"
+    )
+
+
 # ----------------------------------------------------------------------------------------
 # Names, hashing
 def test_name_defaults_to_file_stem(tmp_path: Path) -> None:
