@@ -172,6 +172,8 @@ def _tube_from_bytes(raw: bytes, source: str, spec: Spec | None) -> Tube:
 
     if not raw:
         raise bad("the file is empty")
+    if not raw.startswith(b"PK\x03\x04"):  # torch.save always writes a zip archive
+        raise bad("not a torch zip archive (pinstt never writes any other format)")
     try:
         with warnings.catch_warnings():  # e.g. "pickle protocol 4" notes on foreign files
             warnings.simplefilter("ignore")

@@ -217,10 +217,17 @@ def test_crafted_pickle_is_refused_without_running_code(tmp_path):
     obj["training"] = _Evil(marker)
     torch.save(obj, tmp_path / "evil.pt")  # a zip checkpoint with a code-running object
     (tmp_path / "evil.pkl").write_bytes(pickle.dumps(_Evil(marker)))  # a bare pickle
-    for name in ("evil.pt", "evil.pkl"):
-        with pytest.raises(ArtifactError, match="could run code"):
-            load_tube(tmp_path / name)
+    with pytest.raises(ArtifactError, match="could run code"):
+        load_tube(tmp_path / "evil.pt")
+    with pytest.raises(ArtifactError, match="not a torch zip archive"):
+        load_tube(tmp_path / "evil.pkl")  # refused before any unpickler sees it
     assert not marker.exists()
+
+
+def test_random_bytes_are_not_called_code(tmp_path):
+    (tmp_path / "r.pt").write_bytes(np.random.default_rng(0).bytes(4000))
+    with pytest.raises(ArtifactError, match="not a torch zip archive"):
+        load_tube(tmp_path / "r.pt")
 
 
 def test_metadata_must_be_plain_data(tmp_path):
