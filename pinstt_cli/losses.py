@@ -31,7 +31,7 @@ Shapes: M collocation points, K obstacles, n the task dimension.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -265,10 +265,16 @@ def _chunk_rows(p: LossProblem, chunk_elements: int) -> int:
     return max(1, chunk_elements // max(1, k * n))
 
 
+def _rows(p: LossProblem, a: int, b: int) -> LossProblem:
+    """The problem at the points a..b-1 only (the per-point fields: times, margin, *_pos)."""
+    per_point = ("times", "margin")
+    return replace(p, **{f.name: getattr(p, f.name)[a:b] for f in fields(p)
+                         if f.name in per_point or f.name.endswith("_pos")})  # fmt: skip
+
+
 def _obstacle_argument(c: torch.Tensor, r: torch.Tensor, p: LossProblem, a: int, b: int):
     """margin + r - d(c, U_j) for the points a..b-1 and every obstacle: (b - a, K)."""
-    part = replace(p, times=p.times[a:b], margin=p.margin[a:b], obs_pos=p.obs_pos[a:b])
-    return p.margin[a:b, None] + r[a:b, None] - obstacle_distance(c[a:b], part)
+    return p.margin[a:b, None] + r[a:b, None] - obstacle_distance(c[a:b], _rows(p, a, b))
 
 
 def obstacle_violations(
