@@ -47,6 +47,17 @@ report-png: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q -n auto
 
+# Benchmarks (not tests; minutes): every benchmarks/*.py stage table, then the scale families
+# (docs/performance.md). JSON goes to benchmarks/results/. `make bench BENCH_ARGS=--quick`.
+BENCH_ARGS ?=
+.PHONY: bench
+bench: $(STAMP)
+	@set -e; for b in train verify simulate; do \
+	  if [ -f benchmarks/$$b.py ]; then echo "== benchmarks/$$b.py"; $(PY) benchmarks/$$b.py; fi; \
+	done
+	@echo "== benchmarks/scale.py $(BENCH_ARGS)"
+	$(PY) benchmarks/scale.py $(BENCH_ARGS)
+
 lint: $(STAMP)
 	$(VENV)/bin/ruff check pinstt_cli tests benchmarks
 	$(VENV)/bin/ruff format --check pinstt_cli tests benchmarks
