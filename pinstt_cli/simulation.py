@@ -46,6 +46,7 @@ from .tube import Tube
 
 CHUNK_ELEMENTS = 2_000_000  # bound on samples x rollouts x obstacles x n per metrics chunk
 MAX_CHUNK_STEPS = 1000
+TUBE_CHUNK = 1 << 14  # control times per tube evaluation (bounded memory on long horizons)
 
 Progress = Callable[[int, int], None]  # (rollout-steps done, total)
 
@@ -197,7 +198,7 @@ def _batch(
     n, order, kk = plant.n, plant.order, ids.size
     times = time_grid(task.horizon, dt)
     steps = times.size - 1
-    centers, radii = tube.evaluate(times)  # the tube at every control time
+    centers, radii = _tube_at(tube, times)  # the tube at every control time
     x = _initial_states(plant, spec, ids, seed, start_fraction)
     dist = make_disturbance(spec.system.disturbance, plant.state_dim, ids, seed)
     obstacles = geometry.Obstacles.from_task(task)
@@ -313,6 +314,15 @@ def _batch(
         "last": last,
         **metrics,
     }
+
+
+def _tube_at(tube: Tube, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Tube.evaluate at every control time, in (balanced) chunks of at most TUBE_CHUNK times:
+    the network's temporaries (~2 kB per time) stay bounded on long horizons."""
+    if times.size <= TUBE_CHUNK:
+        return tube.evaluate(times)
+    parts = [tube.evaluate(t) for t in np.array_split(times, -(-times.size // TUBE_CHUNK))]
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
 def _initial_states(plant, spec: Spec, ids: np.ndarray, seed: int, frac: float) -> np.ndarray:
