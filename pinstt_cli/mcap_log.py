@@ -17,14 +17,17 @@ A metadata record ``pinstt`` holds spec_sha256, tube_sha256, pinstt_version, pla
 seed, dt, state_stride, scene_rate, certified ("true"/"false") and certificate_status, plus
 ``warning`` when the tube is not certified.
 
-The file is written atomically (pinstt_cli.atomic). :func:`read_rollout_log` refuses files
-that are not MCAP, are truncated, fail their CRCs, or lack the pinstt channels.
+The file is written atomically (pinstt_cli.atomic). :func:`read_rollouts` refuses files that
+are not MCAP, are truncated, fail a CRC (chunks, data section, summary: every byte is
+covered), or lack the pinstt channels.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import struct
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -165,7 +168,7 @@ def write_rollouts(
     last = [int(v) for v in ro.last]
     ids = [int(v) for v in ro.rollout_ids]
     with atomic_open(path, "wb") as fh:
-        w = Writer(fh, compression=CompressionType.ZSTD)
+        w = Writer(fh, compression=CompressionType.ZSTD, enable_data_crcs=True)
         w.start(profile="", library=f"pinstt {__version__}")
         s_state = w.register_schema("pinstt.State", "jsonschema", _dump(STATE_SCHEMA))
         s_scene = w.register_schema(
@@ -311,6 +314,53 @@ class RolloutLog:
         )
 
 
+def _crc_problem(fh: Any) -> str | None:
+    """Why an MCAP file fails its data-section or summary CRC (None when both hold).
+
+    The seeking reader checks only the chunks' CRCs; without this, the records outside the
+    chunks (the ``pinstt`` metadata record: certified, warning, tube_sha256) and the summary
+    would be read unchecked. A CRC of 0 means "not computed" (MCAP spec).
+    """
+    fh.seek(0, 2)
+    size = fh.tell()
+    foot = size - len(MCAP_MAGIC) - 29  # Footer: opcode, length, 2 x u64, u32 summary_crc
+    if foot < len(MCAP_MAGIC):
+        return "too short"
+    fh.seek(foot)
+    tail = fh.read(29 + len(MCAP_MAGIC))
+    if tail[0] != 0x02 or tail[29:] != MCAP_MAGIC:
+        return "no footer at the end"
+    length, summary_start, _offset, summary_crc = struct.unpack_from("<QQQI", tail, 1)
+    if length != 20 or summary_start > foot:
+        return "damaged footer"
+    end = summary_start or foot  # the data section ends with DataEnd just before this
+    data_end = end - 13  # DataEnd: opcode, length (4), u32 data_section_crc
+    if data_end < len(MCAP_MAGIC):
+        return "no DataEnd record"
+    fh.seek(data_end)
+    rec = fh.read(13)
+    if rec[0] != 0x0F or struct.unpack_from("<Q", rec, 1)[0] != 4:
+        return "no DataEnd record before the summary"
+    (data_crc,) = struct.unpack_from("<I", rec, 9)
+    if data_crc and _crc32(fh, 0, data_end) != data_crc:
+        return "data section CRC mismatch"
+    if summary_crc and _crc32(fh, end, foot + 25) != summary_crc:
+        return "summary CRC mismatch"
+    return None
+
+
+def _crc32(fh: Any, start: int, stop: int) -> int:
+    fh.seek(start)
+    crc, left = 0, stop - start
+    while left > 0:
+        block = fh.read(min(left, 1 << 20))
+        if not block:
+            break
+        crc = zlib.crc32(block, crc)
+        left -= len(block)
+    return crc
+
+
 def read_rollouts(path: str | Path) -> RolloutLog:
     """Read and check an MCAP rollout log; raises ArtifactError for anything else."""
     from mcap.reader import make_reader
@@ -321,6 +371,9 @@ def read_rollouts(path: str | Path) -> RolloutLog:
             head = fh.read(len(MCAP_MAGIC))
             if head != MCAP_MAGIC:
                 raise ArtifactError(f"{p}: not an MCAP file")
+            why = _crc_problem(fh)
+            if why is not None:
+                raise ArtifactError(f"{p}: corrupt or truncated MCAP log ({why})")
             fh.seek(0)
             reader = make_reader(fh, validate_crcs=True)
             summary = reader.get_summary()
