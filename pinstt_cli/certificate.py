@@ -7,12 +7,16 @@ one was found, the pieces left unproved, and the paper's Lipschitz condition (ro
 beside the proof, never used for "certified"). docs/verify.md describes every field.
 
 JSON: margins are numbers, or ``null`` for a lower bound of -inf (no finite bound was found);
-in Python those are ``-inf``. ``load_certificate`` refuses truncated or invalid JSON, unknown
+in Python those are ``-inf``. ``payload_sha256`` is the sha256 of the canonical JSON of every
+other field, so a damaged number or hash (a bit flip that still parses) is refused rather than
+read as another certificate; a certificate without it (written by hand) is read unchecked.
+``load_certificate`` refuses truncated or invalid JSON, a payload_sha256 mismatch, unknown
 ``schema_version`` and malformed fields with :class:`~pinstt_cli.errors.ArtifactError`.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from dataclasses import dataclass, field
@@ -31,6 +35,14 @@ MAX_CERTIFICATE_BYTES = 200_000_000
 
 class _Bad(Exception):
     """A malformed field while reading a certificate (becomes ArtifactError)."""
+
+
+def payload_sha256(data: dict[str, Any]) -> str:
+    """sha256 (hex) of a certificate's JSON data without ``payload_sha256``: canonical JSON
+    (sorted keys, no spaces, ASCII), the same for the written file and for what it reads as."""
+    body = {k: v for k, v in data.items() if k != "payload_sha256"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode("ascii")).hexdigest()
 
 
 def _num_out(x: float | None) -> float | None:
@@ -305,7 +317,8 @@ class Certificate:
         raise KeyError(name)
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        """The JSON data, ending with ``payload_sha256`` over everything before it."""
+        d = {
             "schema_version": int(self.schema_version),
             "status": self.status,
             "spec_name": self.spec_name,
@@ -326,6 +339,8 @@ class Certificate:
             "settings": dict(self.settings),
             "elapsed_s": float(self.elapsed_s),
         }
+        d["payload_sha256"] = payload_sha256(d)
+        return d
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
@@ -348,6 +363,14 @@ class Certificate:
                 f"unknown schema_version {version!r} (this pinstt reads version {SCHEMA_VERSION})"
             )
         _no_extra(d, set(CERTIFICATE_SCHEMA["properties"]), "certificate")
+        if "payload_sha256" in d:
+            want = _sha(d, "payload_sha256")
+            try:
+                got = payload_sha256(d)
+            except (TypeError, ValueError) as exc:  # 1e999 parses as inf: not canonical JSON
+                raise _Bad(f"unreadable content ({exc})") from None
+            if got != want:
+                raise _Bad("checksum mismatch (payload_sha256): the content was altered or damaged")
         constraints = _get(d, "constraints", list)
         if not all(isinstance(c, dict) for c in constraints):
             raise _Bad("constraints must be a list of objects")
@@ -511,6 +534,7 @@ CERTIFICATE_SCHEMA: dict[str, Any] = {
         "lipschitz": _LIPSCHITZ_SCHEMA,
         "settings": {"type": "object"},
         "elapsed_s": {"type": "number", "minimum": 0},
+        "payload_sha256": {"type": "string", "pattern": "^[0-9a-f]{64}$"},
     },
 }
 

@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
+from pinstt_cli.certificate import payload_sha256
 from pinstt_cli.checkpoint import file_sha256
 from pinstt_cli.cli import app
 from pinstt_cli.errors import InputError
@@ -228,6 +229,7 @@ def test_report_refuses_to_pass_off_another_tubes_certificate(first: tuple, tmp_
     other = copy_run(out, tmp_path / "other")
     cert = json.loads((other / "certificate.json").read_text())
     cert["tube_sha256"] = "0" * 64
+    cert["payload_sha256"] = payload_sha256(cert)  # a genuine certificate of another tube
     (other / "certificate.json").write_text(json.dumps(cert))
     rep, _files = generate_report(other, figures=False)
     assert rep.ok is False and rep.warnings
