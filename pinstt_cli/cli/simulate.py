@@ -141,8 +141,7 @@ def simulate(
     from ..spec import load_spec
 
     spec = load_spec(spec_path) if spec_path is not None else None
-    out = prepare_output(output if output is not None else tube_path.parent / "rollout.mcap")
-    tube = load_tube(tube_path)
+    tube = load_tube(tube_path)  # the inputs first: bad input must not create folders
     spec = spec if spec is not None else tube.spec
     if spec.task != tube.spec.task:
         raise InputError(
@@ -151,6 +150,7 @@ def simulate(
         )
     sha = file_sha256(tube_path)
     status = _certificate_status(tube_path, certificate, sha)
+    out = prepare_output(output if output is not None else tube_path.parent / "rollout.mcap")
     if status != "certified":
         err_console.print(
             f"[yellow]warning:[/yellow] the tube is not certified (certificate {status}); "
