@@ -12,7 +12,7 @@ from rich.table import Table
 from ..atomic import prepare_output
 from ..errors import EXIT_OK, EXIT_TASK_FAILED
 from . import app
-from .common import console, handle_errors
+from .common import console, err_console, handle_errors
 
 # the library's defaults (pinstt_cli.verification), repeated here so --help imports nothing
 DEFAULT_MAX_DEPTH = 24
@@ -73,6 +73,12 @@ def verify(
     tube = load_tube(tube_path, spec=spec)  # first: a missing TUBE must not create folders
     sha = file_sha256(tube_path)
     out = prepare_output(output if output is not None else tube_path.parent / "certificate.json")
+    if not tube.converged:
+        err_console.print(
+            "[yellow]warning:[/yellow] this tube's training did not converge (the checkpoint is "
+            "marked not converged); verifying it anyway",
+            highlight=False,
+        )
 
     from ..certificate import save_certificate
     from ..verification import verify as run_verify
