@@ -388,7 +388,7 @@ def generate_report(
     # inputs first (quick), so bad input creates no output folder; then the output path,
     # before the figures (the slow part)
     art = load_artifacts(run_dir, tube=tube, certificate=certificate, rollout=rollout, spec=spec)
-    prepare_output(out / HTML)
+    check_outputs(out, (HTML, MARKDOWN), figures)
     rep = build_report(
         art.spec,
         tube=art.tube,
@@ -402,6 +402,16 @@ def generate_report(
         figures=figures,
     )
     return rep, write_report(rep, out)
+
+
+def check_outputs(out: Path, names: tuple[str, ...], figures: bool) -> None:
+    """prepare_output for every file written into ``out`` (and figures/*.png), before any
+    long work: a folder in the way fails now, not after training or drawing."""
+    for name in names:
+        prepare_output(out / name)
+    if figures:
+        for key in FIGURE_KEYS:
+            prepare_output(out / FIGURES / f"{key}.png")
 
 
 # ----------------------------------------------------------------------------------------
@@ -505,7 +515,7 @@ def run_pipeline(
     spec_path = Path(spec_path)
     spec = load_spec(spec_path)
     out = Path(out_dir) if out_dir is not None else default_run_dir(spec, spec_path)
-    prepare_output(out / RUN_JSON)
+    check_outputs(out, (RUN_JSON, TUBE, CERTIFICATE, ROLLOUT, HTML, MARKDOWN), figures)
     t0, started = time.perf_counter(), _now()
     with _folder_lock(out):
         run = _Run(spec, spec_path, out, force, log, {})
