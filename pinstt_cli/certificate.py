@@ -317,8 +317,7 @@ class Certificate:
         raise KeyError(name)
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON data, ending with ``payload_sha256`` over everything before it."""
-        d = {
+        return {
             "schema_version": int(self.schema_version),
             "status": self.status,
             "spec_name": self.spec_name,
@@ -339,11 +338,12 @@ class Certificate:
             "settings": dict(self.settings),
             "elapsed_s": float(self.elapsed_s),
         }
-        d["payload_sha256"] = payload_sha256(d)
-        return d
 
     def to_json(self) -> str:
-        return json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
+        """The file's text: :meth:`to_dict` and, last, ``payload_sha256`` over all of it."""
+        d = self.to_dict()
+        d["payload_sha256"] = payload_sha256(d)
+        return json.dumps(d, indent=2, allow_nan=False) + "\n"
 
     @classmethod
     def from_dict(cls, d: Any) -> Certificate:
