@@ -1,0 +1,723 @@
+"""Hardening across commands: corrupt artifacts, kills and Ctrl-C, determinism, output paths,
+honest reports of failures.
+
+What the per-module tests already cover is not repeated here (bad specs: test_bad_specs;
+single-file refusals: test_checkpoint, test_certificate, test_mcap_log; atomic writes of
+synthetic data: test_atomic). This file drives the real commands on real artifacts of one tiny
+task (1 s horizon, 17 collocation points, dt 0.01, 1 rollout), built once per module through
+the library.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import re
+import select
+import shutil
+import signal
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from pinstt_cli.certificate import load_certificate
+from pinstt_cli.checkpoint import file_sha256, load_tube
+from pinstt_cli.cli import app
+from pinstt_cli.errors import ArtifactError
+from pinstt_cli.mcap_log import read_rollouts
+
+SPEC_YAML = """\
+version: 1
+name: hard
+task:
+  horizon: 1.0
+  workspace: {box: {lower: [0.0, 0.0], upper: [4.0, 4.0]}}
+  start: {center: [0.5, 0.5], radius: 0.3}
+  target: {center: [3.5, 3.5], radius: 0.3}
+  min_radius: 0.1
+  obstacles:
+    - {name: rock, ball: {center: [2.0, 2.0], radius: 0.4}}
+tube: {hidden: [8], collocation_points: 17, epochs: 400}
+system: {plant: single_integrator}
+simulation: {dt: 0.01, rollouts: 1}
+"""
+# The certificate fields that measure time rather than state a result (certificate.py:
+# Certificate.elapsed_s; payload_sha256 is a digest over every field, elapsed_s included).
+CERT_TIMING = ("elapsed_s", "payload_sha256")
+# Training metadata that measures time (training.py, TrainResult.to_dict).
+TRAIN_TIMING = ("wall_time_s", "optimization_time_s")
+PYTHON = [sys.executable, "-m", "pinstt_cli"]
+runner = CliRunner()
+
+
+@dataclass
+class Artifacts:
+    folder: Path
+    spec: Path
+    tube: Path
+    cert: Path
+    mcap: Path
+    raw: dict[str, bytes] = field(default_factory=dict)
+    reference: dict[tuple[str, str], tuple[int, Any]] = field(default_factory=dict)
+
+    def __repr__(self) -> str:  # hypothesis prints the fixture with a failing example
+        return f"Artifacts({self.folder})"
+
+
+@pytest.fixture(scope="module")
+def art(tmp_path_factory: pytest.TempPathFactory) -> Artifacts:
+    """A converged tube, its certificate (certified) and a rollout log, via the library."""
+    from pinstt_cli.certificate import save_certificate
+    from pinstt_cli.checkpoint import save_tube
+    from pinstt_cli.mcap_log import write_rollouts
+    from pinstt_cli.simulation import simulate
+    from pinstt_cli.spec import load_spec
+    from pinstt_cli.training import train
+    from pinstt_cli.verification import verify
+
+    folder = tmp_path_factory.mktemp("artifacts")
+    spec_path = folder / "spec.yaml"
+    spec_path.write_text(SPEC_YAML)
+    spec = load_spec(spec_path)
+    result = train(spec)
+    assert result.converged
+    tube = save_tube(result.tube, folder / "tube.pt")
+    sha = file_sha256(tube)
+    cert = verify(result.tube, tube_sha256=sha)
+    assert cert.status == "certified"
+    cert_path = save_certificate(cert, folder / "certificate.json")
+    ro = simulate(result.tube, spec)
+    mcap = write_rollouts(
+        folder / "rollout.mcap", ro, result.tube, tube_sha256=sha, certificate_status=cert.status
+    )
+    out = Artifacts(folder, spec_path, tube, cert_path, mcap)
+    out.raw = {p.name: p.read_bytes() for p in (tube, cert_path, mcap)}
+    return out
+
+
+def invoke(*args: Any) -> Any:
+    res = runner.invoke(app, [str(a) for a in args])
+    # CliRunner catches what would be a traceback for a user; SystemExit is a clean exit
+    assert res.exception is None or isinstance(res.exception, SystemExit), res.output
+    assert "Traceback" not in res.output and "internal error" not in res.output, res.output
+    return res
+
+
+def tree(folder: Path) -> dict[str, tuple[bool, int]]:
+    """Every path under folder -> (is a directory, size): to prove nothing was written."""
+    return {
+        str(p.relative_to(folder)): (p.is_dir(), 0 if p.is_dir() else p.stat().st_size)
+        for p in sorted(folder.rglob("*"))
+    }
+
+
+def strip_keys(obj: Any, prefixes: tuple[str, ...]) -> Any:
+    """obj without the mapping keys that start with one of prefixes (at any depth)."""
+    if isinstance(obj, dict):
+        return {k: strip_keys(v, prefixes) for k, v in obj.items() if not k.startswith(prefixes)}
+    if isinstance(obj, list):
+        return [strip_keys(v, prefixes) for v in obj]
+    return obj
+
+
+def cert_content(path: Path) -> dict[str, Any]:
+    """A certificate file's JSON without its timing fields."""
+    return strip_keys(json.loads(path.read_text()), CERT_TIMING)
+
+
+def log_content(path: Path) -> dict[str, Any]:
+    """A rollout log as decoded data, without the controller's timing metrics."""
+    log = read_rollouts(path)
+    arrays = {
+        name: (getattr(log, name).dtype.str, getattr(log, name).shape, getattr(log, name).tobytes())
+        for name in (
+            "t",
+            "log_time",
+            "rollout",
+            "x",
+            "y",
+            "u",
+            "center",
+            "radius",
+            "e1",
+            "clearance",
+        )
+    }
+    return {
+        "metadata": dict(log.metadata),
+        "schemas": dict(log.schemas),
+        "arrays": arrays,
+        "scenes": log.scenes,
+        "summary": strip_keys(log.summary, ("controller_time",)),
+    }
+
+
+# ----------------------------------------------------------------------------------------
+# 1. Fuzzing: mutated artifacts through every command that reads them
+READERS = {
+    "tube.pt": ("verify", "simulate", "report"),
+    "certificate.json": ("report", "simulate"),
+    "rollout.mcap": ("report",),
+}
+
+
+def run_reader(art: Artifacts, artifact: str, command: str, data: bytes) -> tuple[int, str, Any]:
+    """Run a command on ``data`` as ``artifact`` in a fresh folder.
+
+    -> (exit code, output, the normalized result: what was written, with the input's own
+    path and sha256 replaced by placeholders; None when the command refused the input).
+    """
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        given_file = tmp / artifact
+        given_file.write_bytes(data)
+        out = tmp / "out"
+        if command == "verify":
+            args: list[Any] = ["verify", given_file, "-o", out / "certificate.json"]
+        elif command == "simulate" and artifact == "tube.pt":
+            args = ["simulate", given_file, "-o", out / "rollout.mcap"]
+        elif command == "simulate":
+            args = ["simulate", art.tube, "--certificate", given_file, "-o", out / "rollout.mcap"]
+        else:
+            option = {"tube.pt": "--tube", "certificate.json": "--certificate"}
+            args = ["report", option.get(artifact, "--rollout"), given_file, "-o", out]
+            args += ["--no-figures"] + ([] if artifact == "tube.pt" else ["--spec", art.spec])
+        before = tree(tmp)
+        res = invoke(*args)
+        if res.exit_code == 2:
+            assert str(given_file) in res.output, res.output  # the message names the file
+            assert tree(tmp) == before  # and nothing was written
+            return 2, res.output, None
+        sha = file_sha256(given_file)
+        if command == "verify":
+            result: Any = cert_content(out / "certificate.json")
+            assert result["tube_sha256"] == sha  # the certificate names the file it proves
+            result["tube_sha256"] = "<input>"
+        elif command == "simulate":
+            result = log_content(out / "rollout.mcap")
+            if artifact == "tube.pt":
+                assert result["metadata"]["tube_sha256"] == sha
+                result["metadata"]["tube_sha256"] = "<input>"
+        else:
+            text = (out / "report.md").read_text()
+            result = text.replace(str(given_file), "<input>").replace(sha[:12], "<input-sha>")
+        return res.exit_code, res.output, result
+
+
+def reference(art: Artifacts, artifact: str, command: str) -> tuple[int, Any]:
+    """The result of the command on the unmodified artifact (computed once)."""
+    key = (artifact, command)
+    if key not in art.reference:
+        code, output, result = run_reader(art, artifact, command, art.raw[artifact])
+        assert code in (0, 1) and result is not None, output
+        art.reference[key] = (code, result)
+    return art.reference[key]
+
+
+def mutations(size: int) -> st.SearchStrategy[tuple[str, Any]]:
+    pos = st.integers(0, size - 1)
+    return st.one_of(
+        st.tuples(st.just("random"), st.binary(max_size=2048)),
+        st.tuples(st.just("truncate"), pos),
+        st.tuples(
+            st.just("flip"), st.lists(st.tuples(pos, st.integers(0, 7)), min_size=1, max_size=4)
+        ),
+        st.tuples(
+            st.just("insert"),
+            st.lists(
+                st.tuples(st.integers(0, size), st.binary(min_size=1, max_size=8)),
+                min_size=1,
+                max_size=3,
+            ),
+        ),
+    )
+
+
+def mutate(raw: bytes, mutation: tuple[str, Any]) -> bytes:
+    kind, arg = mutation
+    if kind == "random":
+        return arg
+    if kind == "truncate":
+        return raw[:arg]
+    data = bytearray(raw)
+    if kind == "flip":
+        for at, bit in arg:
+            data[at] ^= 1 << bit
+    else:
+        for at, junk in sorted(arg, reverse=True):  # from the end: earlier offsets stay valid
+            data[at:at] = junk
+    return bytes(data)
+
+
+def check_mutation(art: Artifacts, artifact: str, mutation: tuple[str, Any]) -> None:
+    data = mutate(art.raw[artifact], mutation)
+    for command in READERS[artifact]:
+        code, output, result = run_reader(art, artifact, command, data)
+        if code == 2:
+            continue  # refused, with the file named and nothing written (run_reader checks)
+        # accepted: then it must be the very same artifact, giving the very same result
+        ref_code, ref_result = reference(art, artifact, command)
+        assert code == ref_code, (command, mutation, output)
+        assert result == ref_result, (command, mutation, "silently different result")
+
+
+FUZZ = settings(
+    max_examples=50,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+
+
+@FUZZ
+@given(data=st.data())
+@pytest.mark.parametrize("artifact", sorted(READERS))
+def test_mutated_artifacts_are_refused_or_give_the_same_result(
+    art: Artifacts, artifact: str, data: st.DataObject
+) -> None:
+    check_mutation(art, artifact, data.draw(mutations(len(art.raw[artifact]))))
+
+
+@pytest.mark.parametrize("artifact", sorted(READERS))
+def test_the_harmless_mutations_give_the_same_result(art: Artifacts, artifact: str) -> None:
+    """The 'accepted' branch of the fuzz check is exercised, not only refusals."""
+    raw = art.raw[artifact]
+    harmless = {
+        "certificate.json": ("truncate", len(raw) - 1),  # the final newline only
+        "tube.pt": ("insert", []),  # the file itself
+        "rollout.mcap": ("insert", []),
+    }[artifact]
+    check_mutation(art, artifact, harmless)
+    if artifact == "certificate.json":  # JSON whitespace: the same certificate
+        check_mutation(art, artifact, ("insert", [(raw.index(b'"status"'), b"  \n\t")]))
+
+
+def _single_flips(raw: bytes, stride: int) -> list[tuple[int, int]]:
+    return [(pos, pos % 8) for pos in range(0, len(raw), stride)]
+
+
+def test_every_single_flip_of_a_certificate_is_refused_or_harmless(art: Artifacts) -> None:
+    """A certificate has no room for a silent change: a flipped digit of a margin or of a
+    sha256 is refused (payload_sha256), not read as a different certificate."""
+    raw = art.raw["certificate.json"]
+    ref = load_certificate(art.cert)
+    refused = 0
+    with tempfile.TemporaryDirectory() as tmp:
+        p = Path(tmp) / "certificate.json"
+        for pos, bit in _single_flips(raw, 1):
+            p.write_bytes(mutate(raw, ("flip", [(pos, bit)])))
+            try:
+                got = load_certificate(p)
+            except ArtifactError as exc:
+                assert str(p) in str(exc)
+                refused += 1
+                continue
+            assert got == ref, f"byte {pos} bit {bit}: a silently different certificate"
+    assert refused > 0.9 * len(raw)
+
+
+def test_every_single_flip_of_a_rollout_log_is_refused_or_harmless(art: Artifacts) -> None:
+    """Every byte of the log is under a CRC: the metadata record (certified, warning,
+    tube_sha256) as much as the compressed chunks."""
+    raw = art.raw["rollout.mcap"]
+    ref = log_content(art.mcap)
+    with tempfile.TemporaryDirectory() as tmp:
+        p = Path(tmp) / "rollout.mcap"
+        # every byte of the first 2 KB (header, schemas, channels, the metadata record) and of
+        # the last 2 KB (summary, footer), every 17th byte of the chunks in between
+        positions = sorted(set(range(2048)) | set(range(len(raw) - 2048, len(raw)))
+                           | set(range(0, len(raw), 17)))  # fmt: skip
+        for pos in positions:
+            bit = pos % 8
+            p.write_bytes(mutate(raw, ("flip", [(pos, bit)])))
+            try:
+                got = log_content(p)
+            except ArtifactError as exc:
+                assert str(p) in str(exc)
+                continue
+            assert got == ref, f"byte {pos} bit {bit}: a silently different rollout log"
+
+
+def test_a_certificate_without_payload_sha256_is_read_as_it_stands(
+    art: Artifacts, tmp_path: Path
+) -> None:
+    """Written by hand (docs/verify.md): no checksum, no check. With one, a number JSON cannot
+    write back (1e999 reads as inf) is refused, not hashed."""
+    data = json.loads(art.cert.read_text())
+    del data["payload_sha256"]
+    hand = tmp_path / "hand.json"
+    hand.write_text(json.dumps(data))
+    assert load_certificate(hand) == load_certificate(art.cert)
+    huge = tmp_path / "huge.json"
+    huge.write_text(art.cert.read_text().replace('"horizon": 1.0,', '"horizon": 1e999,'))
+    with pytest.raises(ArtifactError, match="unreadable content"):
+        load_certificate(huge)
+
+
+def test_pinstt_writes_a_data_section_crc_and_reads_logs_without_one(
+    art: Artifacts, tmp_path: Path
+) -> None:
+    """A CRC of 0 means 'not computed' (MCAP spec; logs of pinstt before it wrote one)."""
+    raw = bytearray(art.raw["rollout.mcap"])
+    summary_start = struct.unpack_from("<Q", raw, len(raw) - 8 - 29 + 9)[0]
+    assert raw[summary_start - 13] == 0x0F  # the DataEnd record, just before the summary
+    assert raw[summary_start - 4 : summary_start] != bytes(4)  # its CRC is written
+    raw[summary_start - 4 : summary_start] = bytes(4)
+    old = tmp_path / "old.mcap"
+    old.write_bytes(bytes(raw))
+    assert log_content(old) == log_content(art.mcap)
+
+
+# ----------------------------------------------------------------------------------------
+# 2. Interruptions: SIGKILL in the middle of a large MCAP write, SIGINT during training
+POSIX = pytest.mark.skipif(os.name != "posix", reason="POSIX signals and terminals")
+
+
+@POSIX
+def test_sigkill_during_a_large_mcap_write_keeps_the_previous_log(
+    art: Artifacts, tmp_path: Path
+) -> None:
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    out = logs / "out.mcap"
+    shutil.copy(art.mcap, out)
+    before = out.read_bytes()
+    # 60 rollouts x 2001 steps: 120k state messages, seconds of writing (the kill comes first)
+    cmd = [*PYTHON, "simulate", str(art.tube), "-o", str(out), "--rollouts", "60",
+           "--dt", "0.0005"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    tmp: list[Path] = []
+    try:
+        deadline = time.monotonic() + 60
+        while proc.poll() is None and time.monotonic() < deadline:
+            tmp = list(logs.glob(".out.mcap.*.tmp"))
+            if tmp and tmp[0].stat().st_size > 0:  # writing, with data already on disk
+                break
+            if out.stat().st_size != len(before):  # writing over the previous log itself
+                break
+            time.sleep(0.002)
+    finally:
+        proc.kill()  # SIGKILL
+        _, err = proc.communicate(timeout=30)
+    assert proc.returncode == -signal.SIGKILL, f"simulate finished before the kill: {err!r}"
+    assert out.read_bytes() == before  # the previous log, byte for byte
+    assert tmp, "the temporary file never appeared"
+    assert read_rollouts(out).metadata["certified"] == "true"  # and still readable
+    others = sorted(p.name for p in logs.iterdir() if p != out)
+    assert others == [tmp[0].name]  # only the temporary (docs/errors.md: delete it)
+    assert re.fullmatch(r"\.out\.mcap\..+\.tmp", others[0])
+
+
+ANSI = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]|\r")
+
+
+@POSIX
+def test_sigint_during_training_exits_130_and_keeps_the_previous_tube(
+    art: Artifacts, tmp_path: Path
+) -> None:
+    """A real Ctrl-C (SIGINT) in the training loop, seen through the progress bar on a tty."""
+    import pty
+
+    spec = tmp_path / "long.yaml"  # cannot converge: the start radius leaves 0.2 < margin 0.5
+    spec.write_text(SPEC_YAML.replace("epochs: 400", "epochs: 1000000, margin: 0.5"))
+    out = tmp_path / "runs" / "tube.pt"
+    out.parent.mkdir()
+    shutil.copy(art.tube, out)
+    before = out.read_bytes()
+    master, slave = pty.openpty()
+    env = {**os.environ, "TERM": "xterm", "COLUMNS": "120"}
+    proc = subprocess.Popen([*PYTHON, "train", str(spec), "-o", str(out)], stdin=subprocess.DEVNULL,
+                            stdout=slave, stderr=slave, env=env)  # fmt: skip
+    os.close(slave)
+    seen = b""
+
+    def read(timeout: float) -> bytes:
+        if select.select([master], [], [], timeout)[0]:
+            with contextlib.suppress(OSError):  # EIO: the child closed the terminal
+                return os.read(master, 65536)
+        return b""
+
+    try:
+        deadline = time.monotonic() + 60
+        # the progress bar shows a loss once the training loop has reported an epoch
+        while not re.search(rb"loss \d", seen) and time.monotonic() < deadline:
+            assert proc.poll() is None, ANSI.sub("", seen.decode(errors="replace"))
+            seen += read(0.1)
+        assert re.search(rb"loss \d", seen), "training never started"
+        proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + 30
+        while proc.poll() is None and time.monotonic() < deadline:
+            seen += read(0.05)  # keep reading: a full terminal buffer would block the child
+        while chunk := read(0.2):
+            seen += chunk
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        os.close(master)
+    text = ANSI.sub("", seen.decode(errors="replace"))
+    assert proc.returncode == 130, text
+    errors = [m.strip() for m in re.findall(r"error[^\n]*", text)]
+    assert errors == ["error: interrupted; no partial artifact was written"], text  # one line
+    assert "Traceback" not in text and "KeyboardInterrupt" not in text
+    assert out.read_bytes() == before  # the previous tube is intact
+    assert sorted(p.name for p in out.parent.iterdir()) == ["tube.pt"]  # no temporary left
+
+
+# ----------------------------------------------------------------------------------------
+# 3. Determinism in separate processes (with different PYTHONHASHSEEDs: the orders of sets of
+# strings differ between them, as between two runs)
+PIPELINE = """
+import pathlib, sys, time
+from pinstt_cli.cli import app
+spec, own, shared, out = sys.argv[1:]
+
+def pinstt(*args):
+    print(args[0], app(list(args), prog_name="pinstt", standalone_mode=False), flush=True)
+
+pinstt("train", spec, "-o", own, "--seed", "7", "-q")
+deadline = time.monotonic() + 60
+while not pathlib.Path(shared).exists() and time.monotonic() < deadline:
+    time.sleep(0.01)  # both processes verify and simulate the first one's tube file
+pinstt("verify", shared, "-o", out + "/certificate.json")
+pinstt("simulate", shared, "-o", out + "/rollout.mcap", "--rollouts", "3", "--seed", "4")
+"""
+
+
+def test_same_spec_and_seed_give_identical_artifacts_in_separate_processes(
+    art: Artifacts, tmp_path: Path
+) -> None:
+    """Two processes, started together: each runs train (its own tube), then verify and
+    simulate on the first process's tube file."""
+    tubes = [tmp_path / "a" / "tube.pt", tmp_path / "b" / "tube.pt"]
+    outs = [tmp_path / "a", tmp_path / "b"]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", PIPELINE, str(art.spec), str(tube), str(tubes[0]), str(out)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env={**os.environ, "PYTHONHASHSEED": str(i + 1)},
+        )  # fmt: skip
+        for i, (tube, out) in enumerate(zip(tubes, outs, strict=True))
+    ]
+    for p in procs:
+        stdout, stderr = p.communicate(timeout=300)
+        assert "Traceback" not in stdout + stderr, stdout + stderr
+        codes = re.findall(r"^(train|verify|simulate) (\d+)$", stdout, re.MULTILINE)
+        assert p.returncode == 0, stderr
+        assert codes == [("train", "0"), ("verify", "0"), ("simulate", "0")], stdout + stderr
+
+    ta, tb = (load_tube(p) for p in tubes)
+    for x, y in zip(ta.weights + ta.biases, tb.weights + tb.biases, strict=True):
+        assert x.tobytes() == y.tobytes()
+    t = np.linspace(0.0, 1.0, 4001)
+    for x, y in zip(ta.evaluate(t) + ta.derivative(t), tb.evaluate(t) + tb.derivative(t),
+                    strict=True):  # fmt: skip
+        assert x.tobytes() == y.tobytes()  # bitwise, on a dense grid
+    ma, mb = (strip_keys(m.metadata["training"], TRAIN_TIMING) for m in (ta, tb))
+    assert ma == mb and ma["seed"] == 7
+    assert load_tube(art.tube).weights[0].tobytes() != ta.weights[0].tobytes()  # seed 0 differs
+
+    ca, cb = (json.loads((o / "certificate.json").read_text()) for o in outs)
+    assert ca["status"] == "certified" and ca["tube_sha256"] == file_sha256(tubes[0])
+    assert strip_keys(ca, CERT_TIMING) == strip_keys(cb, CERT_TIMING)  # all but the timing
+    la, lb = (log_content(o / "rollout.mcap") for o in outs)
+    assert la == lb  # states bitwise, scenes, metadata and metrics (but the controller's timing)
+    assert len(la["arrays"]["t"][2]) == 8 * 3 * 101  # 3 rollouts x 101 samples, float64
+
+
+# ----------------------------------------------------------------------------------------
+# 4. Output paths: refused before any long work, nothing written; missing folders created
+LONG_WORK = (
+    ("pinstt_cli.training", "train"),
+    ("pinstt_cli.verification", "verify"),
+    ("pinstt_cli.simulation", "simulate"),
+    ("pinstt_cli.report", "build_report"),
+)
+
+
+@pytest.fixture
+def no_long_work(monkeypatch: pytest.MonkeyPatch) -> list[str]:
+    """Replace training, verification, simulation and report building by a recorder."""
+    import importlib
+
+    called: list[str] = []
+    for module, name in LONG_WORK:
+
+        def record(*args: Any, _name: str = name, **kwargs: Any) -> Any:
+            called.append(_name)
+            raise RuntimeError(f"{_name} started before the output path was checked")
+
+        monkeypatch.setattr(importlib.import_module(module), name, record)
+    return called
+
+
+def command_args(art: Artifacts, command: str, out: Path) -> list[Any]:
+    return {
+        "train": ["train", art.spec, "-o", out, "-q"],
+        "verify": ["verify", art.tube, "-o", out],
+        "simulate": ["simulate", art.tube, "-o", out],
+        "report": ["report", "--tube", art.tube, "-o", out, "--no-figures"],
+        "run": ["run", art.spec, "-o", out, "-q", "--no-figures"],
+        "schema": ["schema", "-o", out],
+    }[command]
+
+
+# report and run take a folder: the files they write in it (any of them may be a folder)
+FOLDER_COMMANDS = {
+    "report": ("report.html", "report.md"),
+    "run": ("run.json", "tube.pt", "certificate.json", "rollout.mcap", "report.md"),
+}
+COMMANDS = ("train", "verify", "simulate", "report", "run", "schema")
+PATH_CASES = [
+    *((c, "directory", name) for c in COMMANDS for name in FOLDER_COMMANDS.get(c, ("",))),
+    *((c, where, "") for c in COMMANDS for where in ("under-a-file", "deep-under-a-file")),
+    ("report", "figures-is-a-file", "figures"),
+    ("run", "figures-is-a-file", "figures"),
+]
+
+
+@pytest.mark.parametrize(("command", "where", "blocked"), PATH_CASES)
+def test_bad_output_paths_exit_2_before_any_work(
+    art: Artifacts,
+    tmp_path: Path,
+    no_long_work: list[str],
+    command: str,
+    where: str,
+    blocked: str,
+) -> None:
+    (tmp_path / "file.txt").write_text("a file\n")
+    if where == "directory":
+        out = tmp_path / "taken"
+        (out / blocked).mkdir(parents=True)  # the path to write (or a file in the folder)
+        (out / blocked / "keep").write_text("x")
+        expect = "is an existing directory"
+    elif where == "figures-is-a-file":
+        out = tmp_path / "taken"
+        out.mkdir()
+        (out / "figures").write_text("not a folder\n")
+        expect = "figures is not a folder|cannot create folder"
+    else:
+        out = tmp_path / "file.txt" / ("out" if where == "under-a-file" else "sub/out")
+        expect = "cannot create folder|is not a folder"
+    before = tree(tmp_path)
+    args = command_args(art, command, out)
+    if where == "figures-is-a-file":
+        args.remove("--no-figures")
+    res = invoke(*args)
+    assert res.exit_code == 2, res.output
+    assert re.search(expect, res.output), res.output
+    assert str(out) in res.output
+    assert no_long_work == []  # refused before training, verifying, simulating, reporting
+    assert tree(tmp_path) == before  # nothing written, no folder created
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_missing_output_folders_are_created(art: Artifacts, tmp_path: Path, command: str) -> None:
+    out = tmp_path / "new" / "deeper" / ("folder" if command in FOLDER_COMMANDS else "artifact")
+    res = invoke(*command_args(art, command, out))
+    assert res.exit_code == 0, res.output
+    written = out / FOLDER_COMMANDS[command][0] if command in FOLDER_COMMANDS else out
+    assert written.is_file() and written.stat().st_size > 0
+    assert not list(out.parent.rglob(".*.tmp"))
+
+
+# ----------------------------------------------------------------------------------------
+# 5. Never silently wrong: a tube that did not converge, a tube that is not certified
+def test_a_tube_that_did_not_converge_is_verified_honestly(art: Artifacts, tmp_path: Path) -> None:
+    tube = tmp_path / "t" / "tube.pt"
+    res = invoke("train", art.spec, "-o", tube, "--epochs", 1, "-q")
+    assert res.exit_code == 1 and "not converged" in res.output, res.output
+    assert load_tube(tube).converged is False  # written, and marked
+    res = invoke("verify", tube)
+    cert = load_certificate(tube.parent / "certificate.json")
+    assert res.exit_code == (0 if cert.status == "certified" else 1), res.output
+    assert cert.status in res.output
+    assert cert.status == "violated"  # one epoch from the straight line: it crosses the rock
+    assert "warning: this tube's training did not converge" in res.output
+    assert "did not converge" not in invoke("verify", art.tube, "-o", tmp_path / "c.json").output
+    # simulate warns: the certificate beside the tube says violated
+    res = invoke("simulate", tube, "-o", tmp_path / "r.mcap")
+    assert "warning: the tube is not certified (certificate violated)" in res.output
+    meta = read_rollouts(tmp_path / "r.mcap").metadata
+    assert meta["certified"] == "false" and meta["certificate_status"] == "violated"
+    assert "not certified (certificate violated)" in meta["warning"]
+
+
+def _other_tubes_certificate(art: Artifacts, path: Path) -> None:
+    from pinstt_cli.certificate import save_certificate
+    from pinstt_cli.verification import verify
+
+    save_certificate(verify(load_tube(art.tube), tube_sha256="0" * 64), path)
+
+
+@pytest.mark.parametrize("beside", ["certified", "none", "truncated", "another-tube"])
+def test_simulate_warns_when_the_tube_is_not_certified(
+    art: Artifacts, tmp_path: Path, beside: str
+) -> None:
+    tube = tmp_path / "tube.pt"
+    shutil.copy(art.tube, tube)
+    cert = tmp_path / "certificate.json"
+    if beside == "certified":
+        shutil.copy(art.cert, cert)
+    elif beside == "truncated":
+        cert.write_bytes(art.raw["certificate.json"][:100])
+    elif beside == "another-tube":
+        _other_tubes_certificate(art, cert)
+    status = {"certified": "certified", "none": "absent", "truncated": "unreadable"}.get(
+        beside, "for-another-tube"
+    )
+    res = invoke("simulate", tube)
+    assert res.exit_code == 0, res.output  # a certificate found beside the tube is advisory
+    meta = read_rollouts(tmp_path / "rollout.mcap").metadata
+    assert meta["certificate_status"] == status
+    if beside == "certified":
+        assert "warning" not in res.output and "warning" not in meta
+        assert meta["certified"] == "true"
+        return
+    said = f"warning: the tube is not certified (certificate {status})"
+    assert said in res.output and "evidence, not a proof" in res.output
+    assert meta["certified"] == "false" and f"(certificate {status})" in meta["warning"]
+    if beside == "truncated":
+        assert f"warning: ignoring {cert}" in res.output
+
+
+# ----------------------------------------------------------------------------------------
+# 6. Truncated certificates and logs given explicitly: exit 2, the file named
+@pytest.mark.parametrize("keep", [0, 1, 0.5, -2])
+@pytest.mark.parametrize("how", ["report --certificate", "simulate --certificate",
+                                 "report --rollout"])  # fmt: skip
+def test_truncated_certificate_or_log_given_explicitly_exits_2(
+    art: Artifacts, tmp_path: Path, how: str, keep: float
+) -> None:
+    name = "rollout.mcap" if "rollout" in how else "certificate.json"
+    raw = art.raw[name]
+    cut = int(keep * len(raw)) if isinstance(keep, float) else keep % len(raw)
+    bad = tmp_path / "in" / name
+    bad.parent.mkdir()
+    bad.write_bytes(raw[:cut])
+    out = tmp_path / "out"
+    if how.startswith("report"):
+        args = ["report", how.split()[1], bad, "--spec", art.spec, "-o", out, "--no-figures"]
+    else:
+        args = ["simulate", art.tube, "--certificate", bad, "-o", out / "r.mcap"]
+    res = invoke(*args)
+    assert res.exit_code == 2, res.output
+    line = " ".join(res.output.split())
+    assert f"error: {bad}: " in line
+    what = "MCAP|rollout log" if name.endswith("mcap") else "certificate"
+    assert re.search(f"(truncated|not|corrupt).*({what})|({what}).*truncated", line), line
+    assert not out.exists()
