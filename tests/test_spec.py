@@ -857,12 +857,12 @@ def test_round_trip_through_a_file(data: dict[str, Any]) -> None:
 # docs/spec.md documents every field of the models, with the model's default
 def _field_paths(model: type[BaseModel], prefix: str = "") -> list[tuple[str, Any, Any]]:
     """(dotted path, FieldInfo, nested model or None) for every field, recursively."""
-    from pinstt_cli.spec import _inner_model
+    from pinstt_cli.spec_messages import inner_model
 
     out = []
     for name, info in model.model_fields.items():
         path = f"{prefix}{name}"
-        inner = _inner_model(info.annotation)
+        inner = inner_model(info.annotation)
         out.append((path, info, inner))
         if inner is not None:
             many = typing.get_origin(info.annotation) is tuple  # a list of sub-models

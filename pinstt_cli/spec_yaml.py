@@ -1,0 +1,262 @@
+"""Reading a spec file's YAML safely, with the line of every field.
+
+Plain data only (PyYAML's safe loader), one document, bounded size, no duplicate keys, no alias
+bombs or recursive aliases; every problem is a :class:`~pinstt_cli.errors.SpecError` naming
+the file and the line. Used by :func:`pinstt_cli.spec.load_spec`.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import SpecError
+
+MAX_SPEC_BYTES = 1_000_000  # a spec is a few kB; refuse anything larger before parsing
+MAX_YAML_NODES = 100_000  # after alias expansion: defeats "billion laughs" bombs
+
+Lines = dict[tuple[Any, ...], int]
+Problem = tuple[str, int | None, str, str]
+
+
+@dataclass(frozen=True)
+class _Key:
+    """A mapping key that is not a string (``1: x``), kept apart from list indices in paths."""
+
+    value: Any
+
+    def __str__(self) -> str:
+        return str(self.value)
+
+
+def path_part(key: Any) -> Any:
+    return key if isinstance(key, str) else _Key(key)
+
+
+def path_str(loc: tuple[Any, ...]) -> str:
+    """``("task", "obstacles", 2, "ball")`` -> ``task.obstacles[2].ball``."""
+    out = ""
+    for part in loc:
+        if isinstance(part, int) and not isinstance(part, bool):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _printable(text: str) -> str:
+    """Escape control characters (a key named '\\x1e' must not break the output's lines)."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else ascii(c)[1:-1] for c in text)
+
+
+def by_line(
+    problems: list[tuple[str, int | None, str, str]],
+) -> list[tuple[str, int | None, str, str]]:
+    """Problems in the order of their lines (stable), each on one printable line."""
+    tidy = [(f, line, _printable(field), _printable(msg)) for f, line, field, msg in problems]
+    return sorted(tidy, key=lambda p: p[1] or 0)
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader (no Python objects); pinstt adds its own node checks.
+
+    One YAML 1.2 rule is added: ``1e-3`` (an exponent without a dot) is a number, not the
+    string PyYAML's YAML 1.1 rules would make of it.
+    """
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
+def _problem(source: str, node: yaml.Node | None, field: str, message: str) -> SpecError:
+    line = node.start_mark.line + 1 if node is not None else None
+    return SpecError([(source, line, field, message)])
+
+
+def _check_size(node: yaml.Node, source: str) -> None:
+    """Reject alias bombs ("billion laughs") and recursive aliases before constructing.
+
+    Counts the size of the document with every alias expanded (memoized per node, so the
+    count itself is cheap) and refuses more than MAX_YAML_NODES; a node that contains itself
+    (``a: &x [*x]``) would expand forever and is refused too.
+    """
+    sizes: dict[int, int] = {}
+    active: set[int] = set()  # nodes on the current depth-first path
+    stack: list[tuple[yaml.Node, bool]] = [(node, False)]
+    while stack:  # iterative post-order
+        cur, done = stack.pop()
+        if id(cur) in sizes:
+            continue
+        children: list[yaml.Node] = []
+        if isinstance(cur, yaml.MappingNode):
+            children = [n for kv in cur.value for n in kv]
+        elif isinstance(cur, yaml.SequenceNode):
+            children = list(cur.value)
+        if not done:
+            if id(cur) in active:
+                raise _problem(source, cur, "", "YAML alias refers to itself (a recursive anchor)")
+            active.add(id(cur))
+            stack.append((cur, True))
+            for c in children:
+                if id(c) in active:
+                    raise _problem(
+                        source, c, "", "YAML alias refers to itself (a recursive anchor)"
+                    )
+                if id(c) not in sizes:
+                    stack.append((c, False))
+            continue
+        active.discard(id(cur))
+        size = 1 + sum(sizes.get(id(c), 1) for c in children)
+        if size > MAX_YAML_NODES:
+            raise _problem(
+                source,
+                cur,
+                "",
+                f"YAML expands to too many nodes (> {MAX_YAML_NODES}); anchors and aliases "
+                "are nested too deeply (an alias bomb?)",
+            )
+        sizes[id(cur)] = size
+
+
+def _key_value(loader: yaml.SafeLoader, key: yaml.Node) -> Any:
+    """The Python value of a scalar mapping key, as the constructor will build it."""
+    try:
+        value = loader.construct_object(key, deep=True)
+        hash(value)
+    except Exception:  # noqa: BLE001 - fall back to the raw text; construction reports it
+        return key.value
+    return value
+
+
+def _line_map(node: yaml.Node, source: str, loader: yaml.SafeLoader) -> dict[tuple[Any, ...], int]:
+    """Map each field path (keys and list indices) to the 1-based line where it is written.
+
+    Raises SpecError listing every duplicate key (YAML forbids them; PyYAML would silently
+    keep the last one).
+    """
+    lines: dict[tuple[Any, ...], int] = {(): node.start_mark.line + 1}
+    duplicates: list[tuple[str, int | None, str, str]] = []
+    stack: list[tuple[yaml.Node, tuple[Any, ...], int]] = [(node, (), 0)]
+    while stack:
+        cur, path, depth = stack.pop()
+        if depth > 64:
+            continue
+        if isinstance(cur, yaml.MappingNode):
+            for key, value in cur.value:
+                if isinstance(key, yaml.ScalarNode):
+                    p = (*path, path_part(_key_value(loader, key)))
+                    if p in lines:
+                        duplicates.append(
+                            (
+                                source,
+                                key.start_mark.line + 1,
+                                path_str(p),
+                                f"duplicate key (first defined on line {lines[p]})",
+                            )
+                        )
+                        continue
+                    lines[p] = key.start_mark.line + 1
+                    stack.append((value, p, depth + 1))
+        elif isinstance(cur, yaml.SequenceNode):
+            for i, item in enumerate(cur.value):
+                p = (*path, i)
+                lines[p] = item.start_mark.line + 1
+                stack.append((item, p, depth + 1))
+    if duplicates:
+        raise SpecError(by_line(duplicates))
+    return lines
+
+
+def read_spec_text(path: Path) -> str:
+    """The text of a spec file: refuses missing files, folders, huge, binary and non-UTF-8 files."""
+    src = str(path)
+    if not path.exists():
+        raise SpecError([(src, None, "", "no such file")])
+    if path.is_dir():
+        raise SpecError([(src, None, "", "is a directory, not a spec file")])
+    try:
+        size = path.stat().st_size
+        if size > MAX_SPEC_BYTES:
+            raise SpecError(
+                [(src, None, "", f"file is too large for a spec ({size} bytes > {MAX_SPEC_BYTES})")]
+            )
+        with path.open("rb") as fh:  # read at most the limit, even if the file grows meanwhile
+            raw = fh.read(MAX_SPEC_BYTES + 1)
+    except OSError as exc:
+        raise SpecError([(src, None, "", f"cannot read: {exc.strerror or exc}")]) from None
+    if len(raw) > MAX_SPEC_BYTES:
+        raise SpecError(
+            [(src, None, "", f"file is too large for a spec (> {MAX_SPEC_BYTES} bytes)")]
+        )
+    if b"\x00" in raw:
+        line = raw[: raw.index(b"\x00")].count(b"\n") + 1
+        raise SpecError([(src, line, "", "is a binary file (a NUL byte), not a YAML spec")])
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise SpecError([(src, line, "", "is not UTF-8 text")]) from None
+
+
+def _yaml_problem(exc: yaml.MarkedYAMLError, text: str) -> tuple[int | None, str]:
+    """The line and a readable message of a YAML syntax error."""
+    mark = exc.problem_mark or exc.context_mark
+    line = mark.line + 1 if mark is not None else None
+    problem = str(exc.problem or exc.context or "invalid YAML")
+    if problem.startswith("but found another document"):
+        return line, "a spec is a single YAML document, but a second one ('---') starts here"
+    if problem.startswith("could not determine a constructor for the tag"):
+        tag = problem.rsplit(" ", 1)[-1].strip("'").replace("tag:yaml.org,2002:", "!!")
+        return line, f"YAML tag {tag} is not allowed: a spec holds plain data only"
+    rows = text.splitlines()
+    row = rows[mark.line] if mark is not None and mark.line < len(rows) else ""
+    if "'\\t'" in problem or "\t" in row[: len(row) - len(row.lstrip())]:
+        problem += " (tabs cannot indent YAML; use spaces)"
+    ctx = exc.context_mark
+    if exc.context and ctx is not None and mark is not None and ctx.line != mark.line:
+        problem += f" ({exc.context} that starts on line {ctx.line + 1})"
+    return line, f"invalid YAML: {problem}"
+
+
+def parse_yaml(text: str, source: str) -> tuple[Any, dict[tuple[Any, ...], int]]:
+    """Parse one YAML document safely; return (data, line map)."""
+    try:
+        loader = _Loader(text)
+        try:
+            node = loader.get_single_node()
+            if node is None:
+                raise SpecError(
+                    [(source, None, "", "is empty (a spec needs at least 'task' and 'system')")]
+                )
+            _check_size(node, source)
+            lines = _line_map(node, source, loader)
+            data = loader.construct_document(node)
+        finally:
+            loader.dispose()
+    except yaml.MarkedYAMLError as exc:
+        line, message = _yaml_problem(exc, text)
+        raise SpecError([(source, line, "", message)]) from None
+    except yaml.reader.ReaderError as exc:  # a character YAML does not allow, e.g. U+0001
+        line = text[: exc.position].count("\n") + 1
+        char = exc.character if isinstance(exc.character, str) else chr(exc.character)
+        message = f"invalid YAML: the character U+{ord(char):04X} is not allowed in YAML text"
+        raise SpecError([(source, line, "", message)]) from None
+    except yaml.YAMLError as exc:
+        message = " ".join(str(exc).split())
+        raise SpecError([(source, None, "", f"invalid YAML: {message}")]) from None
+    except RecursionError:
+        raise SpecError([(source, None, "", "invalid YAML: nested too deeply")]) from None
+    if not isinstance(data, dict):
+        kind = type(data).__name__ if data is not None else "nothing"
+        raise SpecError([(source, 1, "", f"a spec must be a YAML mapping (got {kind})")])
+    return data, lines
