@@ -38,22 +38,12 @@ from ._version import __version__
 from .atomic import atomic_open
 from .errors import ArtifactError
 from .foxglove_scene import scene_update, scene_update_schema, trail_entity, vec3
+from .rollout_metrics import RUN_SCALARS
 
 SCHEMA_VERSION = 1
 STATE_TOPIC, SCENE_TOPIC, SUMMARY_TOPIC = "/pinstt/state", "/pinstt/scene", "/pinstt/summary"
 METADATA_NAME = "pinstt"
-RUN_FIELDS = (
-    "plant",
-    "n",
-    "order",
-    "dt",
-    "horizon",
-    "seed",
-    "steps",
-    "record_every",
-    "disturbance",
-    "start_fraction",
-)
+RUN_FIELDS = RUN_SCALARS  # the run settings stored in the log's metadata
 TRAIL_POINTS = 250  # the trail shows the last 250 scene samples (10 s at 25 Hz)
 _POINTS = "@pinstt-trail-points@"  # placeholder replaced by the serialized trail
 MCAP_MAGIC = b"\x89MCAP0\r\n"

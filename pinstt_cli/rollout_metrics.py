@@ -131,7 +131,7 @@ class Rollouts:
                     continue
                 raise ValueError(f"rollouts: missing field '{f.name}'")
             v = data[f.name]
-            if f.name in _SCALARS or f.name == "metadata":
+            if f.name in RUN_SCALARS or f.name == "metadata":
                 kw[f.name] = v
             elif f.name == "reason":
                 kw[f.name] = tuple(v)
@@ -160,7 +160,7 @@ METRIC_FIELDS = (
     "u_max",
     "controller_time",
 )
-_SCALARS = (
+RUN_SCALARS = (
     "plant",
     "n",
     "order",

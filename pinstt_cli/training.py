@@ -591,19 +591,12 @@ def _optimize(
     report: Callable[[float, dict[str, Any], str], None],
 ) -> tuple[bool, Any, dict[str, Any], dict[str, Any]]:
     """Adam steps until every constraint is met at every point or ``budget`` epochs ran."""
-    while True:
-        total, terms, viol, bc_err = tr.evaluate()
-        loss = total.detach().item()
-        hist[0].append(float(state["epoch"]))
-        hist[1].append(loss)
-        met = tr.met(loss, terms, bc_err)
-        if met or state["epoch"] >= budget:
-            return met, total.detach(), _detach(terms), _detach(viol)
-        if state["epoch"] % PROGRESS_EVERY == 0:
-            report(loss, viol, "adam")
+
+    def step(total: Any) -> None:
         total.backward()
         tr.adam.step()
-        state["epoch"] += 1
+
+    return _iterate(tr, state, budget, hist, report, step, "adam")
 
 
 def _lbfgs(
@@ -624,6 +617,19 @@ def _lbfgs(
         total.backward()
         return total
 
+    return _iterate(tr, state, budget, hist, report, lambda _total: opt.step(closure), "lbfgs")
+
+
+def _iterate(
+    tr: _Trainer,
+    state: dict[str, int],
+    budget: int,
+    hist: tuple[list[float], list[float]],
+    report: Callable[[float, dict[str, Any], str], None],
+    step: Callable[[Any], Any],
+    phase: str,
+) -> tuple[bool, Any, dict[str, Any], dict[str, Any]]:
+    """Evaluate, record, stop when met or at ``budget``, else take one ``step`` of the loss."""
     while True:
         total, terms, viol, bc_err = tr.evaluate()
         loss = total.detach().item()
@@ -633,8 +639,8 @@ def _lbfgs(
         if met or state["epoch"] >= budget:
             return met, total.detach(), _detach(terms), _detach(viol)
         if state["epoch"] % PROGRESS_EVERY == 0:
-            report(loss, viol, "lbfgs")
-        opt.step(closure)
+            report(loss, viol, phase)
+        step(total)
         state["epoch"] += 1
 
 
