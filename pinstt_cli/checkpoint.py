@@ -8,7 +8,9 @@ float / bool / None and float64 tensors:
     pinstt_version   the version that wrote it
     spec             the full spec, canonical form (spec_to_dict: every default filled in)
     spec_sha256      spec_sha256 of that spec
-    architecture     {input: 1, hidden: [...], output: n + 1, activation, boundary}
+    architecture     {input: 1, hidden: [...], output: n + 1, activation, boundary}: the layout
+                     trained, which after escalation (``tube.escalate``, docs/train.md) may
+                     differ from spec.tube's hidden / activation; the weights must fit it
     dtype            the training dtype ("float64" | "float32"); weights are stored float64
     converged        training met every constraint at every collocation point
     training         training statistics (epochs, times, final loss terms, loss history,
@@ -19,7 +21,8 @@ float / bool / None and float64 tensors:
 Loading uses ``torch.load(weights_only=True, map_location="cpu")``: the unpickler accepts
 only plain containers and tensors, so a crafted file cannot run code. Then every field is
 checked, and any problem (truncated or altered bytes, another format, an unknown
-schema_version, a spec that does not match, shapes that do not fit the spec, non-finite
+schema_version, a spec that does not match, shapes that do not fit the recorded architecture,
+an architecture the spec cannot have produced, non-finite
 weights) raises :class:`~pinstt_cli.errors.ArtifactError` (exit 2) naming the reason.
 Written atomically (:mod:`pinstt_cli.atomic`).
 """
@@ -39,7 +42,7 @@ from ._version import __version__
 from .atomic import atomic_open
 from .errors import ArtifactError, SpecError
 from .spec import Spec, spec_from_dict, spec_sha256, spec_to_dict
-from .tube import Tube, architecture, layer_shapes
+from .tube import ACTIVATIONS, Tube, architecture, architecture_shapes, tube_architecture
 
 FORMAT = "pinstt-tube"
 SCHEMA_VERSION = 1
@@ -104,7 +107,7 @@ def tube_to_dict(tube: Tube) -> dict[str, Any]:
         "pinstt_version": __version__,
         "spec": spec_to_dict(tube.spec),
         "spec_sha256": spec_sha256(tube.spec),
-        "architecture": architecture(tube.spec),
+        "architecture": tube_architecture(tube),
         "dtype": str(training.get("dtype", "float64")),
         "converged": bool(training.get("converged", False)),
         "training": training,
@@ -236,21 +239,19 @@ def _tube_from_bytes(raw: bytes, source: str, spec: Spec | None) -> Tube:
                 f"{source}: checkpoint was trained for spec {sha[:12]}, not {other[:12]} "
                 "(the given spec differs from the one embedded in the tube)"
             )
-    arch = architecture(embedded)
-    if obj["architecture"] != arch:
-        raise bad(f"architecture {obj['architecture']} does not match its spec ({arch})")
+    arch = _recorded_architecture(obj["architecture"], embedded, obj["training"], bad)
     weights, biases = obj["weights"], obj["biases"]
-    shapes = layer_shapes(embedded)
+    shapes = architecture_shapes(arch)
     if len(weights) != len(shapes) or len(biases) != len(shapes):
         raise bad(
-            f"{len(weights)} weight and {len(biases)} bias tensors, but the spec's network "
-            f"has {len(shapes)} layers"
+            f"{len(weights)} weight and {len(biases)} bias tensors, but the recorded "
+            f"architecture has {len(shapes)} layers"
         )
     for i, (w, b, (out, inp)) in enumerate(zip(weights, biases, shapes, strict=True)):
         if tuple(w.shape) != (out, inp) or tuple(b.shape) != (out,):
             raise bad(
-                f"layer {i}: shapes {tuple(w.shape)} and {tuple(b.shape)}, but the spec needs "
-                f"{(out, inp)} and {(out,)}"
+                f"layer {i}: shapes {tuple(w.shape)} and {tuple(b.shape)}, but the recorded "
+                f"architecture needs {(out, inp)} and {(out,)}"
             )
         if w.dtype != torch.float64 or b.dtype != torch.float64:
             raise bad(f"layer {i}: tensors must be float64 (found {w.dtype}, {b.dtype})")
@@ -276,6 +277,47 @@ def _tube_from_bytes(raw: bytes, source: str, spec: Spec | None) -> Tube:
         arch["activation"],
         metadata,
     )
+
+
+def _recorded_architecture(rec: Any, spec: Spec, training: Any, bad: Any) -> dict[str, Any]:
+    """The checkpoint's recorded architecture, checked against its embedded spec.
+
+    Input, output and boundary must be the spec's; hidden widths and activation may differ
+    from ``spec.tube`` only when the spec allows escalation (``tube.escalate``), because then
+    training may have restarted with a wider network or another activation (docs/train.md),
+    and then only as the training record says (``training.hidden`` / ``.activation``, which
+    must agree whenever present). The weights are then checked against these shapes.
+    """
+    want = architecture(spec)
+    if not isinstance(rec, dict) or set(rec) != set(want):
+        raise bad(f"architecture {rec} is not a layout like {want}")
+    hidden = rec["hidden"]
+    if (
+        not isinstance(hidden, list)
+        or not 1 <= len(hidden) <= 16
+        or not all(isinstance(h, int) and not isinstance(h, bool) and h > 0 for h in hidden)
+    ):
+        raise bad(f"architecture hidden {hidden!r} must be 1 to 16 positive integers")
+    if rec["activation"] not in ACTIVATIONS:
+        raise bad(f"architecture activation {rec['activation']!r} is not one of {ACTIVATIONS}")
+    arch = architecture(spec, hidden, rec["activation"])
+    if rec != arch:
+        raise bad(f"architecture {rec} does not match its spec ({want})")
+    if arch != want and not spec.tube.escalate:
+        raise bad(
+            f"architecture {rec} differs from its spec's ({want}) although the spec does not "
+            "allow escalation (tube.escalate: false)"
+        )
+    training = training if isinstance(training, dict) else {}
+    said = (training.get("hidden"), training.get("activation"))
+    if said == (None, None) and arch == want:
+        return arch  # a tube not made by train() (or an older file): the spec's network
+    if said != (arch["hidden"], arch["activation"]):
+        raise bad(
+            f"architecture {rec} does not match its spec ({want}) nor the network its "
+            f"training record says was trained (hidden {said[0]}, activation {said[1]})"
+        )
+    return arch
 
 
 def _short(exc: BaseException) -> str:

@@ -235,6 +235,7 @@ class TubeConfig(_Model):
     weights: LossWeights = LossWeights()
     lbfgs: Annotated[bool, Field(strict=True)] = False
     refinement_rounds: NonNegInt = 10
+    escalate: Annotated[bool, Field(strict=True)] = True  # restart escalated on a stall
 
 
 # ----------------------------------------------------------------------------------------

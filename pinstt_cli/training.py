@@ -56,6 +56,10 @@ MAX_REFINE_POINTS = 256  # points added per refinement round at most
 LBFGS_FRACTION = 0.1  # with tube.lbfgs: L-BFGS iterations after Adam, as a fraction of epochs
 ACTIVE_MIN_PAIRS = 20_000  # points x obstacles from which the obstacle term uses an active set
 ACTIVE_BUFFER = 0.05  # active-set buffer, as a fraction of the workspace extent (metres)
+STALL_EPOCHS = 250  # escalation: epochs without progress (see _Stall) that make a stall
+STALL_REL = 0.01  # progress: the loss below (1 - STALL_REL) x its best, or fewer violated points
+ATTEMPT_SHARE = 0.2  # an attempt but the last runs at most this share of the epoch budget
+MIN_ATTEMPT_EPOCHS = 500  # and at least this many; budgets under 2x this never escalate
 
 
 @dataclass(frozen=True)
@@ -94,6 +98,9 @@ class TrainResult:
     dtype: str = "float64"
     learning_rate: float = 0.0
     pinstt_version: str = __version__
+    attempts: tuple[dict[str, Any], ...] = ()  # every (re)start: config, epochs, loss, outcome
+    hidden: tuple[int, ...] = ()  # the architecture trained (after escalation)
+    activation: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (no tube): what the checkpoint stores as training statistics."""
@@ -117,6 +124,9 @@ class TrainResult:
             "dtype": self.dtype,
             "learning_rate": self.learning_rate,
             "pinstt_version": self.pinstt_version,
+            "attempts": [dict(a) for a in self.attempts],
+            "hidden": list(self.hidden),
+            "activation": self.activation,
         }
 
     @classmethod
@@ -142,6 +152,9 @@ class TrainResult:
             dtype=str(data.get("dtype", "float64")),
             learning_rate=float(data.get("learning_rate", 0.0)),
             pinstt_version=str(data.get("pinstt_version", "")),
+            attempts=tuple(dict(a) for a in data.get("attempts", ())),
+            hidden=tuple(int(h) for h in data.get("hidden", ())),
+            activation=str(data.get("activation", "")),
         )
 
 
@@ -286,7 +299,15 @@ _AUTO: Any = object()
 class _Trainer:
     """State of one training run (parameters, optimizer, collocation set)."""
 
-    def __init__(self, spec: Spec, seed: int, device: Any, dtype: Any) -> None:
+    def __init__(
+        self,
+        spec: Spec,
+        seed: int,
+        device: Any,
+        dtype: Any,
+        hidden: tuple[int, ...] | None = None,
+        activation: str | None = None,
+    ) -> None:
         import torch
 
         from . import losses
@@ -295,7 +316,10 @@ class _Trainer:
         self.spec, self.dtype, self.device = spec, dtype, device
         tube = spec.tube
         n = spec.dim
-        self.sizes = [1, *tube.hidden, n + 1]
+        self.hidden = tuple(int(h) for h in (tube.hidden if hidden is None else hidden))
+        self.activation = tube.activation if activation is None else str(activation)
+        self.seed = int(seed)
+        self.sizes = [1, *self.hidden, n + 1]
         params = init_parameters(self.sizes, seed, dtype, device)
         self.shapes = [tuple(q.shape) for q in params]
         self.theta = torch.cat([q.reshape(-1) for q in params]).requires_grad_(True)
@@ -380,7 +404,7 @@ class _Trainer:
         from .tube import forward, network
 
         ws, bs = self.effective()
-        act = self.spec.tube.activation
+        act = self.activation
         if not self.exact:
             return forward(ws, bs, act, self.bc, self.problem.times, True)
         a = self.ansatz
@@ -456,7 +480,7 @@ class _Trainer:
         ws, bs = self.effective()
         to_np = [w.detach().to("cpu", self.torch.float64).numpy().copy() for w in ws]
         to_npb = [b.detach().to("cpu", self.torch.float64).numpy().copy() for b in bs]
-        return Tube(self.spec, tuple(to_np), tuple(to_npb), self.spec.tube.activation, metadata)
+        return Tube(self.spec, tuple(to_np), tuple(to_npb), self.activation, metadata)
 
 
 def train(
@@ -499,7 +523,8 @@ def train(
 
     threads = 1 if dev.type == "cpu" else None  # small tensors: one thread is fastest
     with _torch_threads(threads):
-        tr = _Trainer(spec, seed, dev, dtype)
+        from . import losses
+
         hist: tuple[list[float], list[float]] = ([], [])
         state = {"epoch": 0, "round": 0}
         opt_time, verified = 0.0, None
@@ -507,12 +532,19 @@ def train(
 
         def report(loss: float, viol: dict[str, Any], phase: str) -> None:
             if progress is not None:
-                counts = tr.losses.violated_points(viol)
+                counts = losses.violated_points(viol)
                 progress(TrainProgress(state["epoch"], budget, loss, counts, state["round"], phase))
 
+        t0 = time.perf_counter()
+        escalate = cfg.escalate and budget >= 2 * MIN_ATTEMPT_EPOCHS
+        tr, met, total, terms, viol, attempts = _attempts(
+            spec, seed, dev, dtype, state, budget, hist, report, escalate
+        )
+        opt_time += time.perf_counter() - t0
         while True:
             t0 = time.perf_counter()
-            met, total, terms, viol = _optimize(tr, state, budget, hist, report)
+            if state["round"] > 0:  # the first round ran in _attempts
+                met, total, terms, viol = _optimize(tr, state, budget, hist, report)
             if not met and cfg.lbfgs:
                 extra = max(1, int(budget * LBFGS_FRACTION))
                 met, total, terms, viol = _lbfgs(tr, state, budget + extra, hist, report)
@@ -546,7 +578,7 @@ def train(
             "optimization_time_s": opt_time,
             "final_loss": final_loss,
             "final_terms": final_terms,
-            "violated_points": tr.losses.violated_points(viol),
+            "violated_points": losses.violated_points(viol),
             "history": _downsample(*hist),
             "refinement_rounds": state["round"],
             "verified": verified,
@@ -555,10 +587,138 @@ def train(
             "dtype": cfg.dtype,
             "learning_rate": cfg.learning_rate,
             "pinstt_version": __version__,
+            "attempts": attempts,
+            "hidden": list(tr.hidden),
+            "activation": tr.activation,
         }
         meta = _metadata(tr, stats)
         tube = tr.tube(meta)
     return TrainResult.from_dict(meta["training"], tube)
+
+
+# ----------------------------------------------------------------------------------------
+# Escalation: restart a stalled first round with another initialization / architecture
+def derive_seed(seed: int, attempt: int) -> int:
+    """The initialization seed of escalation attempt ``attempt`` (0: ``seed`` itself).
+
+    numpy's SeedSequence of (seed, attempt): deterministic, and unrelated to seed + 1, ...
+    (which a user may try by hand).
+    """
+    if attempt == 0:
+        return int(seed)
+    return int(np.random.SeedSequence([int(seed), int(attempt)]).generate_state(1)[0])
+
+
+def escalation_config(
+    hidden: tuple[int, ...], activation: str, seed: int, attempt: int
+) -> tuple[tuple[int, ...], str, int]:
+    """(hidden, activation, seed) of attempt ``attempt``: the ladder of docs/train.md.
+
+    0: the spec's network and seed; 1: the same network, a derived seed; 2: the other
+    activation (sin, or tanh when the spec asks for sin); 3: twice the widths; 4: twice the
+    widths and the other activation; then rungs 1-4 again, each with a new derived seed.
+    """
+    hidden = tuple(int(h) for h in hidden)
+    alt = "tanh" if activation == "sin" else "sin"
+    wide = tuple(2 * h for h in hidden)
+    rungs = [(hidden, activation), (hidden, activation), (hidden, alt), (wide, activation)]
+    rungs.append((wide, alt))
+    h, act = rungs[attempt] if attempt < len(rungs) else rungs[1 + (attempt - 1) % 4]
+    return h, act, derive_seed(seed, attempt)
+
+
+class _Stall:
+    """Stall detector, called once per epoch with the loss and the per-point violations.
+
+    Progress at an epoch: the loss is below (1 - STALL_REL) x the best loss recorded so far
+    (which then becomes the best; the first epoch always is), or, at the first epoch and at
+    epochs without such a loss drop, the number of violated collocation points (summed over
+    the constraints) is below the smallest number counted so far. (Counting only where the
+    loss did not drop keeps the detector almost free while training converges.) A stall:
+    ``epochs`` consecutive epochs without progress.
+    """
+
+    def __init__(self, epochs: int = STALL_EPOCHS, rel: float = STALL_REL) -> None:
+        self.epochs, self.rel = int(epochs), float(rel)
+        self.best_loss, self.best_count = math.inf, math.inf
+        self.last: int | None = None
+        self.stalled = False
+
+    def __call__(self, epoch: int, loss: float, viol: dict[str, Any]) -> bool:
+        import torch
+
+        first = self.last is None
+        dropped = loss < self.best_loss * (1.0 - self.rel)
+        if dropped:
+            self.best_loss, self.last = loss, epoch
+        if first or not dropped:
+            with torch.no_grad():
+                count = int(torch.stack([(v > 0).any(dim=1).sum() for v in viol.values()]).sum())
+            if count < self.best_count:
+                self.best_count, self.last = count, epoch
+        self.stalled = epoch - int(self.last if self.last is not None else epoch) >= self.epochs
+        return self.stalled
+
+
+def _attempts(
+    spec: Spec,
+    seed: int,
+    device: Any,
+    dtype: Any,
+    state: dict[str, int],
+    budget: int,
+    hist: tuple[list[float], list[float]],
+    report: Callable[[float, dict[str, Any], str], None],
+    escalate: bool,
+) -> tuple[_Trainer, bool, Any, dict[str, Any], dict[str, Any], list[dict[str, Any]]]:
+    """The first round of Adam, restarted with :func:`escalation_config` on a stall.
+
+    Without ``escalate``: one attempt with the spec's network over the whole budget (the
+    behaviour of pinstt before escalation). With it, an attempt ends when it meets every
+    constraint (then training goes on with it), when it stalls (:class:`_Stall`), or when it
+    has run its share, max(ATTEMPT_SHARE x budget, MIN_ATTEMPT_EPOCHS) epochs; the attempt
+    that would leave fewer than MIN_ATTEMPT_EPOCHS epochs after its share is the last and
+    runs to the end of the budget without stall detection. Epochs count over all attempts.
+    When none meets, the attempt with the lowest final loss is returned.
+    Returns (trainer, met, total, terms, violations, attempt records).
+    """
+    cfg = spec.tube
+    share = max(int(ATTEMPT_SHARE * budget), MIN_ATTEMPT_EPOCHS)
+    log: list[dict[str, Any]] = []
+    best: tuple[float, _Trainer, tuple[Any, ...]] | None = None
+    attempt = 0
+    while True:
+        hidden, act, s = escalation_config(cfg.hidden, cfg.activation, seed, attempt)
+        tr = _Trainer(spec, s, device, dtype, hidden, act)
+        start = state["epoch"]
+        last = not escalate or budget - (start + share) < MIN_ATTEMPT_EPOCHS
+        cap = budget if last else start + share
+        stall = None if last else _Stall()
+        met, total, terms, viol = _iterate(tr, state, cap, hist, report, _adam_step(tr), "adam",
+                                           stall)  # fmt: skip
+        loss = float(total.item())
+        outcome = "met" if met else "stalled" if stall is not None and stall.stalled else (
+            "budget" if last else "share")  # fmt: skip
+        log.append({
+            "attempt": attempt, "hidden": list(hidden), "activation": act, "seed": s,
+            "start_epoch": start, "epochs": state["epoch"] - start, "final_loss": loss,
+            "violated_points": int(sum(losses_count(viol).values())), "outcome": outcome,
+        })  # fmt: skip
+        if met:
+            return tr, met, total, terms, viol, log
+        if best is None or loss < best[0]:
+            best = (loss, tr, (total, terms, viol))
+        if last or state["epoch"] >= budget:
+            tr, (total, terms, viol) = best[1], best[2]
+            return tr, False, total, terms, viol, log
+        attempt += 1
+
+
+def losses_count(viol: dict[str, Any]) -> dict[str, int]:
+    """Violated collocation points per constraint (:func:`pinstt_cli.losses.violated_points`)."""
+    from .losses import violated_points
+
+    return violated_points(viol)
 
 
 def _downsample(epochs: list[float], losses: list[float]) -> dict[str, list[float]]:
@@ -580,7 +740,8 @@ def _metadata(tr: _Trainer, stats: dict[str, Any]) -> dict[str, Any]:
         "collocation_spacing": float(tr.base_times[1] - tr.base_times[0]),
         "collocation_times": tr.times.tolist(),
     }
-    return {"architecture": architecture(tr.spec), "training": {**col, **stats}}
+    arch = architecture(tr.spec, tr.hidden, tr.activation)
+    return {"architecture": arch, "training": {**col, **stats}}
 
 
 def _optimize(
@@ -592,11 +753,15 @@ def _optimize(
 ) -> tuple[bool, Any, dict[str, Any], dict[str, Any]]:
     """Adam steps until every constraint is met at every point or ``budget`` epochs ran."""
 
+    return _iterate(tr, state, budget, hist, report, _adam_step(tr), "adam")
+
+
+def _adam_step(tr: _Trainer) -> Callable[[Any], None]:
     def step(total: Any) -> None:
         total.backward()
         tr.adam.step()
 
-    return _iterate(tr, state, budget, hist, report, step, "adam")
+    return step
 
 
 def _lbfgs(
@@ -628,15 +793,21 @@ def _iterate(
     report: Callable[[float, dict[str, Any], str], None],
     step: Callable[[Any], Any],
     phase: str,
+    stall: Callable[[int, float, dict[str, Any]], bool] | None = None,
 ) -> tuple[bool, Any, dict[str, Any], dict[str, Any]]:
-    """Evaluate, record, stop when met or at ``budget``, else take one ``step`` of the loss."""
+    """Evaluate, record, stop when met, at ``budget`` or when ``stall`` says so, else take one
+    ``step`` of the loss."""
     while True:
         total, terms, viol, bc_err = tr.evaluate()
         loss = total.detach().item()
         hist[0].append(float(state["epoch"]))
         hist[1].append(loss)
         met = tr.met(loss, terms, bc_err)
-        if met or state["epoch"] >= budget:
+        if (
+            met
+            or state["epoch"] >= budget
+            or (stall is not None and stall(state["epoch"], loss, viol))
+        ):
             return met, total.detach(), _detach(terms), _detach(viol)
         if state["epoch"] % PROGRESS_EVERY == 0:
             report(loss, viol, phase)

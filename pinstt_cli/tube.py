@@ -126,21 +126,37 @@ def forward(
     return c, r, dc / bc.horizon, dr / bc.horizon
 
 
-def architecture(spec: Spec) -> dict[str, Any]:
-    """The network layout ``spec`` asks for: what a checkpoint's weights must match."""
+def architecture(spec: Spec, hidden: Any = None, activation: str | None = None) -> dict[str, Any]:
+    """The network layout ``spec`` asks for: what a checkpoint's weights must match.
+
+    ``hidden`` / ``activation`` override the spec's (the layout training escalated to, see
+    docs/train.md, "Escalation"); input, output and boundary always come from the spec.
+    """
     return {
         "input": 1,
-        "hidden": [int(h) for h in spec.tube.hidden],
+        "hidden": [int(h) for h in (spec.tube.hidden if hidden is None else hidden)],
         "output": spec.dim + 1,
-        "activation": spec.tube.activation,
+        "activation": spec.tube.activation if activation is None else str(activation),
         "boundary": spec.tube.boundary,
     }
 
 
 def layer_shapes(spec: Spec) -> list[tuple[int, int]]:
     """(out, in) of every layer, like torch.nn.Linear: 1 -> hidden... -> n + 1."""
-    sizes = [1, *spec.tube.hidden, spec.dim + 1]
+    return architecture_shapes(architecture(spec))
+
+
+def architecture_shapes(arch: dict[str, Any]) -> list[tuple[int, int]]:
+    """(out, in) of every layer of an :func:`architecture` dict: input -> hidden... -> output."""
+    sizes = [int(arch["input"]), *(int(h) for h in arch["hidden"]), int(arch["output"])]
     return [(int(o), int(i)) for i, o in zip(sizes[:-1], sizes[1:], strict=True)]
+
+
+def tube_architecture(tube: Tube) -> dict[str, Any]:
+    """The layout a tube's weights actually have (hidden widths from the weight shapes)."""
+    return architecture(
+        tube.spec, [int(np.shape(w)[0]) for w in tube.weights[:-1]], tube.activation
+    )
 
 
 @dataclass(frozen=True)

@@ -330,3 +330,224 @@ def test_training_forward_is_tube_forward(activation):
     c, r = tr.tube({}).evaluate(tr.times)
     np.testing.assert_allclose(c, ref[0].detach().numpy(), rtol=0, atol=1e-14)
     np.testing.assert_allclose(r, ref[1].detach().numpy(), rtol=0, atol=1e-14)
+
+
+# ----------------------------------------------------------------------------------------
+# Escalation: restarts on a stall with another seed / activation / width (docs/train.md)
+def _viol(count: int) -> dict[str, torch.Tensor]:
+    """Per-point violations with ``count`` violated points (of 10)."""
+    v = torch.zeros(10, 3)
+    v[:count, 1] = 1.0
+    return {"obstacle": v, "radius": torch.zeros(10, 1)}
+
+
+def test_stall_detector_counts_epochs_since_the_last_progress():
+    stall = training._Stall(epochs=3, rel=0.1)
+    # epoch 0: first record (progress); 1: loss down 5 % (< 10 %: no progress), same count
+    assert not stall(0, 10.0, _viol(5))
+    assert not stall(1, 9.5, _viol(5))
+    assert not stall(2, 9.2, _viol(5))
+    assert stall(3, 9.1, _viol(5))  # 3 epochs since epoch 0 without progress
+    stall = training._Stall(epochs=3, rel=0.1)
+    assert not any(stall(e, 10.0, _viol(5)) for e in range(3))
+    assert not stall(3, 8.9, _viol(5))  # 11 % lower: progress at epoch 3
+    assert not stall(4, 8.9, _viol(4))  # fewer violated points: progress at epoch 4
+    assert not stall(6, 8.9, _viol(6))
+    assert stall(7, 8.9, _viol(6)) and stall.stalled
+
+
+def test_escalation_ladder_and_derived_seeds():
+    cfgs = [training.escalation_config((8, 4), "tanh", 3, k) for k in range(7)]
+    assert [c[:2] for c in cfgs] == [
+        ((8, 4), "tanh"),
+        ((8, 4), "tanh"),
+        ((8, 4), "sin"),
+        ((16, 8), "tanh"),
+        ((16, 8), "sin"),
+        ((8, 4), "tanh"),
+        ((8, 4), "sin"),
+    ]
+    seeds = [c[2] for c in cfgs]
+    assert seeds[0] == 3 and len(set(seeds)) == 7  # every attempt its own initialization
+    assert seeds == [training.derive_seed(3, k) for k in range(7)]  # a pure function
+    assert training.escalation_config((8,), "sin", 0, 2)[1] == "tanh"
+
+
+class _FakeStall:
+    """Stalls on its third call for the first ``stalls`` attempts, never afterwards."""
+
+    made = 0
+    stalls = 4
+
+    def __init__(self) -> None:
+        type(self).made += 1
+        self.index, self.calls, self.stalled = type(self).made - 1, 0, False
+
+    def __call__(self, epoch, loss, viol) -> bool:
+        self.calls += 1
+        self.stalled = self.index < self.stalls and self.calls >= 3
+        return self.stalled
+
+
+def _escalated(monkeypatch, seed=0, **tube):
+    monkeypatch.setattr(training, "MIN_ATTEMPT_EPOCHS", 50)
+    monkeypatch.setattr(training, "_Stall", _FakeStall)
+    monkeypatch.setattr(_FakeStall, "made", 0)
+    return train(tiny_spec(**tube), seed=seed, verifier=None)
+
+
+def test_escalation_restarts_on_a_stall_and_records_every_attempt(monkeypatch):
+    res = _escalated(monkeypatch, seed=5)
+    assert res.converged and res.final_loss == 0.0
+    att = res.attempts
+    assert [a["outcome"] for a in att] == ["stalled"] * 4 + ["met"]
+    for k, a in enumerate(att):
+        hidden, act, seed = training.escalation_config((8,), "tanh", 5, k)
+        assert (a["attempt"], tuple(a["hidden"]), a["activation"], a["seed"]) == (
+            k,
+            hidden,
+            act,
+            seed,
+        )
+    assert [a["epochs"] for a in att[:4]] == [2, 2, 2, 2]  # the third evaluation stalls
+    assert [a["start_epoch"] for a in att] == [0, 2, 4, 6, 8]
+    assert sum(a["epochs"] for a in att) == res.epochs  # one budget for all attempts
+    assert all(a["final_loss"] > 0 and a["violated_points"] > 0 for a in att[:4])
+    assert att[-1]["final_loss"] == 0.0 and att[-1]["violated_points"] == 0
+    # the tube is the last attempt's: twice the widths, the other activation
+    assert res.hidden == (16,) and res.activation == "sin"
+    assert res.tube.activation == "sin"
+    assert [w.shape for w in res.tube.weights] == [(16, 1), (3, 16)]
+    assert res.tube.metadata["architecture"]["hidden"] == [16]
+    assert res.tube.metadata["architecture"]["activation"] == "sin"
+    assert res.tube.spec.tube.hidden == (8,)  # the spec stays what the user wrote
+    assert TrainResult.from_dict(res.to_dict(), res.tube) == res
+
+
+def test_escalation_is_deterministic(monkeypatch):
+    a = _escalated(monkeypatch, seed=2)
+    b = _escalated(monkeypatch, seed=2)
+    assert a.attempts == b.attempts and a.epochs == b.epochs
+    for x, y in zip(a.tube.weights + a.tube.biases, b.tube.weights + b.tube.biases, strict=True):
+        assert np.array_equal(x, y)
+
+
+def test_escalation_off_or_small_budget_is_one_attempt(monkeypatch):
+    monkeypatch.setattr(training, "MIN_ATTEMPT_EPOCHS", 50)
+    monkeypatch.setattr(training, "_Stall", _FakeStall)
+    monkeypatch.setattr(_FakeStall, "made", 0)
+    res = train(tiny_spec(escalate=False), verifier=None)
+    assert _FakeStall.made == 0 and len(res.attempts) == 1
+    assert res.attempts[0]["outcome"] == "met" and res.hidden == (8,)
+    res = train(tiny_spec(epochs=99), verifier=None)  # budget < 2 x MIN_ATTEMPT_EPOCHS
+    assert _FakeStall.made == 0 and len(res.attempts) == 1
+
+
+def test_escalation_after_each_share_and_the_last_attempt_takes_the_rest(monkeypatch):
+    # shares of 3 epochs in an 18-epoch budget (the real stall detector needs 250 epochs):
+    # every attempt but the one that meets or the last (from epoch 15) ends after its share
+    monkeypatch.setattr(training, "MIN_ATTEMPT_EPOCHS", 3)
+    monkeypatch.setattr(training, "ATTEMPT_SHARE", 0.0)
+    res = train(tiny_spec(), epochs=18, verifier=None)
+    att = res.attempts
+    assert len(att) >= 2 and [a["start_epoch"] for a in att] == [3 * k for k in range(len(att))]
+    assert [a["outcome"] for a in att[:-1]] == ["share"] * (len(att) - 1)
+    assert all(a["epochs"] == 3 for a in att[:-1])
+    assert att[-1]["outcome"] == "met" or (att[-1]["start_epoch"] == 15 and res.epochs == 18)
+    assert res.epochs == sum(a["epochs"] for a in att) <= 18
+    assert res.converged == (att[-1]["outcome"] == "met")
+    if not res.converged:  # the tube returned is the attempt with the lowest final loss
+        k = int(np.argmin([a["final_loss"] for a in att]))
+        assert res.final_loss == att[k]["final_loss"]
+        assert res.activation == att[k]["activation"]
+
+
+@pytest.mark.parametrize("name", ["omnibot-dynamic", "quadrotor-static"])
+def test_example_specs_never_escalate(name):
+    spec = load_spec(Path(__file__).parents[1] / "specs" / f"{name}.yaml")
+    res = train(spec, verifier=None)
+    assert res.converged and len(res.attempts) == 1 and res.attempts[0]["outcome"] == "met"
+    assert res.hidden == tuple(spec.tube.hidden) and res.activation == spec.tube.activation
+
+
+def test_escalated_checkpoint_round_trip_and_refusals(monkeypatch, tmp_path):
+    import io
+
+    from pinstt_cli.checkpoint import _digest, save_tube, tube_from_bytes, tube_to_dict
+    from pinstt_cli.errors import ArtifactError
+    from pinstt_cli.tube import Tube
+
+    res = _escalated(monkeypatch)
+    path = save_tube(res.tube, tmp_path / "tube.pt")
+    back = load_tube(path, res.tube.spec)
+    assert back.activation == "sin" and back.metadata["architecture"]["hidden"] == [16]
+    for x, y in zip(back.weights + back.biases, res.tube.weights + res.tube.biases, strict=True):
+        assert np.array_equal(x, y)
+    t = np.linspace(0.0, 2.0, 17)
+    for a, b in zip(back.evaluate(t), res.tube.evaluate(t), strict=True):
+        assert np.array_equal(a, b)
+    assert back.metadata["training"]["attempts"] == list(res.attempts)
+    if HAS_VERIFIER:
+        from pinstt_cli.verification import verify
+
+        assert verify(back).status == verify(res.tube).status
+
+    def resealed(obj):
+        obj["payload_sha256"] = _digest(obj)
+        buf = io.BytesIO()
+        torch.save(obj, buf)
+        return buf.getvalue()
+
+    # recorded architecture disagrees with the weights (checksum recomputed: only the check)
+    obj = tube_to_dict(res.tube)
+    obj["architecture"]["hidden"] = [8]
+    with pytest.raises(ArtifactError, match="nor the network its training record says"):
+        tube_from_bytes(resealed(obj))
+    obj["training"]["hidden"] = [8]  # record and architecture agree, the weights do not
+    with pytest.raises(ArtifactError, match=r"layer 0: shapes \(16, 1\) and \(16,\)"):
+        tube_from_bytes(resealed(obj))
+    obj = tube_to_dict(res.tube)
+    obj["architecture"]["activation"] = "relu"
+    with pytest.raises(ArtifactError, match="activation 'relu'"):
+        tube_from_bytes(resealed(obj))
+    obj = tube_to_dict(res.tube)
+    obj["architecture"]["output"] = 4
+    with pytest.raises(ArtifactError, match="does not match its spec"):
+        tube_from_bytes(resealed(obj))
+    # a spec with escalate: false cannot have produced another architecture
+    fixed = tiny_spec(escalate=False)
+    other = Tube(fixed, res.tube.weights, res.tube.biases, "sin", {})
+    with pytest.raises(ArtifactError, match="escalate: false"):
+        tube_from_bytes(resealed(tube_to_dict(other)))
+    # while the spec's own architecture loads as before
+    plain = train(fixed, verifier=None).tube
+    assert tube_from_bytes(resealed(tube_to_dict(plain))).metadata["architecture"]["hidden"] == [8]
+
+
+def test_checkpoint_architecture_must_agree_with_the_training_record(monkeypatch):
+    import io
+
+    from pinstt_cli.checkpoint import _digest, tube_from_bytes, tube_to_dict
+    from pinstt_cli.errors import ArtifactError
+
+    res = _escalated(monkeypatch)
+    for key, value in (("activation", "tanh"), ("hidden", [12])):
+        obj = tube_to_dict(res.tube)
+        obj["training"][key] = value  # the record now names a network other than the weights'
+        obj["payload_sha256"] = _digest(obj)
+        buf = io.BytesIO()
+        torch.save(obj, buf)
+        with pytest.raises(ArtifactError, match="nor the network its training record says"):
+            tube_from_bytes(buf.getvalue())
+
+
+def test_cli_train_reports_the_escalated_network(tmp_path, monkeypatch):
+    monkeypatch.setattr(training, "MIN_ATTEMPT_EPOCHS", 50)
+    monkeypatch.setattr(training, "_Stall", _FakeStall)
+    monkeypatch.setattr(_FakeStall, "made", 0)
+    spec_path = write_tiny(tmp_path / "tiny.yaml")
+    out = tmp_path / "t.pt"
+    res = CliRunner().invoke(app, ["train", str(spec_path), "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "5 attempts, trained hidden [16], sin" in " ".join(res.output.split())
+    assert load_tube(out).activation == "sin"

@@ -103,6 +103,11 @@ def train(
         verified = (
             f"; verifier: {result.verified} after {result.refinement_rounds} refinement round(s)"
         )
+    if len(result.attempts) > 1:  # escalation restarted training (docs/train.md)
+        verified += (
+            f"; {len(result.attempts)} attempts, trained hidden "
+            f"{escape(str(list(result.hidden)))}, {result.activation}"
+        )
     sha = file_sha256(out)[:12]
     if result.converged:
         console.print(
@@ -114,7 +119,8 @@ def train(
         raise typer.Exit(EXIT_OK)
     console.print(
         f"[red]not converged[/red] {name}: budget of {result.epochs} epochs spent ({timing}), "
-        f"loss {result.final_loss:.3e}, {_violated_text(result.violated_points)} points; "
+        f"loss {result.final_loss:.3e}, {_violated_text(result.violated_points)} points"
+        f"{verified}; "
         f"wrote {where} (sha256 {sha}, marked not converged)",
         highlight=False,
     )
