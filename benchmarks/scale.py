@@ -285,6 +285,7 @@ def run_case(case: dict[str, Any]) -> dict[str, Any]:
         train_verified=res.verified,
         points=res.collocation_points,
         extra_points=res.extra_points,
+        attempts=list(getattr(res, "attempts", ())),
     )
     t = time.perf_counter()
     cert = verify(res.tube)
@@ -413,7 +414,7 @@ def slopes(rows: list[dict[str, Any]], family: str, var: str, lo: float = 0.0):
     sel = [r for r in rows if r["case"].get("family") == family and "error" not in r]
     sel = [r for r in sel if r["case"][var] >= lo]
     x = [float(r["case"][var]) for r in sel]
-    return {s: slope(x, [float(r.get(s, 0.0)) for r in sel]) for s in STAGES}
+    return {s: slope(x, [float(r.get(s) or 0.0) for r in sel]) for s in STAGES}
 
 
 def _fmt(v: Any, digits: int = 3) -> str:
