@@ -580,6 +580,24 @@ def _skip(run: _Run, name: str, inputs: dict[str, str]) -> StageRecord | None:
     return replace(prev, skipped=True)
 
 
+def _finished(
+    run: _Run,
+    name: str,
+    ok: bool,
+    inputs: dict[str, str],
+    outputs: dict[str, str],
+    started: str,
+    t0: float,
+    summary: dict[str, Any],
+    msg: str,
+) -> StageRecord:
+    """Log a stage's message and record it: status ok or failed (honest), elapsed since t0."""
+    run.log(f"{name}: {msg}")
+    elapsed = time.perf_counter() - t0
+    status = "ok" if ok else "failed"
+    return StageRecord(name, status, False, inputs, outputs, started, elapsed, summary, msg)
+
+
 def _train_stage(run: _Run, progress: Any, _sim: Any) -> StageRecord:
     inputs = run.base_inputs()
     prev = _skip(run, "train", inputs)
@@ -607,17 +625,8 @@ def _train_stage(run: _Run, progress: Any, _sim: Any) -> StageRecord:
         if ok
         else f"not converged: budget of {result.epochs} epochs spent, loss {result.final_loss:.3e}"
     )
-    run.log(f"train: {msg}")
-    return StageRecord(
-        "train",
-        "ok" if ok else "failed",
-        False,
-        inputs,
-        {TUBE: file_sha256(run.path(TUBE))},
-        started,
-        time.perf_counter() - t0,
-        summary,
-        msg,
+    return _finished(
+        run, "train", ok, inputs, {TUBE: file_sha256(run.path(TUBE))}, started, t0, summary, msg
     )
 
 
@@ -652,15 +661,14 @@ def _verify_stage(run: _Run, _progress: Any, _sim: Any) -> StageRecord:
         msg = f"{cert.status}: {ce.constraint} at t = {ce.time:.6g} s, margin {ce.margin:.3g}"
     else:
         msg = f"{cert.status} ({cert.reason or 'unproved pieces left'})"
-    run.log(f"verify: {msg}")
-    return StageRecord(
+    return _finished(
+        run,
         "verify",
-        "ok" if cert.certified else "failed",
-        False,
+        cert.certified,
         inputs,
         {CERTIFICATE: file_sha256(run.path(CERTIFICATE))},
         started,
-        time.perf_counter() - t0,
+        t0,
         summary,
         msg,
     )
@@ -694,19 +702,9 @@ def _simulate_stage(run: _Run, _progress: Any, sim_progress: Any) -> StageRecord
     msg = f"{s['satisfied']}/{s['rollouts']} rollouts satisfy the task"
     if not ok and s.get("failures"):
         msg += f" (rollout {s['failures'][0]['rollout']}: {s['failures'][0]['reason']})"
-    run.log(f"simulate: {msg}")
     summary = {k: v for k, v in s.items() if k != "failures"}
-    return StageRecord(
-        "simulate",
-        "ok" if ok else "failed",
-        False,
-        inputs,
-        {ROLLOUT: file_sha256(run.path(ROLLOUT))},
-        started,
-        time.perf_counter() - t0,
-        summary,
-        msg,
-    )
+    outputs = {ROLLOUT: file_sha256(run.path(ROLLOUT))}
+    return _finished(run, "simulate", ok, inputs, outputs, started, t0, summary, msg)
 
 
 def _report_stage(run: _Run, animate: bool, figures: bool) -> StageRecord:
@@ -761,17 +759,8 @@ def _report_stage(run: _Run, animate: bool, figures: bool) -> StageRecord:
     files = write_report(rep, run.out)
     outputs = {name: file_sha256(p) for name, p in files.items()}
     msg = f"wrote {run.path(HTML)}"
-    run.log(f"report: {msg}")
-    return StageRecord(
-        "report",
-        "ok",
-        False,
-        inputs,
-        outputs,
-        started,
-        time.perf_counter() - t0,
-        {"figures": len(rep.figures)},
-        msg,
+    return _finished(
+        run, "report", True, inputs, outputs, started, t0, {"figures": len(rep.figures)}, msg
     )
 
 
