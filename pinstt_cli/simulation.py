@@ -348,6 +348,14 @@ def _initial_states(plant, spec: Spec, ids: np.ndarray, seed: int, frac: float) 
     )
 
 
+# How the batches of rollouts merge: these arrays are the same in every batch, the others
+# have one row per rollout (Rollouts' trajectory and metric fields).
+_SHARED = ("t", "center", "radius")
+_PER_ROLLOUT = tuple(
+    f for f in (*TRAJECTORY_FIELDS, *METRIC_FIELDS) if f not in _SHARED and f != "reason"
+)
+
+
 def _merge(
     parts: list[dict], spec: Spec, plant, seed: int, dt: float, record_every: int, frac: float
 ) -> Rollouts:
@@ -371,27 +379,8 @@ def _merge(
         disturbance=spec.system.disturbance.kind,
         start_fraction=float(frac),
         rollout_ids=cat("ids"),
-        t=first["t"],
-        x=cat("x"),
-        u=cat("u"),
-        e1=cat("e1"),
-        clearance=cat("clearance"),
-        center=first["center"],
-        radius=first["radius"],
-        last=cat("last"),
-        satisfied=cat("satisfied"),
-        in_tube=cat("in_tube"),
-        collision_free=cat("collision_free"),
-        in_workspace=cat("in_workspace"),
-        in_target=cat("in_target"),
-        violation_time=cat("violation_time"),
         reason=tuple(reason),
-        worst_e1=cat("worst_e1"),
-        worst_e_inner=cat("worst_e_inner"),
-        min_clearance=cat("min_clearance"),
-        target_distance=cat("target_distance"),
-        effort=cat("effort"),
-        u_max=cat("u_max"),
-        controller_time=cat("controller_time"),
+        **{name: first[name] for name in _SHARED},
+        **{name: cat(name) for name in _PER_ROLLOUT},
         metadata={"workers": len(parts)},
     )
