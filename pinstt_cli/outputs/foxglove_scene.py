@@ -1,8 +1,9 @@
 """Foxglove ``foxglove.SceneUpdate`` messages (JSON layout) for the rollout log's 3D scene,
 and a task's occupancy-grid map as one ``foxglove.Grid``.
 
-Field names follow Foxglove's published JSON schema (foxglove.SceneUpdate, SceneEntity,
-SpherePrimitive, CubePrimitive, LinePrimitive, ArrowPrimitive, Grid, PackedElementField).
+The messages follow Foxglove's official JSON Schemas of foxglove.SceneUpdate and foxglove.Grid,
+vendored unchanged in ``foxglove_schemas/`` (the release is in its VERSION); the log embeds
+those files as its channels' schemas, and a test validates every message against them.
 Conventions: one frame ``world``; every entity's ``timestamp`` equals the message's log time; a
 SpherePrimitive's ``size`` is its diameter; a 2-D task lies in the plane z = 0 (3-D shows the
 first 3 axes). The scene shows the user's obstacles only: a map's thousands of boxes are the
@@ -11,84 +12,28 @@ Grid, sent once (:func:`map_grid`), not cubes in every scene.
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Any
 
 import numpy as np
 
 FRAME = "world"
-_NUM = {"type": "number"}
+SCHEMA_DIR = "foxglove_schemas"  # Foxglove's official JSON Schemas, vendored (its README.md)
 
 
-def _obj(title: str, props: dict[str, Any]) -> dict[str, Any]:
-    return {"title": title, "type": "object", "properties": props, "required": list(props)}
+def foxglove_schema_text(name: str) -> str:
+    """The vendored official JSON Schema of ``foxglove.<name>`` (e.g. "SceneUpdate", "Grid"),
+    as the file's text: ``pinstt_cli/outputs/foxglove_schemas/<name>.json``, copied unchanged
+    from the @foxglove/schemas release named in that folder's VERSION."""
+    from importlib.resources import files
+
+    return files(__package__).joinpath(SCHEMA_DIR, f"{name}.json").read_text(encoding="utf-8")
 
 
 def scene_update_schema() -> dict[str, Any]:
-    """JSON Schema of the foxglove.SceneUpdate fields pinstt writes (Foxglove's field names)."""
-    time_ = _obj("time", {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer"}})
-    dur = _obj("duration", {"sec": {"type": "integer"}, "nsec": {"type": "integer"}})
-    vec3 = _obj("foxglove.Vector3", {"x": _NUM, "y": _NUM, "z": _NUM})
-    point = _obj("foxglove.Point3", {"x": _NUM, "y": _NUM, "z": _NUM})
-    quat = _obj("foxglove.Quaternion", {"x": _NUM, "y": _NUM, "z": _NUM, "w": _NUM})
-    color = _obj("foxglove.Color", {"r": _NUM, "g": _NUM, "b": _NUM, "a": _NUM})
-    pose = _obj("foxglove.Pose", {"position": vec3, "orientation": quat})
-    arr = lambda item: {"type": "array", "items": item}  # noqa: E731
-    sphere = _obj("foxglove.SpherePrimitive", {"pose": pose, "size": vec3, "color": color})
-    cube = _obj("foxglove.CubePrimitive", {"pose": pose, "size": vec3, "color": color})
-    line = _obj(
-        "foxglove.LinePrimitive",
-        {
-            "type": {"type": "integer", "enum": [0, 1, 2]},
-            "pose": pose,
-            "thickness": _NUM,
-            "scale_invariant": {"type": "boolean"},
-            "points": arr(point),
-            "color": color,
-            "colors": arr(color),
-            "indices": arr({"type": "integer", "minimum": 0}),
-        },
-    )
-    arrow = _obj(
-        "foxglove.ArrowPrimitive",
-        {
-            "pose": pose,
-            "shaft_length": _NUM,
-            "shaft_diameter": _NUM,
-            "head_length": _NUM,
-            "head_diameter": _NUM,
-            "color": color,
-        },
-    )
-    entity = _obj(
-        "foxglove.SceneEntity",
-        {
-            "timestamp": time_,
-            "frame_id": {"type": "string"},
-            "id": {"type": "string"},
-            "lifetime": dur,
-            "frame_locked": {"type": "boolean"},
-            "metadata": arr(
-                _obj(
-                    "foxglove.KeyValuePair",
-                    {"key": {"type": "string"}, "value": {"type": "string"}},
-                )
-            ),
-            "arrows": arr(arrow),
-            "cubes": arr(cube),
-            "spheres": arr(sphere),
-            "cylinders": arr({"type": "object"}),
-            "lines": arr(line),
-            "triangles": arr({"type": "object"}),
-            "texts": arr({"type": "object"}),
-            "models": arr({"type": "object"}),
-        },
-    )
-    deletion = {"type": "object"}
-    schema = _obj("foxglove.SceneUpdate", {"deletions": arr(deletion), "entities": arr(entity)})
-    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-    schema["description"] = "An update to the entities displayed in a 3D scene"
-    return schema
+    """Foxglove's official JSON Schema of foxglove.SceneUpdate (vendored)."""
+    return json.loads(foxglove_schema_text("SceneUpdate"))
 
 
 # ----------------------------------------------------------------------------------------
@@ -233,36 +178,9 @@ OCCUPIED_VALUE = 100  # the Grid's "occupancy" field: 100 occupied, 0 free (as n
 
 
 def grid_schema() -> dict[str, Any]:
-    """JSON Schema of the foxglove.Grid fields pinstt writes (bytes as base64, Foxglove's JSON
-    encoding)."""
-    time_ = _obj("time", {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer"}})
-    vec3 = _obj("foxglove.Vector3", {"x": _NUM, "y": _NUM, "z": _NUM})
-    vec2 = _obj("foxglove.Vector2", {"x": _NUM, "y": _NUM})
-    quat = _obj("foxglove.Quaternion", {"x": _NUM, "y": _NUM, "z": _NUM, "w": _NUM})
-    pose = _obj("foxglove.Pose", {"position": vec3, "orientation": quat})
-    uint = {"type": "integer", "minimum": 0}
-    field = _obj(
-        "foxglove.PackedElementField",
-        {"name": {"type": "string"}, "offset": uint, "type": {"type": "integer", "enum":
-         list(range(9))}},
-    )  # fmt: skip
-    schema = _obj(
-        "foxglove.Grid",
-        {
-            "timestamp": time_,
-            "frame_id": {"type": "string"},
-            "pose": pose,
-            "column_count": uint,
-            "cell_size": vec2,
-            "row_stride": uint,
-            "cell_stride": uint,
-            "fields": {"type": "array", "items": field},
-            "data": {"type": "string", "contentEncoding": "base64"},
-        },
-    )
-    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-    schema["description"] = "A 2D grid of data"
-    return schema
+    """Foxglove's official JSON Schema of foxglove.Grid (vendored; bytes as base64, Foxglove's
+    JSON encoding)."""
+    return json.loads(foxglove_schema_text("Grid"))
 
 
 def map_grid(ns: int, grid: Any) -> dict[str, Any]:

@@ -5,17 +5,20 @@ Channels (message encoding ``json``, schemas in JSON Schema):
 * ``/pinstt/state`` (schema ``pinstt.State``): one message per recorded sample per rollout at
   log time t (ns): ``{"t", "rollout", "x", "y", "u", "center", "radius", "e1", "clearance"}``
   (``clearance`` is null without obstacles). A stopped rollout has no messages after it stopped.
-* ``/pinstt/scene`` (schema ``foxglove.SceneUpdate``, Foxglove's JSON layout) at ``scene_rate``
-  Hz: the workspace, start and target balls, the tube ball B(c(t), r(t)), the obstacles at their
-  positions at t, the robot of the first ``scene_rollouts`` rollouts and rollout 0's trail; all
-  in frame ``world`` with every entity's ``timestamp`` equal to the message's log time. A
-  SpherePrimitive's ``size`` is its diameter. 2-D tasks lie in the plane z = 0.
+* ``/pinstt/scene`` (schema ``foxglove.SceneUpdate``) at ``scene_rate`` Hz: the workspace, start
+  and target balls, the tube ball B(c(t), r(t)), the obstacles at their positions at t, the robot
+  of the first ``scene_rollouts`` rollouts and rollout 0's trail; all in frame ``world`` with
+  every entity's ``timestamp`` equal to the message's log time. A SpherePrimitive's ``size`` is
+  its diameter. 2-D tasks lie in the plane z = 0.
 * ``/pinstt/map`` (schema ``foxglove.Grid``), only for a task with ``task.map``: one message
   at log time 0, the map's occupied cells (field ``occupancy``: 100 occupied, 0 free) in frame
   ``world``, so Foxglove's 3D panel shows the map under the tube. The scene leaves the map's
   boxes out (the user's obstacles only).
 * ``/pinstt/summary`` (schema ``pinstt.Summary``): one message at t_c with
   ``Rollouts.summary()`` and every rollout's metrics.
+
+The foxglove channels' schema data are Foxglove's official JSON Schemas, vendored unchanged in
+``pinstt_cli/outputs/foxglove_schemas/`` (the release in its VERSION), written compactly.
 
 A metadata record ``pinstt`` holds spec_sha256, tube_sha256, pinstt_version, plant, rollouts,
 seed, dt, state_stride, scene_rate, certified ("true"/"false") and certificate_status, plus
