@@ -120,18 +120,20 @@ def test_a_rollout_record_round_trips_and_version_1_still_reads() -> None:
     spec = limited([0.9, 0.9])
     ro = simulate(straight_tube(spec), spec, rollouts=2)
     data = json.loads(json.dumps(ro.to_dict(trajectories=False)))
-    assert data["schema_version"] == 2
+    assert data["schema_version"] == 3
     back = Rollouts.from_dict(data)
     assert back.input_limits == [0.9, 0.9]
     assert np.array_equal(back.saturated_share, ro.saturated_share)
     assert np.allclose(back.u_max_inputs, ro.u_max_inputs)
     old = {k: v for k, v in data.items() if k not in ("input_limits", "effort_l1")}
     old = {k: v for k, v in old.items() if k not in ("u_max_inputs", "saturated_share")}
+    old = {k: v for k, v in old.items() if k not in ("visits", "visited", "visit_margin")}
     old["schema_version"] = 1
     v1 = Rollouts.from_dict(old)
     assert v1.input_limits is None and not v1.saturated.any()
     assert np.isnan(v1.effort_l1).all() and v1.u_max_inputs.shape == (2, 0)
     assert v1.summary()["saturated_rollouts"] == 0
+    assert v1.visits == [] and v1.visited.shape == (2, 0) and v1.summary()["visits"] == []
 
 
 # ----------------------------------------------------------------------------------------
@@ -199,16 +201,19 @@ def test_older_logs_read_as_unlimited(tmp_path: Path, monkeypatch: pytest.Monkey
     tube = straight_tube(spec)
     ro = simulate(tube, spec, rollouts=2)
     path = write_rollouts(tmp_path / "new.mcap", ro, tube)
-    assert read_rollouts(path).metadata["schema_version"] == "3"
-    # what pinstt wrote before schema_version 3: no limits, no saturation, no effort_l1
-    old_fields = ("effort_l1", "u_max_inputs", "saturated_share")
+    assert read_rollouts(path).metadata["schema_version"] == "4"
+    # what pinstt wrote before schema_version 3: no limits, no saturation, no effort_l1 (and,
+    # before 4, no visits)
+    old_fields = ("effort_l1", "u_max_inputs", "saturated_share", "visited", "visit_margin")
+    old_fields += ("visits",)
     real_metrics = Rollouts.metrics
 
     def metrics(self, i):
         return {k: v for k, v in real_metrics(self, i).items() if k not in old_fields}
 
     monkeypatch.setattr(mcap_log, "SCHEMA_VERSION", 2)
-    monkeypatch.setattr(mcap_log, "RUN_FIELDS", mcap_log.RUN_FIELDS[:-1])
+    run_fields = tuple(f for f in mcap_log.RUN_FIELDS if f not in ("input_limits", "visits"))
+    monkeypatch.setattr(mcap_log, "RUN_FIELDS", run_fields)
     monkeypatch.setattr(Rollouts, "metrics", metrics)
     old = write_rollouts(tmp_path / "old.mcap", ro, tube)
     monkeypatch.undo()
@@ -218,6 +223,7 @@ def test_older_logs_read_as_unlimited(tmp_path: Path, monkeypatch: pytest.Monkey
     back = log.rollouts
     assert back.input_limits is None and not back.saturated.any()
     assert np.isnan(back.effort_l1).all()
+    assert back.visits == [] and back.visited.shape == (2, 0)
 
 
 def test_run_json_version_1_still_reads(tmp_path: Path) -> None:
@@ -236,9 +242,10 @@ def test_run_json_version_1_still_reads(tmp_path: Path) -> None:
         "stages": [],
     }
     assert RunRecord.from_dict(rec).status == "ok"
-    assert RUN_SCHEMA_VERSION == 2
-    with pytest.raises(Exception, match="unknown schema_version 3"):
-        RunRecord.from_dict({**rec, "schema_version": 3})
+    assert RUN_SCHEMA_VERSION == 3
+    assert RunRecord.from_dict({**rec, "schema_version": 2}).status == "ok"
+    with pytest.raises(Exception, match="unknown schema_version 4"):
+        RunRecord.from_dict({**rec, "schema_version": 4})
 
 
 # ----------------------------------------------------------------------------------------

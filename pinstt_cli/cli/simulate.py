@@ -283,6 +283,8 @@ def simulate(
     cols = ["rollout", "T-RAS", "worst e1", "min clear [m]", "to target [m]"]
     cols += [f"∫‖u‖dt [{l1_unit}]", *(f"max |{a}| [{u}]" for a, u in labels)]
     cols += ["saturated steps"] if limited else []
+    nv = len(ro.visits)
+    cols += ["visits met"] if nv else []
     for col in cols:
         table.add_column(escape(col), justify="left" if col == "T-RAS" else "right", no_wrap=True)
     rows = list(range(ro.count))
@@ -298,10 +300,16 @@ def simulate(
             _fmt(m["effort_l1"]),
             *(_fmt(v) for v in m["u_max_inputs"]),
             *([f"{100 * m['saturated_share']:.2g}%"] if limited else []),
+            *([f"{sum(m['visited'])}/{nv}"] if nv else []),
         )
     console.print(table)
     if len(rows) < ro.count:
         console.print(f"({ro.count - len(rows)} more rollout(s) not shown)")
+    for v in summary["visits"]:  # "visited pick during [3, 4]: 5/5 rollouts"
+        console.print(
+            f"visited {escape(v['label'])}: {v['visited']}/{v['rollouts']} rollouts",
+            highlight=False,
+        )
     for f in summary["failures"][:10]:
         console.print(f"rollout {f['rollout']} violated: {escape(f['reason'])}", highlight=False)
     us = 1e6 * (summary["controller_time_per_step"] or 0.0)

@@ -29,6 +29,11 @@ when the caller checked that the certificate names this tube and its spec. Since
 schema_version 3 it also holds ``input_limits`` (JSON: a list, or null), ``saturated_rollouts``
 and, when the tube is faster than the limits allow, ``speed_check``; the summary's per-rollout
 metrics add effort_l1, u_max_inputs and saturated_share (older logs read as unlimited).
+Since schema_version 4 the metadata holds ``visits`` (JSON: per visit of ``task.visits`` its
+name, mode, window and recorded tau, or null), the summary's run its ``visits`` and each
+rollout's metrics ``visited``, ``visit_margin`` and the ``visits`` lines ("visited pick during
+[3, 4]: yes"); the scene draws each visit region only while its window is open
+(:mod:`.visit_scene`). Older logs read with no visits.
 
 The file is written atomically (pinstt_cli.atomic). :func:`read_rollouts` refuses files that
 are not MCAP, are truncated, fail a CRC (chunks, data section, summary: every byte is
@@ -59,10 +64,11 @@ from .foxglove_scene import (
     trail_entity,
     vec3,
 )
+from .visit_scene import visit_parts, visit_schedule
 
 DEFAULT_LOG_RATE = 50.0  # Hz of logged states for pinstt run (pinstt simulate --log-rate)
-SCHEMA_VERSION = 3  # 3: input_limits, saturation and effort_l1; 2: tube_sha256 is the tube's
-READS = ("1", "2", "3")  # content hash (1: the checkpoint file's)
+SCHEMA_VERSION = 4  # 4: visits; 3: input_limits, saturation and effort_l1; 2: tube_sha256 is
+READS = ("1", "2", "3", "4")  # the tube's content hash (1: the checkpoint file's)
 STATE_TOPIC, SCENE_TOPIC, SUMMARY_TOPIC = "/pinstt/state", "/pinstt/scene", "/pinstt/summary"
 MAP_TOPIC = "/pinstt/map"  # a task's occupancy-grid map, one foxglove.Grid
 METADATA_NAME = "pinstt"
@@ -182,6 +188,11 @@ def write_rollouts(
         "input_limits": json.dumps(ro.input_limits),
         "saturated_rollouts": str(int(ro.saturated.sum())),
     }
+    taus = _visit_taus(tube, spec)
+    meta["visits"] = json.dumps(
+        [{"name": v["name"], "mode": v["mode"], "window": v["window"],
+          "tau": None if taus is None else taus[q]} for q, v in enumerate(ro.visits)]
+    )  # fmt: skip
     if speed_check:
         meta["speed_check"] = speed_check
     if not certified:
@@ -215,6 +226,9 @@ def write_rollouts(
         scene_set = set(scene_idx)
         trail: list[str] = []
         obstacles = geometry.Obstacles.from_task(spec.task)
+        schedule = visit_schedule([times[k] for k in scene_idx], spec.task)
+        period = 1.0 / scene_rate if scene_rate > 0 else 0.0
+        scene_no = {k: q for q, k in enumerate(scene_idx)}
         finite = bool(np.isfinite(ro.x).all() and np.isfinite(ro.u).all())
         vec = str if finite else (lambda row: f"[{_fmt_list(row)}]")  # str(list) is JSON
         for i, t in enumerate(times):
@@ -228,6 +242,9 @@ def write_rollouts(
                 trail.append(json.dumps(vec3(x0), separators=(",", ":")))
                 scene = scene_update(ns, t, ro, spec, i, scene_rows, obstacles)
                 scene["entities"].append(trail_entity(ns, ro, 0, _POINTS, scale))
+                ents, dels = visit_parts(ns, t, scene_no[i], spec.task, schedule, period, taus)
+                scene["entities"].extend(ents)
+                scene["deletions"].extend(dels)
                 text = json.dumps(scene, separators=(",", ":"), allow_nan=False)
                 points = "[" + ",".join(trail[-TRAIL_POINTS:]) + "]"
                 w.add_message(c_scene, ns, text.replace(f'"{_POINTS}"', points).encode(), ns, seq)
@@ -243,6 +260,14 @@ def write_rollouts(
         w.add_message(c_sum, end, _dump(summary), end, seq)
         w.finish()
     return Path(path)
+
+
+def _visit_taus(tube: Any, spec: Any) -> list[float | None] | None:
+    """The recorded τ of each visit (None for ``during``) from the tube's base curve."""
+    if not spec.task.visit_list or tube is None or getattr(tube, "base", None) is None:
+        return None
+    vt = tube.base.visit_times
+    return None if vt is None else [None if x is None else float(x) for x in vt]
 
 
 def _write_states(
@@ -348,11 +373,16 @@ class RolloutLog:
             run = {**run, "input_limits": None}
             old = {"effort_l1": math.nan, "u_max_inputs": [], "saturated_share": 0.0}
             per = [{**old, **m} for m in per]
+        if "visits" not in run:  # before schema_version 4: no visits judged
+            run = {**run, "visits": []}
+            per = [{"visited": [], "visit_margin": [], **m} for m in per]
         kw: dict[str, Any] = {name: run[name] for name in RUN_FIELDS}
         for name in METRIC_FIELDS:
             vals = [m[name] for m in per]
             if name == "reason":
                 kw[name] = tuple(vals)
+            elif name == "visited":  # (K, V)
+                kw[name] = np.asarray(vals, dtype=bool).reshape(len(vals), -1)
             elif vals and isinstance(vals[0], bool):
                 kw[name] = np.asarray(vals, dtype=bool)
             else:

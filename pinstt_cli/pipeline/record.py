@@ -17,8 +17,8 @@ from .._version import __version__
 from ..errors import ArtifactError
 from ..learn.checkpoint import file_sha256
 
-RUN_SCHEMA_VERSION = 2  # 2: the simulate stage's summary holds saturation and speed_check
-RUN_READS = (1, 2)  # a version-1 run.json reads as it was (its simulate summary has no limits)
+RUN_SCHEMA_VERSION = 3  # 3: the simulate summary holds visits; 2: saturation and speed_check
+RUN_READS = (1, 2, 3)  # older run.json files read as they were (no visits, no limits in 1)
 STAGES = ("train", "verify", "simulate", "report")
 TUBE, CERTIFICATE, ROLLOUT = "tube.pt", "certificate.json", "rollout.mcap"
 HTML, MARKDOWN, RUN_JSON, FIGURES = "report.html", "report.md", "run.json", "figures"

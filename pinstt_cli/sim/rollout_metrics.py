@@ -14,9 +14,10 @@ from typing import Any
 import numpy as np
 
 from .. import geometry
+from .visits import VisitAccumulator, visit_label
 
-SCHEMA_VERSION = 2  # 2: input_limits, effort_l1, u_max_inputs, saturated_share
-READS = (1, 2)  # a version-1 record reads with no limits, no saturation and effort_l1 unknown
+SCHEMA_VERSION = 3  # 3: visits, visited, visit_margin; 2: input_limits, effort_l1, saturation
+READS = (1, 2, 3)  # version 1: no limits, no saturation, effort_l1 unknown; 1-2: no visits
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,12 @@ class Rollouts:
     (max |u_i| per input), ``saturated_share`` (the share of applied steps whose command
     exceeded ``input_limits``; 0 without limits), ``controller_time`` (s of controller work per
     step, amortized per rollout). Inputs are the applied ones (saturated when limited).
+
+    Visits (``task.visits``, :mod:`pinstt_cli.sim.visits`): ``visits`` the run's list of
+    {name, mode, window, region}; ``visited`` (K, V) bool, the rollout met visit q (inside the
+    region at every step of a ``during`` window, at some step of a ``within`` one);
+    ``visit_margin`` (K, V) m, its least (during) or greatest (within) region margin over the
+    window. ``satisfied`` requires every visit met (a missed one is a T-RAS violation).
     """
 
     plant: str
@@ -49,6 +56,7 @@ class Rollouts:
     disturbance: str
     start_fraction: float
     input_limits: list[float] | None
+    visits: list[dict[str, Any]]
     rollout_ids: np.ndarray
     t: np.ndarray
     x: np.ndarray
@@ -75,6 +83,8 @@ class Rollouts:
     u_max_inputs: np.ndarray
     saturated_share: np.ndarray
     controller_time: np.ndarray
+    visited: np.ndarray
+    visit_margin: np.ndarray
     metadata: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -100,6 +110,29 @@ class Rollouts:
                 out[name] = [_scalar(a) for a in v[i]]
             else:
                 out[name] = _scalar(v[i])
+        out["visits"] = self.visit_lines(i)
+        return out
+
+    def visit_lines(self, i: int) -> list[str]:
+        """Rollout row i's visits in words: "visited pick during [3, 4]: yes" (one per visit)."""
+        return [
+            f"visited {visit_label(v['name'], v['mode'], v['window'])}: "
+            f"{'yes' if self.visited[i, q] else 'no'}"
+            for q, v in enumerate(self.visits)
+            if q < self.visited.shape[1]
+        ]
+
+    def visit_counts(self) -> list[dict[str, Any]]:
+        """Per visit: name, mode, window, label and how many of the rollouts met it."""
+        k = self.count
+        out = []
+        for q, v in enumerate(self.visits):
+            met = int(self.visited[:, q].sum()) if q < self.visited.shape[1] else None
+            out.append({"name": v["name"], "mode": v["mode"], "window": list(v["window"]),
+                        "label": visit_label(v["name"], v["mode"], v["window"]),
+                        "visited": met, "rollouts": k,
+                        "worst_margin": None if met is None or k == 0 else _scalar(
+                            self.visit_margin[:, q].min())})  # fmt: skip
         return out
 
     @property
@@ -128,6 +161,7 @@ class Rollouts:
             "saturated_satisfied": int((self.saturated & self.satisfied).sum()),
             "max_saturated_share": _scalar(self.saturated_share.max()),
             "controller_time_per_step": _scalar(self.controller_time.mean()),
+            "visits": self.visit_counts(),
             "failures": [
                 {"rollout": int(self.rollout_ids[i]), "reason": self.reason[i]}
                 for i in np.flatnonzero(~self.satisfied)[:20]
@@ -148,6 +182,7 @@ class Rollouts:
         if data.get("schema_version") not in READS:
             raise ValueError(f"unknown rollouts schema_version {data.get('schema_version')!r}")
         data = upgrade_v1(data) if data.get("schema_version") == 1 else data
+        data = upgrade_v2(data) if data.get("schema_version") in (1, 2) else data
         kw: dict[str, Any] = {}
         for f in fields(cls):
             if f.name not in data:
@@ -189,6 +224,8 @@ METRIC_FIELDS = (
     "u_max_inputs",
     "saturated_share",
     "controller_time",
+    "visited",
+    "visit_margin",
 )
 RUN_SCALARS = (
     "plant",
@@ -202,8 +239,10 @@ RUN_SCALARS = (
     "disturbance",
     "start_fraction",
     "input_limits",
+    "visits",
 )
-_BOOLS = ("satisfied", "in_tube", "collision_free", "in_workspace", "in_target")
+BOOL_METRICS = ("satisfied", "in_tube", "collision_free", "in_workspace", "in_target", "visited")
+_BOOLS = BOOL_METRICS
 _INTS = ("rollout_ids", "last")
 
 
@@ -219,6 +258,14 @@ def upgrade_v1(data: dict[str, Any]) -> dict[str, Any]:
         "saturated_share": [0.0] * k,
         **data,
     }
+
+
+def upgrade_v2(data: dict[str, Any]) -> dict[str, Any]:
+    """A record from before visits were judged (versions 1 and 2, or a log before its
+    version 4): no visits recorded (``visits`` empty, ``visited`` and ``visit_margin`` (K, 0))."""
+    k = len(data.get("satisfied") or data.get("rollout_ids") or [])
+    return {"visits": [], "visited": [[] for _ in range(k)],
+            "visit_margin": [[] for _ in range(k)], **data}  # fmt: skip
 
 
 def _scalar(v: Any) -> Any:
@@ -253,9 +300,16 @@ def _from_json(a: Any) -> Any:
 class MetricAccumulator:
     """Per-rollout running metrics over chunks of samples."""
 
-    def __init__(self, k: int, obstacles: geometry.Obstacles, task, inputs: int = 1):
+    def __init__(
+        self, k: int, obstacles: geometry.Obstacles, task, inputs: int = 1, times=None
+    ) -> None:
         self.obstacles = obstacles
         self.task = task
+        self.visits = (
+            VisitAccumulator(task, np.asarray(times, float), k)
+            if times is not None and task.visit_list
+            else None
+        )
         self.effort_l1 = np.zeros(k)
         self.u_max_inputs = np.zeros((k, inputs))
         self.worst_e1 = np.zeros(k)
@@ -311,8 +365,15 @@ class MetricAccumulator:
         inf = math.inf
         vt = np.full(k, inf)
         reasons = []
+        nv = len(task.visit_list) if self.visits is not None else 0
+        if self.visits is not None:
+            vis = self.visits.finish(times, stop, self.final_y)
+        else:
+            vis = {"visited": np.zeros((k, 0), bool), "visit_margin": np.zeros((k, 0)),
+                   "events": [[] for _ in range(k)]}  # fmt: skip
+        visits_met = vis["visited"].all(axis=1) if nv else np.ones(k, bool)
         for i in range(k):
-            events = []
+            events = list(vis["events"][i])
             if stop_kind[i]:
                 what = {
                     "tube": "left the tube",
@@ -338,8 +399,10 @@ class MetricAccumulator:
                 )
             else:
                 reasons.append("")
-        satisfied = in_tube & collision_free & in_workspace & in_target & ~stopped
+        satisfied = in_tube & collision_free & in_workspace & in_target & ~stopped & visits_met
         return {
+            "visited": vis["visited"],
+            "visit_margin": vis["visit_margin"],
             "satisfied": satisfied,
             "in_tube": in_tube,
             "collision_free": collision_free,
@@ -388,6 +451,8 @@ def accumulate_chunk(
     valid = idx[:, None] <= stop[None, :]  # (m, K)
     applied = valid & (idx[:, None] < stop[None, :])  # u_j was applied over [t_j, t_j+1)
     y = bx[:m, :, :n]
+    if acc.visits is not None:
+        acc.visits.fold(a, y, valid)
     clear, which = acc.clearance(y, tt)
     ws = workspace_margin(y, acc.task.workspace)
     e1 = np.where(valid, be1[:m], 0.0)

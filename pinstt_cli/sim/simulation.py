@@ -48,6 +48,7 @@ from .rollout_metrics import (  # noqa: F401  (Rollouts is re-exported)
     Rollouts,
     accumulate_chunk,
 )
+from .visits import visit_info
 
 CHUNK_ELEMENTS = 2_000_000  # bound on samples x rollouts x obstacles x n per metrics chunk
 MAX_CHUNK_STEPS = 1000
@@ -229,7 +230,7 @@ def _batch(
     stop_kind = [""] * kk
     active = np.ones(kk, dtype=bool)
     all_active = True
-    acc = MetricAccumulator(kk, obstacles, task, plant.input_dim)
+    acc = MetricAccumulator(kk, obstacles, task, plant.input_dim, times)
 
     n_obs = max(obstacles.count, 1)
     chunk = int(max(1, min(MAX_CHUNK_STEPS, CHUNK_ELEMENTS // (kk * n_obs * n))))
@@ -420,6 +421,7 @@ def _merge(
         record_every=int(record_every),
         disturbance=spec.system.disturbance.kind,
         input_limits=_limits_list(spec),
+        visits=visit_info(spec.task),
         start_fraction=float(frac),
         rollout_ids=cat("ids"),
         reason=tuple(reason),
