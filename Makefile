@@ -46,8 +46,12 @@ report-png: $(STAMP)
 	  --window-size=1280,4000 file://$(abspath $(REPORT))/report.html >/dev/null 2>&1 && \
 	echo "wrote $(REPORT)/report.png"
 
+# Not -q: under -q pytest-xdist has no status line to show and prints "bringing up nodes..."
+# twice (when the workers start and when they have collected); at the default verbosity it
+# prints "created: N/N workers" and "N workers [M items]" instead. --no-header drops the
+# platform and plugin lines that the default verbosity adds.
 test: $(STAMP)
-	$(PY) -m pytest -q -n auto
+	$(PY) -m pytest -n auto --no-header
 
 # Benchmarks (not tests; minutes): every benchmarks/*.py stage table, then the scale families
 # (docs/performance.md). JSON goes to benchmarks/results/. `make bench BENCH_ARGS=--quick`.
