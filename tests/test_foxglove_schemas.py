@@ -27,6 +27,7 @@ from pinstt_cli.spec import load_spec
 ROOT = Path(__file__).resolve().parent.parent
 VENDORED = ROOT / "pinstt_cli" / "outputs" / "foxglove_schemas"
 NAMES = ("SceneUpdate", "Grid")  # every foxglove schema pinstt writes (the script's SCHEMAS)
+PRIMS = ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models")
 
 
 def _spec(case: str):
@@ -53,6 +54,8 @@ def test_every_foxglove_message_validates_against_the_official_schema(
     ro = simulate(tube, rollouts=2, seed=1, dt=0.02 if case != "omnibot" else None)
     path = write_rollouts(tmp_path / "rollout.mcap", ro, tube, scene_rate=5.0)
     seen: dict[str, int] = {}
+    kinds: set[str] = set()  # the primitive lists (and deletions) the scenes used
+    visits: set[str] = set()
     validators: dict[str, jsonschema.Draft202012Validator] = {}
     with open(path, "rb") as fh:
         for schema, channel, message in make_reader(fh).iter_messages():
@@ -68,8 +71,19 @@ def test_every_foxglove_message_validates_against_the_official_schema(
             where = f"{case} {channel.topic} at {message.log_time} ns"
             assert not errors, f"{where}: " + "; ".join(errors[:5])
             seen[name] = seen.get(name, 0) + 1
+            if name == "SceneUpdate":
+                kinds.update(k for e in msg["entities"] for k in PRIMS if e[k])
+                kinds.update(["deletions"] if msg["deletions"] else [])
+                visits |= {e["id"] for e in msg["entities"] if e["id"].startswith("visit/")}
     assert set(seen) == set(CASES[case])
     assert seen["SceneUpdate"] >= 2
+    assert {"spheres", "lines"} <= kinds
+    if case == "omnibot":
+        assert "arrows" in kinds
+    if case == "warehouse-boxes":
+        assert "cubes" in kinds
+    if case == "stl-five-stage":  # the regions, their labels and their deletions
+        assert len(visits) == len(spec.task.visit_list) and {"texts", "deletions"} <= kinds
 
 
 def test_the_vendored_files_are_the_official_release() -> None:
