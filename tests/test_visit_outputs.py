@@ -208,3 +208,65 @@ def test_the_log_shows_each_region_only_in_its_window(logged):
     back = log.rollouts
     assert np.array_equal(back.visited, ro.visited)
     assert back.metrics(0)["visits"] == ro.metrics(0)["visits"]
+
+
+def test_the_report_has_the_visit_table_and_draws_the_regions():
+    from test_visits import WITHIN
+
+    from pinstt_cli import train, verify
+    from pinstt_cli.outputs.report import RolloutData, build_report
+    from pinstt_cli.spec import load_spec_text
+
+    tube = train(load_spec_text(WITHIN)).tube
+    cert = verify(tube).to_dict()
+    ro = simulate(tube, rollouts=2)
+    data = RolloutData.from_rollouts(ro)
+    rep = build_report(tube.spec, tube=tube, certificate=cert, rollouts=data, animate=False)
+    (table,) = next(s for s in rep.sections if s.title == "Visits").tables
+    assert table.headers[:4] == ("visit", "mode", "window [s]", "τ [s]")
+    proved = {c["name"]: c for c in cert["constraints"] if c["kind"] == "visit"}
+    taus = tube.base.visit_times
+    for row, name, window, tau, seen in zip(
+        table.rows, ("check", "pick"), ("[3, 6]", "[6, 8]"), taus, ro.summary()["visits"],
+        strict=True,
+    ):  # fmt: skip
+        assert row[:3] == (name, "within", window)
+        assert float(row[3]) == pytest.approx(tau, rel=1e-3)
+        assert float(row[4]) == pytest.approx(proved[f"visit {name}"]["min_margin"], rel=1e-3)
+        assert row[5] == "proved" and row[6] == f"{seen['visited']}/2"
+    assert ro.summary()["visits"][0]["visited"] == 2  # the trained tube's rollouts visit
+    per = next(s for s in rep.sections if s.title == "Rollouts").tables[1]
+    assert per.headers[-2] == "visits met" and per.rows[0][-2] == f"{sum(ro.visited[0])}/2"
+    md = rep.markdown()
+    assert "| check | within | [3, 6] |" in md and "## Visits" in md
+    assert {"overview", "tube"} <= {f.key for f in rep.figures}
+    # a certificate of another tube proves nothing here: no margins in the table
+    other = build_report(tube.spec, tube=tube, certificate=cert, certificate_problem="other",
+                         rollouts=data, figures=False)  # fmt: skip
+    (table,) = next(s for s in other.sections if s.title == "Visits").tables
+    assert all(r[4] == "—" for r in table.rows)
+
+
+def test_the_figures_draw_each_region_with_its_window():
+    """The regions' artists: a slab from a to b in the space-time view, a labelled outline in
+    the top view, the rectangle [a, b] x [lower_i, upper_i] in the series."""
+    from pinstt_cli.outputs.figures.style import new_figure
+    from pinstt_cli.outputs.figures.visit_regions import (
+        visits_in_plane,
+        visits_over_time,
+        visits_space_time,
+    )
+
+    spec = _spec(PICK, FAR)
+    fig = new_figure(6, 4)
+    ax = fig.add_subplot(1, 1, 1)
+    visits_over_time(ax, spec, 1)
+    rects = sorted((p.get_x(), p.get_width(), p.get_y(), p.get_height()) for p in ax.patches)
+    np.testing.assert_allclose(rects, [(0.5, 0.1, 2.8, 0.8), (0.8, 0.4, 1.2, 0.6)], atol=1e-12)
+    ax = fig.add_subplot(1, 2, 1)
+    visits_in_plane(ax, spec, 0, 1, t=1.0)  # a frame at t = 1: only pick's window is open
+    assert [a.get_text() for a in ax.texts] == ["pick during [0.8, 1.2]"]
+    ax3 = fig.add_subplot(1, 2, 2, projection="3d")
+    visits_space_time(ax3, spec)
+    z = sorted({round(float(v), 9) for line in ax3.lines for v in line.get_data_3d()[2]})
+    assert z == [0.5, 0.6, 0.8, 1.2]

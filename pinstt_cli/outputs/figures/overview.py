@@ -25,6 +25,7 @@ from .style import (
     stride,
 )
 from .top_view import top_view
+from .visit_regions import visits_over_time, visits_space_time
 
 
 def overview(spec: Spec, tube: Any, rollouts: Any = None) -> Any:
@@ -99,6 +100,7 @@ def _space_time_1d(ax: Any, spec: Spec, tube: Any, rollouts: Any) -> None:
     )
     for v in (lo, hi):
         ax.axhline(v, color="black", lw=1.2)
+    visits_over_time(ax, spec, 0)
     if rollouts is not None:
         s = stride(rollouts.t.size)
         for r_ in range(min(rollouts.y.shape[0], 10)):
@@ -172,6 +174,7 @@ def _space_time(ax: Any, spec: Spec, tube: Any, rollouts: Any) -> None:
     static = [k for k in range(own) if spec.task.obstacles[k].motion is None]
     flat = static if len(static) > MOST else []
     _floor(ax, spec, obs, flat)
+    visits_space_time(ax, spec)
     for k in range(own):
         if k in flat:
             continue

@@ -12,6 +12,7 @@ from ...geometry import Obstacles, workspace_margin_names, workspace_margins
 from ...spec import Spec
 from ..labels import MOST, is_map_box
 from .style import OBSTACLE, TARGET, TRAJ, dense_times, new_figure, stride
+from .visit_regions import visits_over_time
 
 
 def tube_vs_time(spec: Spec, tube: Any, rollouts: Any = None) -> Any:
@@ -27,6 +28,7 @@ def tube_vs_time(spec: Spec, tube: Any, rollouts: Any = None) -> Any:
             t, c[:, i] - r, c[:, i] + r, color="#7fb3d5", alpha=0.4, lw=0, label="c ± r"
         )
         ax.plot(t, c[:, i], color="#1f4e79", lw=1.2, label="c(t)")
+        visits_over_time(ax, spec, i)
         if rollouts is not None:
             s = stride(rollouts.t.size)
             for k in range(min(rollouts.y.shape[0], 10)):

@@ -27,6 +27,7 @@ from .style import (
     setup_matplotlib,
     stride,
 )
+from .visit_regions import visits_in_plane
 
 SNAPSHOTS = 14  # tube snapshots in the overview
 
@@ -190,6 +191,7 @@ def top_view(ax: Any, spec: Spec, tube: Any, rollouts: Any, i: int = 0, j: int =
     map_image(ax, spec, i, j)
     _obstacle_motion(ax, spec, obs, i, j)
     _sets(ax, spec, i, j)
+    visits_in_plane(ax, spec, i, j)
     mappable = _tube_snapshots(ax, tube, i, j) if tube is not None else None
     _trajectories(ax, rollouts, i, j)
     return mappable
@@ -236,6 +238,7 @@ def _frame_dynamic(
     title = f"t = {t:.2f} s" + (f", {label}" if label else "")
     before = set(ax.patches) | set(ax.lines) | set(ax.texts)
     _obstacles_at(ax, obs, t, i, j, len(spec.task.obstacles))  # the map is in the background
+    visits_in_plane(ax, spec, i, j, t)  # the regions whose window is open at t
     if tube is not None:
         col = matplotlib.colormaps[CMAP](t / spec.task.horizon)
         c, r = tube.evaluate(np.asarray([t]))

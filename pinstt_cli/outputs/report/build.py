@@ -17,6 +17,7 @@ from ..figures import is_dynamic
 from . import tables
 from .model import FigureItem, Report, RolloutData, Section
 from .tables import NOT_FOR_THIS_TUBE, TUBE_KINDS, fmt
+from .visit_table import visit_table
 
 
 def build_report(
@@ -139,6 +140,10 @@ def build_report(
         sections.append(Section("Certificate", tables.certificate_tables(certificate, None, boxes)))
     else:
         sections.append(Section("Certificate", missing=_why(missing, "certificate")))
+
+    visits = visit_table(spec, tube, own, rollouts)
+    if visits is not None:
+        sections.append(Section("Visits", (visits,)))
 
     if rollouts is not None:
         names = tables.input_names(

@@ -380,6 +380,7 @@ def rollout_tables(ro: RolloutData, most: int = 20) -> tuple[Table, ...]:
     ]
     if ro.speed_check:
         pairs.insert(8, ("tube speed vs limits", ro.speed_check))
+    nv = max((len(m.get("visited") or []) for m in ro.metrics), default=0)
     rows = []
     for m in ro.metrics[:most]:
         ct = m.get("controller_time")
@@ -396,6 +397,7 @@ def rollout_tables(ro: RolloutData, most: int = 20) -> tuple[Table, ...]:
                 _per_input(m.get("u_max_inputs"), labels),
                 "—" if share is None or not limits else f"{fmt(100 * share)} %",
                 "—" if ct is None else fmt(ct * 1e6),
+                *([f"{sum(m.get('visited') or [])}/{nv}"] if nv else []),
                 m.get("reason") or "",
             )
         )
@@ -417,6 +419,7 @@ def rollout_tables(ro: RolloutData, most: int = 20) -> tuple[Table, ...]:
             "max |u_i|",
             "saturated steps",
             "µs/step",
+            *(["visits met"] if nv else []),
             "reason",
         ),
         tuple(rows),
