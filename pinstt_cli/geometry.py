@@ -137,6 +137,29 @@ class Obstacles:
             self.wp_offsets,
         )
 
+    def with_moving_balls(
+        self, names: tuple[str, ...], radius: np.ndarray, times: np.ndarray, points: np.ndarray
+    ) -> Obstacles:
+        """These obstacles followed by balls of radii ``radius`` (m,) whose centers follow
+        the waypoints ``points`` (m, W, n) at ``times`` (W,) (a fleet's reservations)."""
+        points = np.asarray(points, float)
+        m, _, n = points.shape
+        z, k = np.zeros((m, n)), self.count
+        return Obstacles(
+            (*self.names, *names),
+            np.concatenate([self.is_box, np.zeros(m, bool)]),
+            np.concatenate([self.center.reshape(-1, n), points[:, 0]]),
+            np.concatenate([self.half.reshape(-1, n), z]),
+            np.concatenate([self.radius, np.asarray(radius, float)]),
+            np.concatenate([self.amp.reshape(-1, n), z]),
+            np.concatenate([self.omega, np.zeros(m)]),
+            np.concatenate([self.phase, np.zeros(m)]),
+            np.concatenate([self.velocity.reshape(-1, n), z]),
+            (*self.wp_index, *range(k, k + m)),
+            (*self.wp_times, *(np.asarray(times, float) for _ in range(m))),
+            (*self.wp_offsets, *(points[i] - points[i, 0] for i in range(m))),
+        )
+
     @classmethod
     def _from_obstacles(cls, task: TaskSpec) -> Obstacles:
         n, k = task.dim, len(task.obstacles)

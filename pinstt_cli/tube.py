@@ -350,6 +350,11 @@ class Tube:
     def converged(self) -> bool:
         return bool(self.metadata.get("training", {}).get("converged", False))
 
+    @property
+    def agents(self) -> None:
+        """None: one robot's tube (a :class:`FleetTube` lists its agents' names)."""
+        return None
+
     def _all(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         t = np.asarray(t, dtype=np.float64).reshape(-1)
         return forward(list(self.weights), list(self.biases), self.activation, self.boundary, t)
@@ -399,3 +404,64 @@ def tube_sha256(tube: Tube) -> str:
         for part in tube.base.digest_parts():
             h.update(part)
     return h.hexdigest()
+
+
+FLEET_CONTENT_FORMAT = "pinstt-fleet-content/1"  # what :func:`fleet_sha256` covers
+
+
+@dataclass(frozen=True)
+class FleetTube:
+    """The tubes of a fleet (``task.agents``): one :class:`Tube` per agent, for its agent spec
+    (:func:`~pinstt_cli.spec.fleet.agent_spec`), and the fleet spec they were trained for.
+
+    The same API as a single tube, with an agent axis:
+      * ``evaluate(t)``: times (T,) -> centers (T, A, n), radii (T, A)
+      * ``derivative(t)``: times (T,) -> dc/dt (T, A, n), dr/dt (T, A)
+      * ``agents``: the agents' names, in the spec's order (a single Tube's is None)
+    """
+
+    spec: Spec
+    tubes: tuple[Tube, ...]
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def agents(self) -> tuple[str, ...]:
+        return tuple(self.spec.task.agent_names or ())
+
+    @property
+    def horizon(self) -> float:
+        return float(self.spec.task.horizon)
+
+    @property
+    def dim(self) -> int:
+        return self.spec.dim
+
+    @property
+    def converged(self) -> bool:
+        return bool(self.metadata.get("training", {}).get("converged", False))
+
+    def evaluate(self, t: Any) -> tuple[np.ndarray, np.ndarray]:
+        out = [tb.evaluate(t) for tb in self.tubes]
+        return np.stack([c for c, _ in out], axis=1), np.stack([r for _, r in out], axis=1)
+
+    def derivative(self, t: Any) -> tuple[np.ndarray, np.ndarray]:
+        out = [tb.derivative(t) for tb in self.tubes]
+        return np.stack([c for c, _ in out], axis=1), np.stack([r for _, r in out], axis=1)
+
+    @property
+    def sha256(self) -> str:
+        return fleet_sha256(self)
+
+
+def fleet_sha256(fleet: FleetTube) -> str:
+    """sha256 (hex) of a fleet's content: the fleet spec's hash and every agent's
+    :func:`tube_sha256`, in the agents' order (training metadata not covered)."""
+    head = {
+        "format": FLEET_CONTENT_FORMAT,
+        "spec_sha256": spec_sha256(fleet.spec),
+        "agents": list(fleet.agents),
+        "tubes": [tube_sha256(t) for t in fleet.tubes],
+    }
+    return hashlib.sha256(
+        json.dumps(head, sort_keys=True, separators=(",", ":")).encode("ascii")
+    ).hexdigest()

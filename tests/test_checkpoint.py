@@ -113,7 +113,8 @@ def test_spec_mismatch_is_refused(tmp_path):
 @pytest.mark.parametrize(
     ("mutate", "message"),
     [
-        (lambda o: o.update(schema_version=4), "unsupported schema_version 4"),
+        (lambda o: o.update(schema_version=99), "unsupported schema_version 99"),
+        (lambda o: o.update(schema_version=4), "missing field(s): agent_names, agents"),
         (lambda o: o.update(schema_version=True), "unsupported schema_version True"),
         (lambda o: o.update(format="something-else"), "format marker is 'something-else'"),
         (lambda o: o.pop("biases"), "missing field(s): biases"),

@@ -95,6 +95,11 @@ def train(
     from ..learn.training import train as run_training
 
     budget = spec.tube.epochs if epochs is None else epochs
+    if spec.task.is_fleet:  # one tube per agent, trained together (docs/train.md, "Fleets")
+        from .fleet import train_fleet_command
+
+        with _progress_bar(not quiet and is_tty(), max(budget, 1)) as update:
+            train_fleet_command(spec, out, seed, epochs, device, update, route)
     try:
         with _progress_bar(not quiet and is_tty(), max(budget, 1)) as update:
             result = run_training(

@@ -90,6 +90,17 @@ def verify(
     from ..proof.certificate import save_certificate
     from ..proof.verification import verify as run_verify
 
+    if tube.agents is not None:  # a fleet: every agent and every pair
+        from .fleet import verify_fleet_command
+
+        console.print(
+            f"fleet proved: {escape(tube.spec.name or '(unnamed)')} (sha256 "
+            f"{spec_sha256(tube.spec)[:12]}), {len(tube.agents)} agents; fleet sha256 "
+            f"{tube.sha256[:12]}",
+            highlight=False,
+        )
+        verify_fleet_command(tube, out, max_depth, time_budget, as_json, console, STATUS_STYLE)
+
     where = (
         "embedded in the checkpoint"
         if spec_path is None

@@ -36,6 +36,7 @@ def base_curve(
     margin: float,
     lip_radius: float,
     clearance_at: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+    cap: float | None = None,
 ) -> BaseCurve:
     """The base curve through a route: times (M,) from 0 to t_c, points (M, n), clearance (M,).
 
@@ -57,7 +58,7 @@ def base_curve(
     s, pts = s[idx], np.asarray(points, float)[idx].copy()
     clear = np.asarray(clearance, float)[idx]
     pts[0], pts[-1] = bc.c_start, bc.c_target
-    rho = radius_profile(s * bc.horizon, clear, bc, r_min, margin, lip_radius)
+    rho = radius_profile(s * bc.horizon, clear, bc, r_min, margin, lip_radius, cap)
     if len(s) == 2:
         slope_c = np.tile(pts[1] - pts[0], (2, 1))
         slope_r = np.full(2, rho[1] - rho[0])
@@ -142,15 +143,30 @@ def _pchip_end(h0: float, h1: float, d0: float, d1: float) -> float:
 
 
 def radius_profile(
-    t: np.ndarray, clear: np.ndarray, bc: Boundary, r_min: float, margin: float, lip: float
+    t: np.ndarray,
+    clear: np.ndarray,
+    bc: Boundary,
+    r_min: float,
+    margin: float,
+    lip: float,
+    cap: float | None = None,
 ) -> np.ndarray:
-    """Radius at the knots: between r_d and the clearance, capped, rate-limited, exact ends."""
-    cap = max(bc.r_start, bc.r_target)
-    rho = np.clip(r_min + 0.5 * (clear - r_min), r_min + 1.5 * margin, cap)
+    """Radius at the knots: between r_d and the clearance, capped, rate-limited, exact ends.
+
+    With ``cap`` below an end's radius (a fleet's travel radius), the radius also ramps from
+    that end at the rate limit (a max-plus pass from the two ends), so it leaves r_S and
+    reaches r_T no faster than the rate allows.
+    """
+    top = max(bc.r_start, bc.r_target)
+    cap = top if cap is None else float(cap)
+    rho = np.clip(r_min + 0.5 * (clear - r_min), min(r_min + 1.5 * margin, cap), cap)
     rho[0], rho[-1] = bc.r_start, bc.r_target
     rate = RADIUS_RATE_SHARE * lip
     # min-plus pass: rho_i <= rho_j + rate |t_i - t_j| for all j (lowers values only)
     lim = rho[None, :] + rate * np.abs(t[:, None] - t[None, :])
     rho = lim.min(axis=1)
+    if cap < top:  # ramps from the fixed ends: rho_i >= r_end - rate |t_i - t_end|
+        rho = np.maximum(rho, bc.r_start - rate * (t - t[0]))
+        rho = np.maximum(rho, bc.r_target - rate * (t[-1] - t))
     rho[0], rho[-1] = bc.r_start, bc.r_target
     return rho

@@ -48,6 +48,7 @@ from ..tube import (
     ACTIVATIONS,
     BaseCurve,
     Boundary,
+    FleetTube,
     Tube,
     architecture,
     architecture_shapes,
@@ -57,6 +58,7 @@ from ..tube import (
 FORMAT = "pinstt-tube"
 SCHEMA_VERSION = 2  # the newest this pinstt writes (for a tube with a base curve)
 READS = (1, 2, 3)  # 3: the base curve records the visits' times (task.visits)
+FLEET_SCHEMA_VERSION = 4  # a fleet: one entry per agent, each a checkpoint dict of 1 to 3
 MAX_CHECKPOINT_BYTES = 256 * 1024 * 1024  # a tube is kilobytes; refuse absurd files unread
 _TENSOR_KEYS = ("weights", "biases")
 
@@ -131,11 +133,12 @@ def tube_to_dict(tube: Tube) -> dict[str, Any]:
     return obj
 
 
-def save_tube(tube: Tube, path: str | Path) -> Path:
-    """Write ``tube`` to ``path`` atomically (a partial file never appears under that name)."""
+def save_tube(tube: Tube | FleetTube, path: str | Path) -> Path:
+    """Write ``tube`` (or a fleet) to ``path`` atomically (a partial file never appears under
+    that name)."""
     import torch
 
-    obj = tube_to_dict(tube)
+    obj = fleet_to_dict(tube) if isinstance(tube, FleetTube) else tube_to_dict(tube)
     buf = io.BytesIO()
     torch.save(obj, buf)
     with atomic_open(path, "wb") as fh:
@@ -143,8 +146,11 @@ def save_tube(tube: Tube, path: str | Path) -> Path:
     return Path(path)
 
 
-def load_tube(path: str | Path, spec: Spec | None = None) -> Tube:
+def load_tube(path: str | Path, spec: Spec | None = None) -> Any:
     """Read and check a tube checkpoint; with ``spec``, refuse a tube trained for another spec.
+
+    Returns a :class:`~pinstt_cli.tube.Tube`, or a :class:`~pinstt_cli.tube.FleetTube` for
+    a fleet's checkpoint (schema_version 4).
 
     Raises ArtifactError (exit 2) with the reason for anything that is not a valid pinstt
     tube; never executes code from the file.
@@ -166,7 +172,7 @@ def load_tube(path: str | Path, spec: Spec | None = None) -> Tube:
     return tube_from_bytes(raw, source=str(p), spec=spec)
 
 
-def tube_from_bytes(raw: bytes, source: str = "<checkpoint>", spec: Spec | None = None) -> Tube:
+def tube_from_bytes(raw: bytes, source: str = "<checkpoint>", spec: Spec | None = None) -> Any:
     """Parse and check checkpoint bytes (see :func:`load_tube`)."""
     try:
         return _tube_from_bytes(raw, source, spec)
@@ -178,7 +184,7 @@ def tube_from_bytes(raw: bytes, source: str = "<checkpoint>", spec: Spec | None 
         ) from None
 
 
-def _tube_from_bytes(raw: bytes, source: str, spec: Spec | None) -> Tube:
+def _tube_from_bytes(raw: bytes, source: str, spec: Spec | None) -> Any:
     import pickle
 
     import torch
@@ -207,6 +213,17 @@ def _tube_from_bytes(raw: bytes, source: str, spec: Spec | None) -> Tube:
         raise bad(f"expected a mapping, found {type(obj).__name__}")
     if obj.get("format") != FORMAT:
         raise bad(f"format marker is {obj.get('format')!r}, not {FORMAT!r}")
+    if obj.get("schema_version") == FLEET_SCHEMA_VERSION and not isinstance(
+        obj.get("schema_version"), bool
+    ):
+        return _fleet_from_obj(obj, source, spec, bad)
+    return _tube_from_obj(obj, source, spec, bad)
+
+
+def _tube_from_obj(obj: dict[str, Any], source: str, spec: Spec | None, bad: Any) -> Tube:
+    """One robot's tube from a loaded checkpoint dict (or a fleet's agent entry), checked."""
+    import torch
+
     version = obj.get("schema_version")
     if version not in READS or isinstance(version, bool):
         raise bad(
@@ -365,3 +382,84 @@ def _recorded_architecture(rec: Any, spec: Spec, training: Any, bad: Any) -> dic
 def _short(exc: BaseException) -> str:
     text = " ".join(str(exc).split()) or type(exc).__name__
     return text if len(text) <= 160 else text[:157] + "..."
+
+
+# ----------------------------------------------------------------------------------------
+# Fleets (schema_version 4)
+def fleet_to_dict(fleet: FleetTube) -> dict[str, Any]:
+    """The checkpoint dict of a fleet: the fleet spec, its training record and one entry per
+    agent, each the checkpoint dict of that agent's tube (:func:`tube_to_dict`)."""
+    meta = fleet.metadata if isinstance(fleet.metadata, dict) else {}
+    training = _plain(meta.get("training", {}), "training")
+    obj: dict[str, Any] = {
+        "format": FORMAT,
+        "schema_version": FLEET_SCHEMA_VERSION,
+        "pinstt_version": __version__,
+        "spec": spec_to_dict(fleet.spec),
+        "spec_sha256": spec_sha256(fleet.spec),
+        "agent_names": list(fleet.agents),
+        "converged": bool(training.get("converged", False)),
+        "training": training,
+        "agents": [tube_to_dict(t) for t in fleet.tubes],
+    }
+    obj["payload_sha256"] = _fleet_digest(obj)
+    return obj
+
+
+def _fleet_digest(obj: dict[str, Any]) -> str:
+    """sha256 over a fleet's fields and its agents' own payload hashes (which cover them)."""
+    h = hashlib.sha256()
+    meta = {k: v for k, v in obj.items() if k not in ("agents", "payload_sha256")}
+    h.update(json.dumps(meta, sort_keys=True, separators=(",", ":")).encode("utf-8"))
+    for a in obj["agents"]:
+        h.update(str(a.get("payload_sha256") if isinstance(a, dict) else None).encode())
+    return h.hexdigest()
+
+
+def _fleet_from_obj(obj: dict[str, Any], source: str, spec: Spec | None, bad: Any) -> FleetTube:
+    from ..spec.fleet import agent_spec
+
+    missing = [k for k in ("pinstt_version", "spec", "spec_sha256", "agent_names", "converged",
+                           "training", "agents", "payload_sha256") if k not in obj]  # fmt: skip
+    if missing:
+        raise bad(f"missing field(s): {', '.join(missing)}")
+    if not isinstance(obj["agents"], list) or not all(isinstance(a, dict) for a in obj["agents"]):
+        raise bad("agents must be a list of agent checkpoints")
+    try:
+        digest = _fleet_digest(obj)
+    except (TypeError, ValueError) as exc:
+        raise bad(f"unreadable content ({_short(exc)})") from None
+    if digest != obj["payload_sha256"]:
+        raise bad("checksum mismatch: the content was altered or damaged")
+    try:
+        embedded = spec_from_dict(obj["spec"], source=f"{source}: embedded spec")
+    except SpecError as exc:
+        raise bad(f"the embedded spec is invalid:\n{exc}") from None
+    sha = spec_sha256(embedded)
+    if sha != obj["spec_sha256"]:
+        raise bad("the embedded spec does not match its recorded sha256")
+    if not embedded.task.is_fleet:
+        raise bad("schema_version 4 is a fleet's, but the embedded spec has no task.agents")
+    if spec is not None and spec_sha256(spec) != sha:
+        raise ArtifactError(
+            f"{source}: checkpoint was trained for spec {sha[:12]}, not {spec_sha256(spec)[:12]} "
+            "(the given spec differs from the one embedded in the tube)"
+        )
+    names = embedded.task.agent_names or ()
+    if obj["agent_names"] != list(names) or len(obj["agents"]) != len(names):
+        raise bad(f"the checkpoint's agents do not match the spec's ({', '.join(names)})")
+    tubes = []
+    for i, rec in enumerate(obj["agents"]):
+        if rec.get("format") != FORMAT:
+            raise bad(f"agent {names[i]}: not a tube entry")
+        tubes.append(_tube_from_obj(rec, f"{source}: agent {names[i]}", agent_spec(embedded, i),
+                                    bad))  # fmt: skip
+    if not isinstance(obj["converged"], bool):
+        raise bad("converged must be true or false")
+    training = obj["training"] if isinstance(obj["training"], dict) else {}
+    meta = {
+        "training": {**training, "converged": obj["converged"]},
+        "checkpoint": {"schema_version": FLEET_SCHEMA_VERSION,
+                       "pinstt_version": str(obj["pinstt_version"]), "spec_sha256": sha},
+    }  # fmt: skip
+    return FleetTube(embedded, tuple(tubes), meta)

@@ -184,25 +184,30 @@ class Trainer:
         )
         buffer = ACTIVE_BUFFER * workspace_extent(self.spec)  # the active set: one per set
         self.pairs = self.losses.ActivePairs(self.problem, self.active_min_pairs, buffer)
+        self.ansatz = self.ansatz_at(self.problem.times)
+
+    def ansatz_at(self, t: Any) -> dict[str, Any]:
+        """The time-only parts of the exact ansatz at times ``t`` (a tensor): what
+        :meth:`forward` combines with the network (a fleet also evaluates at its pair times)."""
         torch, bc = self.torch, self.bc
-        t = self.problem.times
         s = t / bc.horizon
         g, dg = s * (1.0 - s), 1.0 - 2.0 * s
-        self.ansatz = {"s": s, "g": g, "dg": dg, "g_col": g[:, None], "dg_col": dg[:, None]}
+        a = {"s": s, "g": g, "dg": dg, "g_col": g[:, None], "dg_col": dg[:, None], "t": t}
         if bc.base is not None:  # the base curve is fixed: its values once per collocation set
             parts = bc.base_parts(s.detach().cpu().numpy())
-            ten = [torch.as_tensor(a, dtype=t.dtype, device=t.device) for a in parts]
-            self.ansatz.update(base_c=ten[0], base_r=ten[1], slope_c=ten[2], slope_r=ten[3])
-            return
+            ten = [torch.as_tensor(x, dtype=t.dtype, device=t.device) for x in parts]
+            a.update(base_c=ten[0], base_r=ten[1], slope_c=ten[2], slope_r=ten[3])
+            return a
         sc = s[:, None]
         cs = torch.as_tensor(bc.c_start, dtype=t.dtype, device=t.device)
         ct = torch.as_tensor(bc.c_target, dtype=t.dtype, device=t.device)
-        self.ansatz.update(  # the time-only parts of tube.forward, in its order of operations
+        a.update(  # the time-only parts of tube.forward, in its order of operations
             base_c=(1.0 - sc) * cs + sc * ct,
             base_r=(1.0 - s) * bc.r_start + s * bc.r_target,
             slope_c=ct - cs,
             slope_r=bc.r_target - bc.r_start,
         )
+        return a
 
     @property
     def extra_points(self) -> int:
@@ -236,8 +241,9 @@ class Trainer:
         bs[-1] = bs[-1] * self.out_scale
         return ws, bs
 
-    def forward(self) -> tuple[Any, Any, Any, Any]:
-        """c, r, dc/dt, dr/dt at the collocation points: :func:`pinstt_cli.tube.forward`.
+    def forward(self, at: dict[str, Any] | None = None) -> tuple[Any, Any, Any, Any]:
+        """c, r, dc/dt, dr/dt at the collocation points (or at the times of ``at``, an
+        :meth:`ansatz_at`): :func:`pinstt_cli.tube.forward`.
 
         With the exact ansatz the parts that depend on time only are precomputed once per
         collocation set (:meth:`set_points`); the operations left are those of tube.forward in
@@ -247,9 +253,9 @@ class Trainer:
 
         ws, bs = self.effective()
         act = self.activation
+        a = self.ansatz if at is None else at
         if not self.exact:
-            return forward(ws, bs, act, self.bc, self.problem.times, True)
-        a = self.ansatz
+            return forward(ws, bs, act, self.bc, a["t"], True)
         out, dout = network(ws, bs, act, a["s"], True)
         nc, nr, dnc, dnr = out[:, :-1], out[:, -1], dout[:, :-1], dout[:, -1]
         c = a["base_c"] + a["g_col"] * nc
