@@ -511,7 +511,7 @@ def parameter_problems(spec: Any) -> list[tuple[tuple[Any, ...], str]]:
             out.append(
                 (
                     ("initial_state",),
-                    f"output {list(x0[:n])} is not strictly inside the start ball "
+                    f"output {[float(v) for v in x0[:n]]} is not strictly inside the start ball "
                     f"(distance {dist:.4g} from its center, radius {spec.task.start.radius:g})",
                 )
             )
