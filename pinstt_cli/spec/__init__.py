@@ -2,6 +2,7 @@
 error wording, the cross-field checks and the canonical form)."""
 
 from .checks import semantic_problems
+from .fleet import agent_spec, agent_specs
 from .json_schema import spec_json_schema  # the editor's schema (load.py's is the bare one)
 from .load import (
     load_spec,
@@ -13,6 +14,7 @@ from .load import (
 )
 from .model import (
     SPEC_VERSION,
+    AgentSpec,
     BallSpec,
     BoxSpec,
     ControllerSpec,
@@ -35,6 +37,7 @@ from .model import (
 from .yaml_reader import MAX_SPEC_BYTES, MAX_YAML_NODES
 
 __all__ = [
+    "AgentSpec",
     "BallSpec",
     "BoxSpec",
     "ControllerSpec",
@@ -56,6 +59,8 @@ __all__ = [
     "TubeConfig",
     "WaypointsSpec",
     "WorkspaceSpec",
+    "agent_spec",
+    "agent_specs",
     "load_spec",
     "load_spec_text",
     "semantic_problems",

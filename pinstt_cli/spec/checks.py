@@ -7,6 +7,7 @@ import difflib
 from typing import Any
 
 from .. import geometry, plants
+from .fleet import fleet_problems
 from .model import Spec
 from .visits import visit_problems
 
@@ -18,6 +19,8 @@ def semantic_problems(spec: Spec) -> list[tuple[tuple[Any, ...], str]]:
     """
 
     task = spec.task
+    if task.agents is not None:  # a fleet: each agent's checks and those across agents
+        return fleet_problems(spec, semantic_problems)
     n = task.dim
     out: list[tuple[tuple[Any, ...], str]] = []
 

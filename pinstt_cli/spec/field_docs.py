@@ -87,7 +87,7 @@ FIELDS: dict[str, tuple[str, str, str]] = {
     ),
     "task.start": (
         "mapping",
-        "required",
+        "required (unless task.agents is given)",
         "S, a ball; it must lie inside the workspace and be clear of every obstacle at t = 0.",
     ),
     "task.start.center": (
@@ -102,7 +102,7 @@ FIELDS: dict[str, tuple[str, str, str]] = {
     ),
     "task.target": (
         "mapping",
-        "required",
+        "required (unless task.agents is given)",
         "T, a ball; inside the workspace and clear of every obstacle at t = t_c.",
     ),
     "task.target.center": (
@@ -284,6 +284,61 @@ FIELDS: dict[str, tuple[str, str, str]] = {
         "[a, b] (s)",
         "null",
         "Γ(τ) ⊆ region for some τ in [a, b]; τ is chosen by training and recorded in the checkpoint (base_curve.visit_times) and the certificate (the visit's worst_time).",
+    ),
+    "task.agents": (
+        "list of 2 or more mappings",
+        "null (one robot: task.start and task.target)",
+        "A fleet: one robot per item, each with its own tube; given instead of task.start and task.target (exactly one of the two ways). Everything else is shared. An addition to spec v1. See Fleets.",
+    ),
+    "task.agents[].name": (
+        "text, 1-200 characters",
+        "required",
+        "The agent's name, unique in the fleet; used in messages, certificates, logs and reports.",
+    ),
+    "task.agents[].start": (
+        "mapping",
+        "required",
+        "The agent's start ball S_i: inside the workspace, clear of every obstacle at t = 0, and apart from every other agent's start ball (by more than task.separation).",
+    ),
+    "task.agents[].start.center": (
+        "n reals (m)",
+        "required",
+        "Its center; every agent's center has the same length n.",
+    ),
+    "task.agents[].start.radius": (
+        "real > 0 (m)",
+        "required",
+        "Its radius.",
+    ),
+    "task.agents[].target": (
+        "mapping",
+        "required",
+        "The agent's target ball T_i: inside the workspace, clear of every obstacle at t = t_c, and apart from every other agent's target ball (by more than task.separation).",
+    ),
+    "task.agents[].target.center": (
+        "n reals (m)",
+        "required",
+        "Its center.",
+    ),
+    "task.agents[].target.radius": (
+        "real > 0 (m)",
+        "required",
+        "Its radius.",
+    ),
+    "task.agents[].min_radius": (
+        "real > 0 (m)",
+        "null (task.min_radius)",
+        "The agent's own r_d, in place of task.min_radius; must be <= its start and target radii.",
+    ),
+    "task.agents[].initial_state": (
+        "reals",
+        "null (its start center, zeros for the rest)",
+        "The agent's plant's full initial state x(0), as system.initial_state is for one robot (a fleet may not give system.initial_state): its first n entries must lie strictly inside the agent's start ball.",
+    ),
+    "task.separation": (
+        "real >= 0 (m)",
+        "null (0; 0 is the same)",
+        "The extra distance kept between any two agents' tubes: ‖c_i(t) − c_j(t)‖ >= r_i(t) + r_j(t) + separation for every t in [0, t_c]. Only with task.agents. An addition to spec v1.",
     ),
     "tube.hidden": (
         "1-16 integers > 0",

@@ -9,7 +9,8 @@ Built from the pydantic models (:class:`~.model.Spec`), then made useful to an e
 - ``$defs`` are inlined, so a field shared by several places (a ball's ``center``) is described
   where it is used ("Its center", "Center at offset 0");
 - "exactly one of" becomes ``oneOf``: ``ball`` / ``box`` for the workspace and each obstacle,
-  ``oscillate`` / ``linear`` / ``waypoints`` for a motion;
+  ``oscillate`` / ``linear`` / ``waypoints`` for a motion, and for the task ``start`` and
+  ``target`` (one robot) or ``agents`` (a fleet, at least 2; ``separation`` only there);
 - ``system.plant`` lists the built-in plants as an ``enum`` an editor offers, beside any other
   name (a plant registered by an entry point, ``pinstt.plants``, is valid too);
 - ``$id`` names the schema (``urn:pinstt:spec:v1``), so an editor can cache it.
@@ -32,6 +33,15 @@ ONE_OF: dict[str, tuple[str, ...]] = {
     "ObstacleSpec": ("ball", "box"),
     "MotionSpec": ("oscillate", "linear", "waypoints"),
 }
+# Models whose fields come in groups, exactly one group given: {model: ((required, type), ...)}
+# per group; the other groups' fields are then absent or null.
+ONE_GROUP_OF: dict[str, tuple[dict[str, str], ...]] = {
+    "TaskSpec": ({"start": "object", "target": "object"}, {"agents": "array"}),
+}
+OPTIONAL_IN_GROUP: dict[str, dict[int, tuple[str, ...]]] = {
+    "TaskSpec": {1: ("separation",)},  # a fleet's field, null (or absent) for one robot
+}
+MIN_ITEMS: dict[str, int] = {"task.agents": 2}  # (validate says why, in words)
 
 
 def spec_json_schema() -> dict[str, Any]:
@@ -44,6 +54,8 @@ def spec_json_schema() -> dict[str, Any]:
     defs = raw.pop("$defs", {})
     schema = _inline(raw, defs)
     _describe(schema, "", FIELDS)
+    for path, least in MIN_ITEMS.items():
+        _property(schema, path)["minItems"] = least  # beside anyOf: applies to the array only
     plant = schema["properties"]["system"]["properties"]["plant"]
     names = sorted(BUILTIN_PLANTS)
     plant.pop("type", None)
@@ -71,9 +83,34 @@ def _inline(node: Any, defs: dict[str, Any]) -> Any:
             target["oneOf"] = [
                 {"required": [key], "properties": {key: {"type": "object"}}} for key in ONE_OF[name]
             ]
+        if name in ONE_GROUP_OF:
+            target["oneOf"] = _one_group_of(name)
         rest = {k: v for k, v in node.items() if k != "$ref"}
         return {**target, **_inline(rest, defs)}
     return {k: _inline(v, defs) for k, v in node.items()}
+
+
+def _one_group_of(name: str) -> list[dict[str, Any]]:
+    """One branch per group of :data:`ONE_GROUP_OF`: its fields required (not null), every
+    other group's field (and a field optional in another group) absent or null."""
+    groups = ONE_GROUP_OF[name]
+    optional = OPTIONAL_IN_GROUP.get(name, {})
+    branches = []
+    for k, group in enumerate(groups):
+        props: dict[str, Any] = {key: {"type": kind} for key, kind in group.items()}
+        for other, fields in enumerate(groups):
+            if other != k:
+                props.update({key: {"type": "null"} for key in (*fields, *optional.get(other, ()))})
+        branches.append({"required": list(group), "properties": props})
+    return branches
+
+
+def _property(schema: dict[str, Any], path: str) -> dict[str, Any]:
+    """The property schema at a dotted path (``task.agents``)."""
+    node = schema
+    for part in path.split("."):
+        node = node["properties"][part]
+    return node
 
 
 def _objects_in(prop: dict[str, Any], many: bool = False) -> list[tuple[dict[str, Any], bool]]:

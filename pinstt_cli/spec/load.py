@@ -51,6 +51,10 @@ V1_ADDITIONS: tuple[tuple[str, str], ...] = (
     ("task", "map"),
     ("system", "input_limits"),
     ("task", "visits"),
+    ("task", "agents"),
+    ("task", "separation"),
+    ("task", "start"),  # null only in a fleet (task.agents)
+    ("task", "target"),
 )
 
 

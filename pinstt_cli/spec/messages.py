@@ -15,7 +15,7 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from .model import SPEC_VERSION, Spec
+from .model import SPEC_VERSION, FieldErrors, Spec
 from .yaml_reader import path_part, path_str
 
 
@@ -193,6 +193,11 @@ def pydantic_problems(
     union: set[tuple[Any, ...]] = set()
     for err in exc.errors(include_url=False):
         loc, cut = _clean_loc(data, tuple(err["loc"]))
+        fields = (err.get("ctx") or {}).get("error")
+        if isinstance(fields, FieldErrors):  # a model validator's problems at its fields
+            for sub, msg in fields.problems:
+                grouped.setdefault((*loc, *sub), []).append((msg, "value_error"))
+            continue
         entry = (_message(err, loc), err["type"])
         if cut:
             union.add(loc)

@@ -28,6 +28,17 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+class FieldErrors(ValueError):
+    """A model validator's problems at fields below the model: ((field path, message), ...).
+
+    Pydantic places a model validator's error at the model itself; :mod:`.messages` reports
+    each of these at its own field (the line of ``task.agents``, not of ``task``)."""
+
+    def __init__(self, problems: list[tuple[tuple[Any, ...], str]]) -> None:
+        super().__init__("; ".join(f"{'.'.join(map(str, loc))}: {msg}" for loc, msg in problems))
+        self.problems = problems
+
+
 def _exactly_one(obj: Any, names: tuple[str, ...], what: str) -> None:
     given = [n for n in names if getattr(obj, n) is not None]
     if len(given) != 1:
@@ -213,25 +224,87 @@ class VisitSpec(_Model):
         return len(self.ball.center) if self.ball is not None else len(self.box.lower)
 
 
+class AgentSpec(_Model):
+    """One robot of a fleet (an addition to spec v1): its own start and target balls, and
+    optionally its own radius floor (overriding ``task.min_radius``) and initial state
+    (overriding ``system.initial_state``). :mod:`.fleet` checks agents across fields."""
+
+    name: Name
+    start: BallSpec
+    target: BallSpec
+    min_radius: PosReal | None = None
+    initial_state: Vector | None = None
+
+
 class TaskSpec(_Model):
     """The T-RAS task: reach T by t_c from S, stay in Y, avoid U(t), keep r(t) >= r_d.
 
     ``workspace`` may be left out when ``map`` is given (the map's extent); a loaded spec has
     it filled in. The resolved map (its boxes) is :attr:`grid_map`, set by the loader.
+    A fleet (an addition to spec v1) gives ``agents`` instead of ``start`` and ``target``,
+    and ``separation``, the extra distance kept between any two tubes (null: 0).
     """
 
     horizon: PosReal
     workspace: WorkspaceSpec | None = None
-    start: BallSpec
-    target: BallSpec
+    start: BallSpec | None = None  # required without agents (the check is _start_or_agents)
+    target: BallSpec | None = None
     min_radius: PosReal
     obstacles: tuple[ObstacleSpec, ...] = ()
     map: MapSpec | None = None
     visits: tuple[VisitSpec, ...] | None = None  # an addition to spec v1 (None: no visits)
+    agents: tuple[AgentSpec, ...] | None = None  # an addition to spec v1 (None: one robot)
+    separation: NonNegReal | None = None  # an addition to spec v1 (None: 0)
     _grid: Any = PrivateAttr(default=None)  # the resolved map (spec.occupancy.GridMap)
+
+    @model_validator(mode="after")
+    def _start_or_agents(self) -> TaskSpec:
+        if self.agents is None:
+            problems = [
+                ((k,), "required field is missing (a fleet gives task.agents instead)")
+                for k in ("start", "target")
+                if getattr(self, k) is None
+            ]
+            if self.separation is not None:
+                problems.append(
+                    (
+                        ("separation",),
+                        "is the distance between the tubes of a fleet: it needs task.agents",
+                    )
+                )
+        else:
+            problems = [
+                (
+                    (k,),
+                    "give either task.start and task.target (one robot) or task.agents "
+                    "(a fleet), not both",
+                )
+                for k in ("start", "target")
+                if getattr(self, k) is not None
+            ]
+        if problems:
+            raise FieldErrors(problems)
+        if self.agents is not None and self.separation == 0:  # 0 is the default: one hash
+            object.__setattr__(self, "separation", None)
+        return self
+
+    @property
+    def is_fleet(self) -> bool:
+        return self.agents is not None
+
+    @property
+    def agent_names(self) -> tuple[str, ...] | None:
+        return None if self.agents is None else tuple(a.name for a in self.agents)
+
+    @property
+    def separation_m(self) -> float:
+        """The separation between tubes in metres (0 when null)."""
+        return 0.0 if self.separation is None else float(self.separation)
 
     @property
     def dim(self) -> int:
+        if self.agents is not None:
+            return len(self.agents[0].start.center) if self.agents else 0
         return len(self.start.center)
 
     @model_validator(mode="after")
