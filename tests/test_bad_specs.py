@@ -15,6 +15,7 @@ from typing import Any
 import pytest
 import typer
 import yaml
+from fleet_helpers import single_robot
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
@@ -216,7 +217,7 @@ def tube_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from pinstt_cli.learn.checkpoint import save_tube
     from pinstt_cli.tube import Tube, layer_shapes
 
-    spec = load_spec(EXAMPLE_SPECS[0])
+    spec = load_spec(single_robot(EXAMPLE_SPECS)[0])  # one robot's tube (not a fleet's)
     shapes = layer_shapes(spec)
     weights = tuple(np.zeros(s) for s in shapes)
     biases = tuple(np.zeros(s[0]) for s in shapes)

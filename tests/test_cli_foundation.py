@@ -14,6 +14,7 @@ import jsonschema
 import numpy as np
 import pytest
 import yaml
+from fleet_helpers import single_robot
 from typer.testing import CliRunner
 
 from pinstt_cli.cli import app
@@ -22,6 +23,8 @@ from pinstt_cli.spec import load_spec, spec_json_schema
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))
+# the fleet specs (FLEET_SPECS) have no task.start: the tests below that read it leave them out
+SINGLE = single_robot(SPECS)
 SCHEMA_FILE = ROOT / "docs" / "spec.schema.json"
 HEAVY = ("torch", "matplotlib", "mcap")
 
@@ -51,7 +54,7 @@ def test_validate_all_example_specs() -> None:
 
 def test_validate_bad_spec_exits_2_and_names_the_problem(tmp_path: Path) -> None:
     bad = tmp_path / "bad.yaml"
-    bad.write_text(SPECS[0].read_text().replace("horizon: 10.0", "horizon: -1.0"))
+    bad.write_text(SINGLE[0].read_text().replace("horizon: 10.0", "horizon: -1.0"))
     code, out = run("validate", str(bad))
     assert code == 2
     assert f"{bad}:" in out and "task.horizon: must be > 0 (got -1.0)" in out
@@ -197,7 +200,8 @@ def test_python_m_pinstt_cli_help() -> None:
 
 # ----------------------------------------------------------------------------------------
 # The example specs are non-trivial: the straight line is blocked
-@pytest.mark.parametrize("path", SPECS, ids=[p.stem for p in SPECS])
+# (fleets, FLEET_SPECS, are left out until fleet training lands: their straight lines meet)
+@pytest.mark.parametrize("path", SINGLE, ids=[p.stem for p in SINGLE])
 def test_straight_line_from_start_to_target_hits_an_obstacle(path: Path) -> None:
     spec = load_spec(path)
     task = spec.task

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from fleet_helpers import single_robot
 from obstacle_helpers import make_obstacles
 
 from pinstt_cli.geometry import Obstacles
@@ -538,6 +539,8 @@ def test_spec_files_are_not_called_infeasible() -> None:
     import pathlib
 
     specs = sorted((pathlib.Path(__file__).parent.parent / "specs").glob("*.yaml"))
+    # fleets (FLEET_SPECS) have no task.start: left out until fleet training lands
+    specs = single_robot(specs)
     assert specs
     for path in specs:
         spec = load_spec(path)

@@ -22,7 +22,8 @@ from pinstt_cli.spec.json_schema import SCHEMA_ID, field_docs_from_markdown
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = sorted((ROOT / "specs").glob("*.yaml"))
-BASES = [ROOT / "specs" / "omnibot-dynamic.yaml", ROOT / "specs" / "quadrotor-static.yaml"]
+BASES = [ROOT / "specs" / f"{n}.yaml" for n in ("omnibot-dynamic", "quadrotor-static")]
+FLEET = ROOT / "specs" / "fleet-swap-8.yaml"  # task.agents in place of task.start/target
 SCHEMA = spec_json_schema()
 VALIDATOR = jsonschema.Draft202012Validator(SCHEMA)
 
@@ -145,13 +146,17 @@ def _mutants(data: dict) -> Iterator[tuple[str, Any]]:
             yield f"{path} = true", _set(data, path, True)
     task = data["task"]
     ws = task["workspace"]
+    fleet = "agents" in task
+    n = len((task["agents"][0] if fleet else task)["start"]["center"])
     yield "empty workspace", _set(data, ("task", "workspace"), {})
-    both = {"ball": {"center": [1.0] * len(task["start"]["center"]), "radius": 1.0}, **ws}
+    both = {"ball": {"center": [1.0] * n, "radius": 1.0}, **ws}
     yield (
         "workspace ball and box",
         _set(data, ("task", "workspace"), {**both, "box": ws.get("box")}),
     )
-    yield "start radius -1", _set(data, ("task", "start", "radius"), -1.0)
+    start = ("task", "agents", 0, "start") if fleet else ("task", "start")
+    yield "start radius -1", _set(data, (*start, "radius"), -1.0)
+    yield from _fleet_mutants(data) if fleet else _one_robot_mutants(data)
     yield "horizon 0", _set(data, ("task", "horizon"), 0.0)
     yield "version 2", _set(data, ("version",), 2)
     yield "epochs 0", _set(data, ("tube",), {"epochs": 0})
@@ -168,7 +173,7 @@ def _mutants(data: dict) -> Iterator[tuple[str, Any]]:
         }
         yield "two motions", _set(data, ("task", "obstacles", 0), {**shape, "motion": two})
         yield "empty motion", _set(data, ("task", "obstacles", 0), {**shape, "motion": {}})
-        ball = {"center": [1.0] * len(task["start"]["center"]), "radius": 0.1}
+        ball = {"center": [1.0] * n, "radius": 0.1}
         box = {"lower": [0.0] * len(ball["center"]), "upper": [0.5] * len(ball["center"])}
         yield (
             "obstacle ball and box",
@@ -176,12 +181,50 @@ def _mutants(data: dict) -> Iterator[tuple[str, Any]]:
         )
 
 
+def _one_robot_mutants(data: dict) -> Iterator[tuple[str, Any]]:
+    """A one-robot spec that is neither one robot nor a fleet, or both."""
+    task = data["task"]
+    for key in ("start", "target"):
+        out = copy.deepcopy(data)
+        del out["task"][key]
+        yield f"task.{key} removed", out
+    agents = [{"name": f"a{k}", "start": task["start"], "target": task["target"]} for k in (0, 1)]
+    yield "start, target and agents", _set(data, ("task", "agents"), agents)
+    yield "separation without agents", _set(data, ("task", "separation"), 0.5)
+
+
+def _fleet_mutants(data: dict) -> Iterator[tuple[str, Any]]:
+    """Bad fleets the schema can express: neither or both ways, too few agents, bad agents."""
+    task = data["task"]
+    agent = task["agents"][0]
+    yield "agents and start", _set(data, ("task", "start"), agent["start"])
+    yield "agents and target", _set(data, ("task", "target"), agent["target"])
+    out = copy.deepcopy(data)
+    del out["task"]["agents"]
+    yield "agents removed (neither way)", out
+    yield "agents null (neither way)", _set(data, ("task", "agents"), None)
+    yield "one agent", _set(data, ("task", "agents"), task["agents"][:1])
+    yield "no agents", _set(data, ("task", "agents"), [])
+    yield "agents a mapping", _set(data, ("task", "agents"), agent)
+    yield "separation -1", _set(data, ("task", "separation"), -1.0)
+    for key in ("name", "start", "target"):
+        yield f"agent without {key}", _set(data, ("task", "agents", 0), {
+            k: v for k, v in agent.items() if k != key})  # fmt: skip
+    yield "agent name ''", _set(data, ("task", "agents", 0, "name"), "")
+    yield "agent name 7", _set(data, ("task", "agents", 0, "name"), 7)
+    yield "agent min_radius 0", _set(data, ("task", "agents", 0), {**agent, "min_radius": 0.0})
+    yield "agent initial_state []", _set(data, ("task", "agents", 0), {
+        **agent, "initial_state": []})  # fmt: skip
+    yield "agent target without radius", _set(data, ("task", "agents", 0, "target"), {
+        "center": agent["target"]["center"]})  # fmt: skip
+
+
 # none left (this test found `version: true` accepted by validate: pydantic's Literal[1] took
 # true as 1; spec/model.py refuses it now)
 KNOWN_GAPS: set[str] = set()
 
 
-@pytest.mark.parametrize("base", BASES, ids=lambda p: p.stem)
+@pytest.mark.parametrize("base", [*BASES, FLEET], ids=lambda p: p.stem)
 def test_schema_and_validate_agree_on_every_bad_spec_the_schema_can_express(base: Path) -> None:
     data = yaml.safe_load(base.read_text())
     mutants = list(_mutants(data))
@@ -211,6 +254,33 @@ def test_what_only_validate_can_refuse(what: str, path: tuple, value: Any) -> No
     data = yaml.safe_load(BASES[0].read_text())
     data.setdefault("tube", {})
     mutant = _set(data, path, value)
+    assert schema_ok(mutant) and not validate_ok(mutant)
+
+
+@pytest.mark.parametrize(
+    ("what", "path", "value"),
+    [
+        ("a duplicate agent name", ("task", "agents", 1, "name"), "a0"),
+        ("overlapping starts", ("task", "agents", 1, "start", "center"), [8.0, 0.5]),
+        ("overlapping targets", ("task", "agents", 1, "target", "center"), [-8.0, 1.0]),
+        ("agents of two dimensions", ("task", "agents", 1, "target", "center"), [1.0, 2.0, 3.0]),
+        ("a separation the targets do not leave", ("task", "separation"), 4.0),
+        ("one initial state for a fleet", ("system", "initial_state"), [8.0, 0.0]),
+        (
+            "an agent's start outside the workspace",
+            ("task", "agents", 2, "start", "center"),
+            [0.0, 9.9],
+        ),
+        (
+            "visits in a fleet",
+            ("task", "visits"),
+            [{"ball": {"center": [0, 0], "radius": 1}, "during": [1.0, 2.0]}],
+        ),
+    ],
+)
+def test_what_only_validate_can_refuse_in_a_fleet(what: str, path: tuple, value: Any) -> None:
+    """Unique names, one dimension, disjoint starts and targets: checks across the agents."""
+    mutant = _set(yaml.safe_load(FLEET.read_text()), path, value)
     assert schema_ok(mutant) and not validate_ok(mutant)
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fleet_helpers import single_robot
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from verify_helpers import make_spec, random_tube, straight_tube
@@ -407,7 +408,8 @@ def test_covering_radius() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(p.stem for p in SPECS.glob("*.yaml")))
+# (fleets, FLEET_SPECS, are left out: fleet training lands separately, with its own tests)
+@pytest.mark.parametrize("name", sorted(p.stem for p in single_robot(SPECS.glob("*.yaml"))))
 def test_every_example_spec_trains_to_a_certified_tube(name: str) -> None:
     from pinstt_cli.learn.training import train
     from pinstt_cli.spec import load_spec
