@@ -17,6 +17,7 @@ agents are clear of the obstacles and of each other (densely sampled) there is n
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -27,6 +28,7 @@ from ..spec import Spec
 from ..tube import BaseCurve, Boundary
 from .base_curve import base_curve
 from .planning import ROUTE_BUDGET_S, SEARCH_DIMS, deadline_check
+from .route import true_clearance
 
 RESERVATION_STEPS = 48  # waypoints of a reservation over [0, t_c]
 DENSE = 400  # samples over [0, t_c] of the straight-tube and deviation checks
@@ -59,8 +61,102 @@ def pair_gaps(c: np.ndarray, r: np.ndarray, separation: float) -> np.ndarray:
     return d - r[:, i] - r[:, j] - separation
 
 
+WARPS = (0.0, 0.5, -0.5, 0.9, -0.9)  # time warps phi(s) = s + w s (1 - s) of a candidate
+BULGES = (0.0, 1.0, 2.0, 3.0, 4.5, 6.0)  # bulge amplitudes, in units of the pair spacing
+CHECK = 257  # times of a candidate's dense check
+KNOTS = 65  # knots of a candidate without a route (straight line and bulge)
+
+
+class _Candidate:
+    """One agent's candidate base curve, evaluated at the check times."""
+
+    def __init__(self, base: BaseCurve, t: np.ndarray, horizon: float) -> None:
+        val, der = base.evaluate(t / horizon)
+        self.base, self.c, self.r = base, val[:, :-1], val[:, -1]
+        self.speed = float(np.linalg.norm(der[:, :-1], axis=1).max()) / horizon
+
+
+def _directions(cs: np.ndarray, ct: np.ndarray) -> list[np.ndarray]:
+    """Unit vectors across the line from cs to ct: both sides in 2-D, six around it in 3-D."""
+    n = len(cs)
+    d = ct - cs
+    d = d / max(float(np.linalg.norm(d)), 1e-12)
+    if n == 2:
+        u = np.array([-d[1], d[0]])
+        return [u, -u]
+    if n != 3:
+        return []
+    a = np.eye(3)[int(np.argmin(np.abs(d)))]
+    u = np.cross(d, a)
+    u /= np.linalg.norm(u)
+    v = np.cross(d, u)
+    return [math.cos(k * math.pi / 3) * u + math.sin(k * math.pi / 3) * v for k in range(6)]
+
+
+def _polyline_at(times: np.ndarray, points: np.ndarray, u: np.ndarray) -> np.ndarray:
+    return np.stack([np.interp(u, times, points[:, i]) for i in range(points.shape[1])], axis=1)
+
+
+def _candidates(sub: Spec, routes: list[tuple[np.ndarray, np.ndarray]], spacing: float,
+                obs: Obstacles, t: np.ndarray) -> list[_Candidate]:  # fmt: skip
+    """The candidates of one agent, cheapest first: per route, per bulge, per warp."""
+    task, cfg = sub.task, sub.tube
+    horizon = float(task.horizon)
+    bc = Boundary.from_spec(sub)
+    cs, ct = np.asarray(task.start.center, float), np.asarray(task.target.center, float)
+    dirs = _directions(cs, ct)
+    cap = travel_radius(sub)
+    out: list[_Candidate] = []
+    for times, points in routes:
+        length = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+        m = int(np.clip(math.ceil(length / 0.1) + 1, KNOTS, 400)) if len(times) > 2 else KNOTS
+        tk = np.linspace(0.0, horizon, m)
+        sk = tk / horizon
+        for amp in BULGES:
+            for d in dirs if amp > 0 else [np.zeros(len(cs))]:
+                for w in WARPS:
+                    u = (sk + w * sk * (1.0 - sk)) * horizon
+                    pts = _polyline_at(times, points, u) + np.sin(np.pi * sk)[:, None] * (
+                        amp * spacing * d)  # fmt: skip
+                    pts[0], pts[-1] = cs, ct
+                    clr = true_clearance(obs, task.workspace, pts, tk)
+                    base = base_curve(tk, pts, clr, bc, float(task.min_radius),
+                                      float(cfg.margin), float(cfg.lipschitz.radius), None,
+                                      cap=cap)  # fmt: skip
+                    out.append(_Candidate(base, t, horizon))
+    return out
+
+
+def _fits(cand: _Candidate, sub: Spec, obs: Obstacles, t: np.ndarray,
+          chosen: list[_Candidate], sep: float) -> bool:  # fmt: skip
+    """Densely checked: fast enough, clear of the obstacles and workspace, apart from the
+    agents chosen before it (with the margin and what the samples could miss)."""
+    cfg = sub.tube
+    margin = float(cfg.margin)
+    if cand.speed > 0.9 * float(cfg.lipschitz.center):
+        return False
+    dt = float(t[1] - t[0])
+    slack = cand.speed * dt / 2
+    if np.any(cand.r < float(sub.task.min_radius) + margin):
+        return False
+    if np.any(true_clearance(obs, sub.task.workspace, cand.c, t) < cand.r + margin + slack):
+        return False
+    for o in chosen:
+        gap = np.linalg.norm(cand.c - o.c, axis=1) - cand.r - o.r - sep
+        if np.any(gap < 2 * margin + (cand.speed + o.speed) * dt / 2):
+            return False
+    return True
+
+
 def plan_fleet(spec: Spec, subs: list[Spec]) -> tuple[list[BaseCurve | None], dict[str, Any]]:
-    """Base curves per agent (None: the straight line) and the planning record."""
+    """Base curves per agent (None: the straight line) and the planning record.
+
+    In priority order, each agent takes the first of its candidates (its routes among the
+    obstacles, bulged to either side and warped in time) that is densely clear of the
+    obstacles and of the agents before it; when none is, a space-time route among the
+    reservations of the agents before it (:func:`_reserved_route`); when that fails too, its
+    first candidate (training and the proof decide).
+    """
     t0 = time.perf_counter()
     task, cfg = spec.task, spec.tube
     for sub in subs:
@@ -68,7 +164,7 @@ def plan_fleet(spec: Spec, subs: list[Spec]) -> tuple[list[BaseCurve | None], di
     sep, margin = task.separation_m, float(cfg.margin)
     rec: dict[str, Any] = {"method": "straight lines", "feasibility": "not searched"}
     t = np.linspace(0.0, float(task.horizon), DENSE)
-    from .route import find_routes, straight_line_clear, true_clearance
+    from .route import find_routes, straight_line_clear
 
     obs = Obstacles.from_task(subs[0].task)
     ws = task.workspace
@@ -86,58 +182,93 @@ def plan_fleet(spec: Spec, subs: list[Spec]) -> tuple[list[BaseCurve | None], di
     if cfg.boundary != "exact" or task.dim not in SEARCH_DIMS:
         rec["message"] = "no route search (penalty boundary or n not 2 or 3): straight lines"
         return [None] * len(subs), _done(rec, t0)
-    bases: list[BaseCurve | None] = []
-    res_names: list[str] = []
-    res_radius: list[float] = []
-    res_points: list[np.ndarray] = []
-    wp_t = np.linspace(0.0, float(task.horizon), RESERVATION_STEPS + 1)
-    labels, search_s, cells = [], 0.0, 0
+    tc = np.linspace(0.0, float(task.horizon), CHECK)
+    spacing = 2.0 * max(travel_radius(s) for s in subs) + sep + 2 * margin
+    chosen: list[_Candidate] = []
+    labels: list[str] = []
+    search_s, cells = 0.0, 0
     budget = ROUTE_BUDGET_S / max(1, len(subs)) * 2.0
     for k, sub in enumerate(subs):
         tk = sub.task
-        here = obs
-        if res_names:
-            here = obs.with_moving_balls(tuple(res_names), np.array(res_radius), wp_t,
-                                         np.stack(res_points))  # fmt: skip
         cs, ct = np.asarray(tk.start.center, float), np.asarray(tk.target.center, float)
-        rs, rt = float(tk.start.radius), float(tk.target.radius)
-        r_min = float(tk.min_radius)
-        search = find_routes(
-            here, ws, cs, ct, rs, rt, float(task.horizon), r_min, float(cfg.lipschitz.center),
-            margin=margin, candidates=1, time_budget_s=budget,
-        )  # fmt: skip
-        search_s += float(search.elapsed_s)
-        cells += int(search.cells)
-        cap = travel_radius(sub)
-        if search.routes:
-            route = search.routes[0]
-            times, points = route.times, route.points
-            labels.append(f"{tk_name(spec, k)}: {route.label}")
-        else:  # no route among the reservations: the straight line, training decides
-            times = np.array([0.0, float(task.horizon)])
-            points = np.vstack([cs, ct])
-            labels.append(f"{tk_name(spec, k)}: straight line ({search.message})")
-
-        def clearance_at(x: np.ndarray, tt: np.ndarray, here: Obstacles = here) -> np.ndarray:
-            return true_clearance(here, ws, x, tt)
-
-        bc = Boundary.from_spec(sub)
-        clr = clearance_at(points, times)
-        base = base_curve(times, points, clr, bc, r_min, margin, float(cfg.lipschitz.radius),
-                          clearance_at, cap=cap)  # fmt: skip
-        bases.append(base)
-        # the reservation of agent k for the agents after it
-        pts = base.evaluate(wp_t / float(task.horizon))[0][:, :-1]
-        fine = np.linspace(0.0, float(task.horizon), RESERVATION_STEPS * _DEV_SAMPLES + 1)
-        exact = base.evaluate(fine / float(task.horizon))[0]
-        lin = np.stack([np.interp(fine, wp_t, pts[:, i]) for i in range(pts.shape[1])], axis=1)
-        dev = float(np.linalg.norm(exact[:, :-1] - lin, axis=1).max())
-        res_names.append(f"agent-{k}")
-        res_radius.append(float(np.max(np.minimum(exact[:, -1], cap))) + dev + sep + margin)
-        res_points.append(pts)
-    rec.update(method="prioritized space-time routes", feasibility="route found",
+        routes: list[tuple[np.ndarray, np.ndarray]] = []
+        if clear[k]:
+            routes.append((np.array([0.0, float(task.horizon)]), np.vstack([cs, ct])))
+        else:
+            search = find_routes(
+                obs, ws, cs, ct, float(tk.start.radius), float(tk.target.radius),
+                float(task.horizon), float(tk.min_radius), float(cfg.lipschitz.center),
+                margin=margin, candidates=3, time_budget_s=budget,
+            )  # fmt: skip
+            search_s += float(search.elapsed_s)
+            cells += int(search.cells)
+            routes += [(rt.times, rt.points) for rt in search.routes]
+            if not routes:
+                routes.append((np.array([0.0, float(task.horizon)]), np.vstack([cs, ct])))
+        cands = _candidates(sub, routes, spacing, obs, tc)
+        pick = next((i for i, cd in enumerate(cands) if _fits(cd, sub, obs, tc, chosen, sep)),
+                    None)  # fmt: skip
+        if pick is not None:
+            chosen.append(cands[pick])
+            labels.append(f"{tk_name(spec, k)}: candidate {pick + 1} of {len(cands)}")
+            continue
+        base, label, dt_s, dc = _reserved_route(spec, sub, obs, chosen, tc)
+        search_s += dt_s
+        cells += dc
+        if base is not None:
+            chosen.append(_Candidate(base, tc, float(task.horizon)))
+            labels.append(f"{tk_name(spec, k)}: {label}")
+        else:
+            chosen.append(cands[0])
+            labels.append(f"{tk_name(spec, k)}: none clear, candidate 1 ({label})")
+    rec.update(method="prioritized candidates and space-time routes", feasibility="route found",
                labels=labels, cells=cells, search_s=search_s)  # fmt: skip
-    return bases, _done(rec, t0)
+    return [cd.base for cd in chosen], _done(rec, t0)
+
+
+def _reserved_route(spec: Spec, sub: Spec, obs: Obstacles, chosen: list[_Candidate],
+                    tc: np.ndarray) -> tuple[BaseCurve | None, str, float, int]:  # fmt: skip
+    """A space-time route among the obstacles and one reservation per agent chosen before:
+    a ball that follows its base curve (waypoints every t_c / RESERVATION_STEPS), of radius
+    its largest radius plus the separation, the margin and the largest distance between the
+    curve and the waypoints' polyline. (base or None, label, search seconds, cells)."""
+    from .route import find_routes, true_clearance
+
+    task, cfg = spec.task, spec.tube
+    horizon = float(task.horizon)
+    sep, margin = task.separation_m, float(cfg.margin)
+    wp_t = np.linspace(0.0, horizon, RESERVATION_STEPS + 1)
+    here = obs
+    if chosen:
+        fine = np.linspace(0.0, horizon, RESERVATION_STEPS * _DEV_SAMPLES + 1)
+        pts, rad = [], []
+        for cd in chosen:
+            p = cd.base.evaluate(wp_t / horizon)[0][:, :-1]
+            exact = cd.base.evaluate(fine / horizon)[0]
+            lin = _polyline_at(wp_t, p, fine)
+            dev = float(np.linalg.norm(exact[:, :-1] - lin, axis=1).max())
+            pts.append(p)
+            rad.append(float(exact[:, -1].max()) + dev + sep + margin)
+        names = tuple(f"agent-{i}" for i in range(len(chosen)))
+        here = obs.with_moving_balls(names, np.array(rad), wp_t, np.stack(pts))
+    tk = sub.task
+    cs, ct = np.asarray(tk.start.center, float), np.asarray(tk.target.center, float)
+    search = find_routes(
+        here, task.workspace, cs, ct, float(tk.start.radius), float(tk.target.radius), horizon,
+        float(tk.min_radius), float(cfg.lipschitz.center), margin=margin, candidates=1,
+        time_budget_s=ROUTE_BUDGET_S,
+    )  # fmt: skip
+    if not search.routes:
+        return None, search.message, float(search.elapsed_s), int(search.cells)
+    route = search.routes[0]
+
+    def clearance_at(x: np.ndarray, tt: np.ndarray) -> np.ndarray:
+        return true_clearance(here, task.workspace, x, tt)
+
+    base = base_curve(route.times, route.points, clearance_at(route.points, route.times),
+                      Boundary.from_spec(sub), float(tk.min_radius), margin,
+                      float(cfg.lipschitz.radius), clearance_at, cap=travel_radius(sub))  # fmt: skip
+    return base, route.label, float(search.elapsed_s), int(search.cells)
 
 
 def tk_name(spec: Spec, k: int) -> str:

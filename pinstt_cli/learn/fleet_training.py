@@ -62,6 +62,9 @@ class FleetTrainer:
             Trainer(sub, derive_seed(seed, k), device, dtype, None, None, ACTIVE_MIN_PAIRS, b)
             for k, (sub, b) in enumerate(zip(subs, bases, strict=True))
         ]
+        for tr, b in zip(self.trainers, bases, strict=True):
+            if b is not None:
+                tr.zero_output()
         self.sep = spec.task.separation_m
         self.margin = float(spec.tube.margin)
         self.weight = float(spec.tube.weights.obstacle)

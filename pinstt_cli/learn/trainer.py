@@ -209,6 +209,13 @@ class Trainer:
         )
         return a
 
+    def zero_output(self) -> None:
+        """Set the last layer to zero: the tube starts exactly on its base (a fleet's warm
+        start, planned clear of the other agents, is not disturbed by the initialization)."""
+        size = math.prod(self.shapes[-2]) + math.prod(self.shapes[-1])
+        with self.torch.no_grad():
+            self.theta[-size:] = 0.0
+
     @property
     def extra_points(self) -> int:
         return int(self.times.size - self.base_times.size)

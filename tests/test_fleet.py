@@ -1,0 +1,195 @@
+"""Fleets (issue 17): the separation proof against closed forms and brute force, joint training,
+the fleet checkpoint and certificate, and the train / verify commands."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from pinstt_cli.cli import app
+from pinstt_cli.errors import ArtifactError
+from pinstt_cli.learn.checkpoint import fleet_to_dict, load_tube, save_tube
+from pinstt_cli.learn.fleet_training import train_fleet
+from pinstt_cli.proof.fleet_certificate import FleetCertificate
+from pinstt_cli.proof.fleet_verification import verify_fleet
+from pinstt_cli.proof.separation import prove_separation
+from pinstt_cli.spec import agent_spec, load_spec_text
+from pinstt_cli.tube import FleetTube, Tube, layer_shapes
+
+HORIZON = 12.0
+
+
+def _fleet_yaml(agents: list[tuple[list[float], list[float], float]], sep: float = 0.0,
+                extra: str = "") -> str:  # fmt: skip
+    rows = "\n".join(
+        f"    - {{name: a{k}, start: {{center: {s}, radius: {r}}}, target: {{center: {t}, "
+        f"radius: {r}}}}}"
+        for k, (s, t, r) in enumerate(agents)
+    )
+    sep_line = f"  separation: {sep}\n" if sep else ""
+    return (
+        f"task:\n  horizon: {HORIZON}\n  workspace: {{box: {{lower: [-10, -10], upper: [10, 10]}}}}\n"
+        f"  min_radius: 0.1\n{sep_line}  agents:\n{rows}\n{extra}system: {{plant: single_integrator}}\n"
+    )
+
+
+def _straight_fleet(spec) -> FleetTube:
+    """Every agent's tube on its straight line (the network's last layer zero)."""
+    tubes = []
+    for i in range(len(spec.task.agents)):
+        sub = agent_spec(spec, i)
+        shapes = layer_shapes(sub)
+        ws = tuple(np.zeros(s) if k == len(shapes) - 1 else np.full(s, 0.1)
+                   for k, s in enumerate(shapes))  # fmt: skip
+        bs = tuple(np.zeros(s[0]) for s in shapes)
+        tubes.append(Tube(sub, ws, bs, "tanh", {"training": {"converged": True}}))
+    return FleetTube(spec, tuple(tubes), {"training": {"converged": True}})
+
+
+def _passing(sep: float) -> FleetTube:
+    """Two agents on parallel opposite lines 2 m apart: the margin is 2 - 0.6 - sep at t_c/2."""
+    spec = load_spec_text(_fleet_yaml([([-5, 1], [5, 1], 0.3), ([5, -1], [-5, -1], 0.3)], sep))
+    return _straight_fleet(spec)
+
+
+def test_separation_proof_against_the_closed_form() -> None:
+    fleet = _passing(0.0)
+    proof = prove_separation(list(fleet.tubes), 0.0)
+    assert proof.status == "certified"
+    (pair,) = proof.pairs
+    assert pair.sampled_margin == pytest.approx(1.4, abs=1e-12)  # s = 1/2 is a sample
+    assert 1.0 <= pair.min_margin <= 1.4 + 1e-12  # a proved lower bound of the true 1.4
+
+
+def test_a_tight_pair_is_proved_and_a_violated_one_refuted() -> None:
+    tight = prove_separation(list(_passing(1.39).tubes), 1.39)
+    assert tight.status == "certified"
+    assert 0.0 <= tight.pairs[0].min_margin <= 0.01 + 1e-12
+    bad = prove_separation(list(_passing(1.5).tubes), 1.5)
+    assert bad.status == "violated"
+    i, j, t, m = bad.counterexample
+    assert (i, j) == (0, 1)
+    # the true margin at t: 2 sqrt(1 + (5 - 10 s)^2 ... ) from the closed form
+    s = t / HORIZON
+    true = math.hypot(-10 + 20 * s, 2.0) - 0.6 - 1.5
+    assert true < 0 and m >= true - 1e-9  # an upper bound of the real (negative) margin
+    assert abs(t - HORIZON / 2) < 0.7
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    st.lists(st.floats(-6, 6, allow_nan=False), min_size=8, max_size=8),
+    st.floats(0.0, 0.5),
+)
+def test_separation_proof_is_sound_against_brute_force(xs: list[float], sep: float) -> None:
+    a = ([xs[0], xs[1]], [xs[2], xs[3]], 0.3)
+    b = ([xs[4], xs[5]], [xs[6], xs[7]], 0.3)
+    try:
+        spec = load_spec_text(_fleet_yaml([a, b], sep))
+    except Exception:  # noqa: BLE001 - overlapping starts or targets: not a fleet
+        return
+    fleet = _straight_fleet(spec)
+    proof = prove_separation(list(fleet.tubes), sep, time_budget=10.0)
+    t = np.linspace(0.0, HORIZON, 20001)
+    c, r = fleet.evaluate(t)
+    true = np.linalg.norm(c[:, 0] - c[:, 1], axis=1) - r[:, 0] - r[:, 1] - sep
+    if proof.status == "certified":
+        assert true.min() >= proof.pairs[0].min_margin - 1e-9
+        assert true.min() >= -1e-12
+    elif proof.status == "violated":
+        assert true.min() < 0
+
+
+def _two_crossing() -> str:
+    # straight lines cross at the origin at t_c / 2: the plan must steer them apart
+    return _fleet_yaml([([-6, 0], [6, 0], 0.3), ([0, -6], [0, 6], 0.3)])
+
+
+@pytest.fixture(scope="module")
+def crossing_fleet() -> FleetTube:
+    spec = load_spec_text(_two_crossing())
+    return train_fleet(spec)
+
+
+def test_joint_training_separates_crossing_agents(crossing_fleet: FleetTube) -> None:
+    tr = crossing_fleet.metadata["training"]
+    assert tr["converged"] and tr["verified"] == "certified"
+    assert crossing_fleet.agents == ("a0", "a1")
+    t = np.linspace(0.0, HORIZON, 101)
+    c, r = crossing_fleet.evaluate(t)
+    assert c.shape == (101, 2, 2) and r.shape == (101, 2)
+    dc, dr = crossing_fleet.derivative(t)
+    assert dc.shape == (101, 2, 2) and dr.shape == (101, 2)
+    assert np.linalg.norm(c[:, 0] - c[:, 1], axis=1).min() > (r[:, 0] + r[:, 1]).max() * 0.5
+    cert = verify_fleet(crossing_fleet)
+    assert cert.certified and cert.weakest_pair.agents == ("a0", "a1")
+    assert cert.weakest_pair.min_margin >= 0
+
+
+def test_fleet_checkpoint_round_trip_and_tamper(crossing_fleet: FleetTube, tmp_path) -> None:
+    import torch
+
+    path = save_tube(crossing_fleet, tmp_path / "fleet.pt")
+    back = load_tube(path)
+    assert isinstance(back, FleetTube) and back.sha256 == crossing_fleet.sha256
+    t = np.linspace(0.0, HORIZON, 33)
+    np.testing.assert_array_equal(back.evaluate(t)[0], crossing_fleet.evaluate(t)[0])
+    obj = fleet_to_dict(crossing_fleet)
+    obj["agents"][1]["weights"][0] = obj["agents"][1]["weights"][0] + 1e-9
+    torch.save(obj, tmp_path / "tampered.pt")
+    with pytest.raises(ArtifactError, match="checksum mismatch"):
+        load_tube(tmp_path / "tampered.pt")
+    obj = fleet_to_dict(crossing_fleet)
+    obj["agent_names"] = ["a1", "a0"]
+    from pinstt_cli.learn.checkpoint import _fleet_digest
+
+    obj["payload_sha256"] = _fleet_digest(obj)
+    torch.save(obj, tmp_path / "renamed.pt")
+    with pytest.raises(ArtifactError, match="agents do not match"):
+        load_tube(tmp_path / "renamed.pt")
+
+
+def test_fleet_certificate_round_trip(crossing_fleet: FleetTube) -> None:
+    cert = verify_fleet(crossing_fleet)
+    data = json.loads(cert.to_json())
+    assert data["schema_version"] == 4
+    assert [c["kind"] for c in data["constraints"]] == ["separation"]
+    assert data["weakest_pair"]["agents"] == ["a0", "a1"]
+    back = FleetCertificate._from_dict(data, require_payload=True)
+    assert back.status == cert.status and back.weakest_pair == cert.weakest_pair
+    data["constraints"][0]["min_margin"] = 99.0
+    from pinstt_cli.proof.certificate import _Bad
+
+    with pytest.raises(_Bad, match="checksum"):
+        FleetCertificate._from_dict(data, require_payload=True)
+
+
+def test_cli_train_and_verify_a_fleet(tmp_path) -> None:
+    spec_file = tmp_path / "two.yaml"
+    spec_file.write_text(_two_crossing())
+    runner = CliRunner()
+    res = runner.invoke(app, ["train", str(spec_file), "-o", str(tmp_path / "t.pt"), "-q"])
+    assert res.exit_code == 0, res.output
+    assert "2 agents" in res.output
+    res = runner.invoke(app, ["verify", str(tmp_path / "t.pt"), "--json"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert doc["status"] == "certified"
+    assert doc["certificate"]["weakest_pair"]["agents"] == ["a0", "a1"]
+
+
+def test_cli_verify_names_the_colliding_pair(tmp_path) -> None:
+    spec = load_spec_text(_two_crossing())
+    path = save_tube(_straight_fleet(spec), tmp_path / "straight.pt")
+    res = CliRunner().invoke(app, ["verify", str(path)])
+    assert res.exit_code == 1, res.output
+    assert "violated" in res.output and "separation a0 a1" in res.output
+    cert = json.loads((tmp_path / "certificate.json").read_text())
+    assert cert["counterexample"]["agents"] == ["a0", "a1"]
+    assert abs(cert["counterexample"]["time"] - HORIZON / 2) < 1.0
