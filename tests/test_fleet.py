@@ -33,9 +33,10 @@ def _fleet_yaml(agents: list[tuple[list[float], list[float], float]], sep: float
         for k, (s, t, r) in enumerate(agents)
     )
     sep_line = f"  separation: {sep}\n" if sep else ""
+    ws = "{box: {lower: [-10, -10], upper: [10, 10]}}"
     return (
-        f"task:\n  horizon: {HORIZON}\n  workspace: {{box: {{lower: [-10, -10], upper: [10, 10]}}}}\n"
-        f"  min_radius: 0.1\n{sep_line}  agents:\n{rows}\n{extra}system: {{plant: single_integrator}}\n"
+        f"task:\n  horizon: {HORIZON}\n  workspace: {ws}\n  min_radius: 0.1\n{sep_line}"
+        f"  agents:\n{rows}\n{extra}system: {{plant: single_integrator}}\n"
     )
 
 

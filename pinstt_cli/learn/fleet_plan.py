@@ -265,9 +265,10 @@ def _reserved_route(spec: Spec, sub: Spec, obs: Obstacles, chosen: list[_Candida
     def clearance_at(x: np.ndarray, tt: np.ndarray) -> np.ndarray:
         return true_clearance(here, task.workspace, x, tt)
 
-    base = base_curve(route.times, route.points, clearance_at(route.points, route.times),
-                      Boundary.from_spec(sub), float(tk.min_radius), margin,
-                      float(cfg.lipschitz.radius), clearance_at, cap=travel_radius(sub))  # fmt: skip
+    clr = clearance_at(route.points, route.times)
+    bc, lip_r = Boundary.from_spec(sub), float(cfg.lipschitz.radius)
+    base = base_curve(route.times, route.points, clr, bc, float(tk.min_radius), margin, lip_r,
+                      clearance_at, cap=travel_radius(sub))  # fmt: skip
     return base, route.label, float(search.elapsed_s), int(search.cells)
 
 
