@@ -194,3 +194,14 @@ def test_cli_verify_names_the_colliding_pair(tmp_path) -> None:
     cert = json.loads((tmp_path / "certificate.json").read_text())
     assert cert["counterexample"]["agents"] == ["a0", "a1"]
     assert abs(cert["counterexample"]["time"] - HORIZON / 2) < 1.0
+
+
+def test_library_train_and_verify_dispatch_on_a_fleet() -> None:
+    from pinstt_cli import train, verify
+
+    spec = load_spec_text(_fleet_yaml([([-6, 2], [6, 2], 0.3), ([6, -2], [-6, -2], 0.3)]))
+    result = train(spec)
+    assert isinstance(result.tube, FleetTube) and result.converged
+    assert result.final_terms["separation"] == 0.0
+    cert = verify(result.tube)
+    assert isinstance(cert, FleetCertificate) and cert.certified

@@ -266,12 +266,24 @@ def train_fleet(
             met = True
         final = float(total.detach().item()) if total is not None else math.nan
         report(final, "done")
+        terms: dict[str, float] = {}
+        counts: dict[str, int] = {}
+        for p in per:  # summed over the agents, and the pairs' term
+            for k, v in p[1].items():
+                terms[k] = terms.get(k, 0.0) + float(v.detach().item())
+            for k, v in losses.violated_points(p[2]).items():
+                counts[k] = counts.get(k, 0) + v
+        terms["separation"] = float(pv.detach().sum().item()) if pv is not None else 0.0
+        counts["separation"] = int((pv > 0).any(dim=1).sum()) if pv is not None and pv.numel() \
+            else 0  # fmt: skip
         stats = {
             "converged": bool(met),
             "epochs": epoch,
             "wall_time_s": time.perf_counter() - t_start,
             "optimization_time_s": opt_time,
             "final_loss": 0.0 if met else final,
+            "final_terms": {k: 0.0 for k in terms} if met else terms,
+            "violated_points": {k: 0 for k in counts} if met else counts,
             "history": _downsample(*hist),
             "refinement_rounds": rnd,
             "verified": verified,

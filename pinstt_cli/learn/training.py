@@ -108,7 +108,9 @@ def train(
     called every PROGRESS_EVERY epochs and at phase changes with a :class:`TrainProgress`.
     ``route``: plan first (:func:`.planning.plan`: the deadline test, the straight-line
     check, the route search and the infeasibility proof; raises TaskInfeasible when no tube
-    exists); False starts from the straight line as pinstt 0.1 did.
+    exists); False starts from the straight line as pinstt 0.1 did. A fleet spec
+    (``task.agents``) trains with :func:`.fleet_training.train_fleet`; the result's ``.tube`` is
+    then a :class:`~pinstt_cli.tube.FleetTube`.
 
     The epoch budget counts optimizer steps over all refinement rounds. When it runs out in a
     refinement round, the result is the last tube that met every constraint at its own
@@ -116,6 +118,13 @@ def train(
     """
     import torch
 
+    if spec.task.is_fleet:  # one tube per agent, trained together (docs/train.md, "Fleets")
+        from .fleet_training import train_fleet
+
+        fleet = train_fleet(spec, seed=seed, epochs=epochs, device=device,
+                            verifier=True if verifier is _AUTO else verifier, progress=progress,
+                            route=route)  # fmt: skip
+        return TrainResult.from_dict(fleet.metadata["training"], fleet)
     t_start = time.perf_counter()
     cfg = spec.tube
     seed = cfg.seed if seed is None else int(seed)
