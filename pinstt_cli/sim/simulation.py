@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Generator
 from typing import Any
 
 import numpy as np
@@ -103,8 +103,15 @@ def simulate(
     ``workers`` and ``start_fraction`` override ``spec.simulation``. ``record_every`` = s
     keeps every s-th sample of the trajectories (0: only t = 0 and t_c); metrics always use
     every step. ``progress`` is called with (rollout-steps done, total). Raises InputError
-    for inconsistent settings.
+    for inconsistent settings. A :class:`~pinstt_cli.tube.FleetTube` is simulated by
+    :func:`.fleet_simulation.simulate_fleet` (a :class:`~.fleet_rollouts.FleetRollouts`).
     """
+    if getattr(tube, "agents", None) is not None:  # a FleetTube: every agent, together
+        from .fleet_simulation import simulate_fleet
+
+        return simulate_fleet(tube, spec, rollouts=rollouts, seed=seed, dt=dt, workers=workers,
+                              start_fraction=start_fraction, record_every=record_every,
+                              progress=progress)  # fmt: skip
     spec = tube.spec if spec is None else spec
     if spec.task != tube.spec.task:
         raise InputError("the spec's task differs from the task the tube was trained for")
@@ -136,7 +143,7 @@ def simulate(
     if workers == 1:
         parts = [_batch(*args, ids, progress)]
     else:
-        parts = _parallel(args, np.array_split(ids, workers), progress)
+        parts = run_parallel(args, np.array_split(ids, workers), progress)
     return _merge(parts, spec, plant, seed, dt, record_every, frac)
 
 
@@ -148,7 +155,8 @@ def _init_worker(queue: Any) -> None:
     _QUEUE = queue
 
 
-def _worker(args: tuple, ids: np.ndarray) -> dict[str, Any]:
+def queue_progress() -> Progress:
+    """In a worker process: a progress callback that sends increments to the parent."""
     last = [0]
 
     def report(done: int, total: int) -> None:  # the parent sums increments of all batches
@@ -156,11 +164,19 @@ def _worker(args: tuple, ids: np.ndarray) -> dict[str, Any]:
             _QUEUE.put(done - last[0])
             last[0] = done
 
-    return _batch(*args, ids, report)
+    return report
 
 
-def _parallel(args: tuple, batches: list[np.ndarray], progress: Progress | None) -> list[dict]:
-    """Run the batches in worker processes (spawned, so the parent's threads don't matter)."""
+def _worker(args: tuple, ids: np.ndarray) -> dict[str, Any]:
+    return _batch(*args, ids, queue_progress())
+
+
+def run_parallel(
+    args: tuple, batches: list[np.ndarray], progress: Progress | None, worker: Any = None
+) -> list[Any]:
+    """Run ``worker(args, batch)`` (default: one robot's batch) for each batch in worker
+    processes (spawned, so the parent's threads don't matter); ``args[1]`` is the spec and
+    ``args[3]`` the step dt (for the progress total)."""
     import multiprocessing as mp
     import queue as queue_mod
     from concurrent.futures import ProcessPoolExecutor, wait
@@ -172,7 +188,7 @@ def _parallel(args: tuple, batches: list[np.ndarray], progress: Progress | None)
     with ProcessPoolExecutor(
         len(batches), mp_context=ctx, initializer=_init_worker, initargs=(q,)
     ) as ex:
-        futs = [ex.submit(_worker, args, b) for b in batches]
+        futs = [ex.submit(worker or _worker, args, b) for b in batches]
         pending = set(futs)
         done_steps = 0
         while pending:
@@ -198,6 +214,30 @@ def _batch(
     progress: Progress | None,
 ) -> dict[str, Any]:
     """Simulate the rollouts ``ids`` (K,) as one vectorized batch; returns arrays by name."""
+    steps = batch_steps(tube, spec, seed, dt, record_every, start_fraction, ids, progress)
+    while True:
+        try:
+            next(steps)
+        except StopIteration as done:
+            return done.value
+
+
+def batch_steps(
+    tube: Tube,
+    spec: Spec,
+    seed: int,
+    dt: float,
+    record_every: int,
+    start_fraction: float,
+    ids: np.ndarray,
+    progress: Progress | None,
+    chunk: int | None = None,
+) -> Generator[tuple[int, int, np.ndarray, np.ndarray], None, dict[str, Any]]:
+    """:func:`_batch` one chunk of steps at a time: after samples a..b-1 are simulated and
+    folded into the metrics it yields ``(a, b, y, stop)`` (y (b - a, K, n) the outputs of
+    those samples, valid until the next step; stop (K,) the last valid sample so far), and it
+    returns the batch's arrays. A fleet steps its agents' batches together
+    (:mod:`.fleet_simulation`). ``chunk``: steps per chunk (default: by memory)."""
     task = spec.task
     plant = make_plant(spec)
     config = ControllerConfig.from_spec(spec.controller, plant.order, dt, plant.DEFAULT_GAINS)
@@ -233,7 +273,8 @@ def _batch(
     acc = MetricAccumulator(kk, obstacles, task, plant.input_dim, times)
 
     n_obs = max(obstacles.count, 1)
-    chunk = int(max(1, min(MAX_CHUNK_STEPS, CHUNK_ELEMENTS // (kk * n_obs * n))))
+    if chunk is None:
+        chunk = int(max(1, min(MAX_CHUNK_STEPS, CHUNK_ELEMENTS // (kk * n_obs * n))))
     buf_x = np.empty((chunk, kk, plant.state_dim))
     buf_u = np.empty((chunk, kk, plant.input_dim))
     buf_e1 = np.empty((chunk, kk))
@@ -245,8 +286,8 @@ def _batch(
     perf = time.perf_counter
     slices = [slice(i * n, (i + 1) * n) for i in range(order)]
     tlist, rlist = times.tolist(), radii.tolist()  # Python floats: cheaper scalar arithmetic
-    with np.errstate(over="ignore", invalid="ignore"):  # blow-ups are caught by isfinite below
-        for a in range(0, steps + 1, chunk):
+    for a in range(0, steps + 1, chunk):
+        with np.errstate(over="ignore", invalid="ignore"):  # blow-ups: isfinite below
             b = min(a + chunk, steps + 1)
             # disturbance samples of this chunk: at t_j (and t_{j+1}) and at mid-steps
             jj = np.arange(a, min(b + 1, steps + 1))
@@ -314,8 +355,9 @@ def _batch(
             accumulate_chunk(
                 acc, times, a, b, buf_x, buf_u, buf_e1, buf_ei, stop, plant, rec_pos, outs
             )
-            if progress is not None:
-                progress(min(b, steps) * kk, steps * kk)
+        if progress is not None:
+            progress(min(b, steps) * kk, steps * kk)
+        yield a, b, buf_x[: b - a, :, :n], stop
     last = np.minimum(np.searchsorted(rec_idx, stop, side="right") - 1, tr - 1)
     metrics = acc.finish(times, stop, stop_kind, centers, radii)
     metrics["controller_time"] = np.full(kk, ctime / (steps + 1) / kk)
