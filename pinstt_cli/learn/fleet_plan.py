@@ -64,6 +64,8 @@ def pair_gaps(c: np.ndarray, r: np.ndarray, separation: float) -> np.ndarray:
 WARPS = (0.0, 0.5, -0.5, 0.9, -0.9)  # time warps phi(s) = s + w s (1 - s) of a candidate
 BULGES = (0.0, 1.0, 2.0, 3.0, 4.5, 6.0)  # bulge amplitudes, in units of the pair spacing
 CHECK = 257  # times of a candidate's dense check
+SPEED_SHARE = 0.9  # a candidate's speed is at most this share of L_c ...
+ROUTE_SPEED_SHARE = 0.75  # ... and a route is searched at this share (its spline is faster)
 KNOTS = 65  # knots of a candidate without a route (straight line and bulge)
 
 
@@ -133,7 +135,7 @@ def _fits(cand: _Candidate, sub: Spec, obs: Obstacles, t: np.ndarray,
     agents chosen before it (with the margin and what the samples could miss)."""
     cfg = sub.tube
     margin = float(cfg.margin)
-    if cand.speed > 0.9 * float(cfg.lipschitz.center):
+    if cand.speed > SPEED_SHARE * float(cfg.lipschitz.center):
         return False
     dt = float(t[1] - t[0])
     slack = cand.speed * dt / 2
@@ -197,7 +199,8 @@ def plan_fleet(spec: Spec, subs: list[Spec]) -> tuple[list[BaseCurve | None], di
         else:
             search = find_routes(
                 obs, ws, cs, ct, float(tk.start.radius), float(tk.target.radius),
-                float(task.horizon), float(tk.min_radius), float(cfg.lipschitz.center),
+                float(task.horizon), float(tk.min_radius),
+                ROUTE_SPEED_SHARE * float(cfg.lipschitz.center),
                 margin=margin, candidates=3, time_budget_s=budget,
             )  # fmt: skip
             search_s += float(search.elapsed_s)
@@ -255,7 +258,8 @@ def _reserved_route(spec: Spec, sub: Spec, obs: Obstacles, chosen: list[_Candida
     cs, ct = np.asarray(tk.start.center, float), np.asarray(tk.target.center, float)
     search = find_routes(
         here, task.workspace, cs, ct, float(tk.start.radius), float(tk.target.radius), horizon,
-        float(tk.min_radius), float(cfg.lipschitz.center), margin=margin, candidates=1,
+        float(tk.min_radius), ROUTE_SPEED_SHARE * float(cfg.lipschitz.center), margin=margin,
+        candidates=1,
         time_budget_s=ROUTE_BUDGET_S,
     )  # fmt: skip
     if not search.routes:

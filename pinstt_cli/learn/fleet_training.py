@@ -74,6 +74,7 @@ class FleetTrainer:
         self.set_pair_times(base, np.full(base.shape, self.margin))
         self.active = torch.arange(len(self.pi))
         self.since = ACTIVE_EVERY  # recompute the active pairs at the first epoch
+        self.invalidate()
 
     @property
     def agents(self) -> int:
@@ -99,6 +100,7 @@ class FleetTrainer:
         self.set_pair_times(np.concatenate([self.pair_times, new]),
                             np.concatenate([margins, np.full(new.shape, margin)]))  # fmt: skip
         self.since = ACTIVE_EVERY
+        self.invalidate()
         return int(len(new) + have.sum())
 
     def _pair_state(self) -> tuple[Any, Any]:
@@ -114,12 +116,35 @@ class FleetTrainer:
         dist = self.torch.sqrt((d * d).sum(-1) + PAIR_EPS)
         return self.pair_margin_t[:, None] + self.sep + r[:, i] + r[:, j] - dist
 
+    def invalidate(self) -> None:
+        """Forget the cached evaluations (after the points changed)."""
+        self.cache: list[Any] = [None] * len(self.trainers)
+        self.moving = np.ones(len(self.trainers), bool)
+
     def evaluate(self) -> tuple[Any, list[tuple[Any, ...]], Any]:
         """(total loss, per agent (total, terms, violations, boundary error), pair violations
-        (M, P_active))."""
+        (M, P_active)).
+
+        Only the *moving* agents are evaluated anew: those whose own loss was positive or
+        that were in a violated pair at the last epoch (the others have no gradient, are not
+        stepped and keep their cached values, so an epoch costs in the agents that move)."""
         torch = self.torch
-        per = [tr.evaluate() for tr in self.trainers]
-        c, r = self._pair_state()
+        per, cs, rs = [], [], []
+        for k, tr in enumerate(self.trainers):
+            if self.moving[k] or self.cache[k] is None:
+                res = tr.evaluate()
+                c, r, _, _ = tr.forward(self.at[k])
+                det = (res[0].detach(), {a: b.detach() for a, b in res[1].items()},
+                       {a: b.detach() for a, b in res[2].items()}, res[3])  # fmt: skip
+                self.cache[k] = (det, c.detach(), r.detach())
+                per.append(res)
+                cs.append(c)
+                rs.append(r)
+            else:
+                per.append(self.cache[k][0])
+                cs.append(self.cache[k][1])
+                rs.append(self.cache[k][2])
+        c, r = torch.stack(cs, dim=1), torch.stack(rs, dim=1)
         if self.since >= ACTIVE_EVERY:
             with torch.no_grad():
                 allg = self._gaps(c, r, torch.arange(len(self.pi))).amax(dim=0)
@@ -127,6 +152,12 @@ class FleetTrainer:
             self.since = 0
         self.since += 1
         pv = torch.relu(self._gaps(c, r, self.active))
+        with torch.no_grad():
+            moving = np.array([float(p[0].detach()) > 0.0 for p in per])
+            hit = self.active[pv.amax(dim=0) > 0] if pv.numel() else self.active[:0]
+            moving[self.pi[hit].numpy()] = True
+            moving[self.pj[hit].numpy()] = True
+        self.moving = moving
         total = sum(p[0] for p in per) + self.weight * pv.sum()
         return total, per, pv
 
@@ -141,9 +172,14 @@ class FleetTrainer:
             return bool((self._gaps(c, r, self.torch.arange(len(self.pi))) <= 0).all())
 
     def step(self, total: Any) -> None:
+        if not total.requires_grad:
+            return
         total.backward()
-        for tr in self.trainers:
-            tr.adam.step()
+        for k, tr in enumerate(self.trainers):
+            if self.moving[k] and tr.theta.grad is not None:
+                tr.adam.step()
+            else:
+                tr.theta.grad = None
 
     def fleet(self, stats: dict[str, Any]) -> FleetTube:
         tubes = tuple(tr.tube(_metadata(tr, {"converged": stats["converged"]}))
@@ -256,6 +292,7 @@ def train_fleet(
                 break
             if not _refine_fleet(ft, cert):
                 break
+            ft.invalidate()
             rnd += 1
         if not met and best is not None:  # the budget ran out in a refinement round
             with torch.no_grad():
@@ -263,6 +300,7 @@ def train_fleet(
                     tr.theta.copy_(theta)
                     tr.set_points(*pts)
             ft.set_pair_times(*best[2])
+            ft.invalidate()
             met = True
         final = float(total.detach().item()) if total is not None else math.nan
         report(final, "done")
