@@ -100,7 +100,7 @@ def test_load_refuses_truncated_invalid_and_foreign_files(tmp_path: Path) -> Non
         "list.json": "[1, 2]",
         "nan.json": text.replace('"horizon": 10.0', '"horizon": NaN'),
         "binary.json": "\udcff",
-        "v4.json": text.replace('"schema_version": 2', '"schema_version": 4'),
+        "v9.json": text.replace('"schema_version": 2', '"schema_version": 9'),
         "v1.json": text.replace('"schema_version": 2', '"schema_version": 1'),
     }
     for name, body in cases.items():
@@ -113,7 +113,7 @@ def test_load_refuses_truncated_invalid_and_foreign_files(tmp_path: Path) -> Non
         load_certificate(tmp_path / "missing.json")
     with pytest.raises(ArtifactError, match="directory"):
         load_certificate(tmp_path)
-    assert "unknown schema_version 4" in _message(tmp_path / "v4.json")
+    assert "unknown schema_version 9" in _message(tmp_path / "v9.json")
     older = _message(tmp_path / "v1.json")  # an older pinstt's: refused, saying what to do
     assert "schema_version 1 was written by an older pinstt" in older
     assert "does not name the tube it proves" in older and "pinstt verify TUBE" in older

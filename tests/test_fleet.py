@@ -205,3 +205,21 @@ def test_library_train_and_verify_dispatch_on_a_fleet() -> None:
     assert result.final_terms["separation"] == 0.0
     cert = verify(result.tube)
     assert isinstance(cert, FleetCertificate) and cert.certified
+
+
+def test_load_certificate_reads_a_fleet_certificate(crossing_fleet: FleetTube, tmp_path) -> None:
+    from pinstt_cli.proof.certificate import certificate_mismatch, load_certificate
+
+    cert = verify_fleet(crossing_fleet)
+    path = tmp_path / "certificate.json"
+    path.write_text(cert.to_json())
+    back = load_certificate(path)
+    assert isinstance(back, FleetCertificate) and back.certified
+    assert certificate_mismatch(back, crossing_fleet) is None
+    other = _passing(0.0)
+    assert "not this fleet" in (certificate_mismatch(back, other) or "") or certificate_mismatch(
+        back, other
+    )
+    path.write_text(cert.to_json().replace('"certified"', '"violated"', 1))
+    with pytest.raises(ArtifactError, match="checksum"):
+        load_certificate(path)

@@ -455,7 +455,10 @@ def _refuse_constant(name: str) -> Any:
 
 
 def load_certificate(path: str | Path) -> Certificate:
-    """Read a certificate; ArtifactError when missing, truncated, invalid or of another version."""
+    """Read a certificate; ArtifactError when missing, truncated, invalid or of another version.
+
+    A fleet's certificate (schema_version 4) is read as a
+    :class:`~pinstt_cli.proof.fleet_certificate.FleetCertificate`."""
     p = Path(path)
     try:
         if p.is_dir():
@@ -475,6 +478,10 @@ def load_certificate(path: str | Path) -> Certificate:
             f"{p}: not a valid certificate (invalid or truncated JSON: {exc}); {REVERIFY}"
         ) from None
     try:
+        if isinstance(data, dict) and data.get("schema_version") == 4:  # a fleet's
+            from .fleet_certificate import FleetCertificate
+
+            return FleetCertificate._from_dict(data, require_payload=True)  # type: ignore[return-value]
         return Certificate._from_dict(data, require_payload=True)
     except _Bad as exc:
         hint = "" if REVERIFY in str(exc) else f"; {REVERIFY}"
@@ -487,8 +494,9 @@ def certificate_mismatch(cert: Certificate | dict[str, Any], tube: Any) -> str |
     ``cert`` is a Certificate or its JSON data; ``tube`` a :class:`~pinstt_cli.tube.Tube`.
     The message names both tubes and both specs by hash (the first 12 hex digits).
     """
-    data = cert.to_dict() if isinstance(cert, Certificate) else dict(cert)
-    want_tube, want_spec = tube_sha256(tube), spec_sha256(tube.spec)
+    data = cert.to_dict() if hasattr(cert, "to_dict") else dict(cert)
+    fleet = getattr(tube, "agents", None) is not None  # a FleetTube: its fleet_sha256
+    want_tube, want_spec = tube.sha256 if fleet else tube_sha256(tube), spec_sha256(tube.spec)
     got_tube, got_spec = data.get("tube_sha256"), data.get("spec_sha256")
     if got_tube == want_tube and got_spec == want_spec:
         return None
