@@ -33,7 +33,9 @@ Since schema_version 4 the metadata holds ``visits`` (JSON: per visit of ``task.
 name, mode, window and recorded tau, or null), the summary's run its ``visits`` and each
 rollout's metrics ``visited``, ``visit_margin`` and the ``visits`` lines ("visited pick during
 [3, 4]: yes"); the scene draws each visit region only while its window is open
-(:mod:`.visit_scene`). Older logs read with no visits.
+(:mod:`.visit_scene`). Older logs read with no visits. Since schema_version 5 the metadata
+holds ``agents`` (JSON: null for one robot; a fleet's names, written by :mod:`.fleet_log`: one
+state message per agent per rollout per logged step, each with the field ``agent``).
 
 The file is written atomically (pinstt_cli.atomic). :func:`read_rollouts` refuses files that
 are not MCAP, are truncated, fail a CRC (chunks, data section, summary: every byte is
@@ -67,8 +69,8 @@ from .foxglove_scene import (
 from .visit_scene import visit_parts, visit_schedule
 
 DEFAULT_LOG_RATE = 50.0  # Hz of logged states for pinstt run (pinstt simulate --log-rate)
-SCHEMA_VERSION = 4  # 4: visits; 3: input_limits, saturation and effort_l1; 2: tube_sha256 is
-READS = ("1", "2", "3", "4")  # the tube's content hash (1: the checkpoint file's)
+SCHEMA_VERSION = 5  # 5: agents (fleets, .fleet_log); 4: visits; 3: input_limits, saturation
+READS = ("1", "2", "3", "4", "5")  # and effort_l1; 2: tube_sha256 is the tube's content hash
 STATE_TOPIC, SCENE_TOPIC, SUMMARY_TOPIC = "/pinstt/state", "/pinstt/scene", "/pinstt/summary"
 MAP_TOPIC = "/pinstt/map"  # a task's occupancy-grid map, one foxglove.Grid
 METADATA_NAME = "pinstt"
@@ -83,13 +85,14 @@ _VEC = {"type": "array", "items": _NUM}
 STATE_SCHEMA: dict[str, Any] = {
     "$schema": "https://json-schema.org/draft/2020-12/schema",
     "title": "pinstt.State",
-    "description": "One rollout's state at time t (s): plant state x, output y = x_1, input u "
+    "description": "One rollout's state at time t (s) (of agent `agent`, in a fleet): plant state x, output y = x_1, input u "
     "held until the next sample, tube center/radius at t, normalized error e1 = ||y - c||/r, "
     "and the signed distance to the nearest obstacle (null without obstacles).",
     "type": "object",
     "properties": {
         "t": _NUM,
         "rollout": {"type": "integer", "minimum": 0},
+        "agent": {"type": "string", "description": "the agent's name (fleets only)"},
         "x": _VEC,
         "y": _VEC,
         "u": _VEC,
@@ -187,6 +190,7 @@ def write_rollouts(
         "all_satisfied": "true" if ro.all_satisfied else "false",
         "input_limits": json.dumps(ro.input_limits),
         "saturated_rollouts": str(int(ro.saturated.sum())),
+        "agents": "null",  # a fleet's agents (JSON list; .fleet_log)
     }
     taus = _visit_taus(tube, spec)
     meta["visits"] = json.dumps(
@@ -280,14 +284,17 @@ def _write_states(
     last: list[int],
     ids: list[int],
     vec: Any,
+    agent: str | None = None,
 ) -> int:
-    """The state messages of recorded sample ``i`` (one per rollout still running); the next
-    sequence number. Only this sample's rows become Python lists."""
+    """The state messages of recorded sample ``i`` (one per rollout still running; with the
+    field ``agent`` when given); the next sequence number. Only this sample's rows become
+    Python lists."""
     t = float(ro.t[i])
     xs, us = ro.x[:, i].tolist(), ro.u[:, i].tolist()
     e1s, cls = ro.e1[:, i].tolist(), ro.clearance[:, i].tolist()
     cpart = f'"center":{vec(ro.center[i].tolist())},"radius":{_fmt(float(ro.radius[i]))}'
-    tpart = f'{{"t":{_fmt(t)},"rollout":'
+    tpart = f'{{"t":{_fmt(t)},' + ("" if agent is None else f'"agent":{json.dumps(agent)},')
+    tpart += '"rollout":'
     n = ro.n
     for row in range(ro.count):
         if i > last[row]:
@@ -325,8 +332,11 @@ class RolloutLog:
     """A rollout log read back: metadata, the states as arrays, scenes and the summary.
 
     States (M messages, in log-time order): ``t`` (M,), ``rollout`` (M,), ``x`` (M, D), ``y``,
-    ``u``, ``center`` (M, n), ``radius``, ``e1``, ``clearance`` (M,) (inf for null).
-    ``scenes`` is a list of (log_time_ns, SceneUpdate dict).
+    ``u``, ``center`` (M, n), ``radius``, ``e1``, ``clearance`` (M,) (inf for null), ``agent``
+    (M,) the agent's name ("" outside a fleet). ``scenes`` is a list of (log_time_ns,
+    SceneUpdate dict). A fleet's log (``agents`` in the metadata) is read as a
+    :class:`~pinstt_cli.sim.fleet_rollouts.FleetRollouts` by
+    :func:`pinstt_cli.outputs.fleet_log.fleet_rollouts`; :attr:`rollouts` refuses it.
     """
 
     metadata: dict[str, str]
@@ -343,6 +353,13 @@ class RolloutLog:
     clearance: np.ndarray
     scenes: list[tuple[int, dict[str, Any]]] = field(default_factory=list)
     summary: dict[str, Any] = field(default_factory=dict)
+    agent: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=str))
+
+    @property
+    def agents(self) -> list[str] | None:
+        """A fleet log's agents (its metadata's ``agents``), None for one robot's."""
+        names = json.loads(self.metadata.get("agents", "null"))
+        return None if names is None else [str(a) for a in names]
 
     @property
     def rollouts(self) -> Any:
@@ -350,6 +367,8 @@ class RolloutLog:
         samples; a stopped rollout repeats its last logged state, as in simulate)."""
         from ..sim.simulation import METRIC_FIELDS, Rollouts
 
+        if self.agents is not None:
+            raise ValueError("a fleet's log: read it with outputs.fleet_log.fleet_rollouts")
         run = self.summary["run"]
         per = self.summary["rollouts"]
         ids = np.asarray([m["rollout"] for m in per], dtype=np.int64)
@@ -538,6 +557,7 @@ def read_rollouts(path: str | Path) -> RolloutLog:
             clearance=col("clearance"),
             scenes=sorted(scenes, key=lambda s: s[0]),
             summary=result,
+            agent=np.asarray([str(s.get("agent", "")) for s in states], dtype=str),
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise ArtifactError(f"{p}: malformed state message ({type(exc).__name__}: {exc})") from None

@@ -1,0 +1,237 @@
+"""A fleet's rollout log (``task.agents``): the same MCAP channels as one robot's
+(:mod:`.mcap_log`), with every agent in them.
+
+* ``/pinstt/state`` (``pinstt.State``): one message per agent per rollout per logged step, with
+  the field ``agent`` (the agent's name); ``center`` and ``radius`` are that agent's tube.
+  Foxglove's plots and Raw Messages panel filter on it, e.g. ``/pinstt/state{agent=="a0"}.y[0]``.
+* ``/pinstt/scene`` (``foxglove.SceneUpdate``): the workspace and the obstacles once, and per
+  agent its start, target, tube ball, robots and rollout 0's trail, as entities named
+  ``agent/<name>/start``, ``agent/<name>/target``, ``agent/<name>/tube``,
+  ``agent/<name>/robot/<rollout>``, ``agent/<name>/trail/0``; each agent's tube and robots in
+  its own colour (:data:`AGENT_COLOURS`, the report's).
+* ``/pinstt/summary`` (``pinstt.Summary``): ``summary`` and ``rollouts`` are the fleet's
+  (:meth:`~pinstt_cli.sim.fleet_rollouts.FleetRollouts.summary` and ``metrics``), ``fleet`` its
+  separation arrays (``FleetRollouts.fleet_dict``), ``agents`` one entry per agent: ``agent``,
+  ``summary``, ``rollouts`` and ``run``, as one robot's log has them.
+* The ``pinstt`` metadata as one robot's, with ``agents`` (JSON list), ``separation_m`` and
+  ``agent_seeds`` (JSON list); ``tube_sha256`` is the fleet's content hash.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._version import __version__
+from ..atomic import atomic_open
+from ..sim.rollout_metrics import RUN_SCALARS
+from . import mcap_log as L
+from .foxglove_scene import RED, _color, scene_update, scene_update_schema, trail_entity, vec3
+
+# the report's agent colours (figures.style.AGENT_COLOURS), as RGB in [0, 1]
+AGENT_COLOURS = (
+    (0.12, 0.47, 0.71), (1.0, 0.5, 0.05), (0.17, 0.63, 0.17), (0.84, 0.15, 0.16),
+    (0.58, 0.4, 0.74), (0.55, 0.34, 0.29), (0.89, 0.47, 0.76), (0.5, 0.5, 0.5),
+    (0.74, 0.74, 0.13), (0.09, 0.75, 0.81),
+)  # fmt: skip
+_SHARED = ("workspace",)  # drawn once, from the first agent
+
+
+def agent_colour(a: int, alpha: float) -> dict[str, float]:
+    r, g, b = AGENT_COLOURS[a % len(AGENT_COLOURS)]
+    return _color(r, g, b, alpha)
+
+
+def write_fleet_rollouts(
+    path: str | Path,
+    fleet_ro: Any,
+    fleet: Any = None,
+    *,
+    spec: Any = None,
+    certificate_status: str | None = None,
+    speed_check: str | None = None,
+    scene_rate: float = 25.0,
+    scene_rollouts: int = 3,
+    log_rate: float | None = None,
+    log_start_ns: int = 0,
+) -> Path:
+    """Write a :class:`~pinstt_cli.sim.fleet_rollouts.FleetRollouts` as an MCAP log,
+    atomically (the arguments as :func:`.mcap_log.write_rollouts`'s; see the module doc)."""
+    from mcap.writer import CompressionType, Writer
+
+    from .. import geometry
+    from ..sim.fleet_simulation import agent_specs
+    from ..spec import spec_sha256
+
+    spec = spec if spec is not None else fleet.spec
+    subs = agent_specs(spec)
+    fr = fleet_ro
+    ros = fr.agent_rollouts
+    first = ros[0]
+    times = [float(v) for v in first.t]
+    scene_idx = L._scene_indices(first.t, scene_rate)
+    scene_rows = list(range(min(scene_rollouts, fr.count)))
+    certified = certificate_status == "certified"
+    meta = {
+        "schema_version": str(L.SCHEMA_VERSION),
+        "spec_sha256": spec_sha256(spec),
+        "tube_sha256": fleet.sha256 if fleet is not None else "",
+        "pinstt_version": __version__,
+        "plant": first.plant,
+        "rollouts": str(fr.count),
+        "seed": str(fr.seed),
+        "dt": repr(first.dt),
+        "state_stride": str(max(first.record_every, 0)),
+        "start_fraction": repr(float(first.start_fraction)),
+        "scene_rate": repr(float(scene_rate)),
+        "log_rate": "all" if log_rate is None else repr(float(log_rate)),
+        "log_start_ns": str(int(log_start_ns)),
+        "certified": "true" if certified else "false",
+        "certificate_status": certificate_status or "absent",
+        "all_satisfied": "true" if fr.all_satisfied else "false",
+        "input_limits": json.dumps(first.input_limits),
+        "saturated_rollouts": str(fr.summary()["saturated_rollouts"]),
+        "visits": "[]",
+        "agents": json.dumps(list(fr.agents)),
+        "separation_m": repr(float(fr.separation_m)),
+        "agent_seeds": json.dumps(list(fr.agent_seeds)),
+    }
+    if speed_check:
+        meta["speed_check"] = speed_check
+    if not certified:
+        meta["warning"] = (
+            "the fleet is not certified (certificate "
+            f"{certificate_status or 'absent'}): the rollouts are evidence, not a proof"
+        )
+    state_set = None if log_rate is None else set(L._scene_indices(first.t, log_rate))
+    lasts = [[int(v) for v in r.last] for r in ros]
+    ids = [int(v) for v in first.rollout_ids]
+    n = first.n
+    with atomic_open(path, "wb") as fh:
+        w = Writer(fh, compression=CompressionType.ZSTD, enable_data_crcs=True)
+        w.start(profile="", library=f"pinstt {__version__}")
+        s_state = w.register_schema("pinstt.State", "jsonschema", L._dump(L.STATE_SCHEMA))
+        s_scene = w.register_schema(
+            "foxglove.SceneUpdate", "jsonschema", L._dump(scene_update_schema())
+        )
+        s_sum = w.register_schema("pinstt.Summary", "jsonschema", L._dump(L.SUMMARY_SCHEMA))
+        c_state = w.register_channel(L.STATE_TOPIC, "json", s_state)
+        c_scene = w.register_channel(L.SCENE_TOPIC, "json", s_scene)
+        c_sum = w.register_channel(L.SUMMARY_TOPIC, "json", s_sum)
+        w.add_metadata(L.METADATA_NAME, meta)
+        seq = 0
+        if spec.task.grid_map is not None:
+            s_map = w.register_schema("foxglove.Grid", "jsonschema", L._dump(L.grid_schema()))
+            c_map = w.register_channel(L.MAP_TOPIC, "json", s_map)
+            start = int(log_start_ns)
+            grid = L.map_grid(start, spec.task.grid_map)
+            w.add_message(c_map, start, L._dump(grid), start, seq)
+            seq += 1
+        scale = max(float(spec.task.min_radius), 1e-3)
+        scene_set = set(scene_idx)
+        trails: list[list[str]] = [[] for _ in ros]
+        obstacles = geometry.Obstacles.from_task(spec.task)
+        finite = all(bool(np.isfinite(r.x).all() and np.isfinite(r.u).all()) for r in ros)
+        vec = str if finite else (lambda row: f"[{L._fmt_list(row)}]")
+        for i, t in enumerate(times):
+            ns = int(log_start_ns) + L._ns(t)
+            if state_set is None or i in state_set:
+                for a, r in enumerate(ros):
+                    seq = L._write_states(w, c_state, ns, seq, r, i, lasts[a], ids, vec,
+                                          fr.agents[a])  # fmt: skip
+            if i not in scene_set:
+                continue
+            ents: list[dict[str, Any]] = []
+            points = []
+            for a, (r, sub) in enumerate(zip(ros, subs, strict=True)):
+                x0 = r.x[0, min(i, lasts[a][0]), :n].tolist()
+                trails[a].append(json.dumps(vec3(x0), separators=(",", ":")))
+                part = scene_update(ns, t, r, sub, i, scene_rows, obstacles)["entities"]
+                marker = f"@pinstt-trail-{a}@"
+                part.append(trail_entity(ns, r, 0, marker, scale))
+                points.append((marker, "[" + ",".join(trails[a][-L.TRAIL_POINTS :]) + "]"))
+                ents.extend(_agent_entities(part, fr.agents[a], a, first_agent=a == 0))
+            text = json.dumps({"deletions": [], "entities": ents}, separators=(",", ":"),
+                              allow_nan=False)  # fmt: skip
+            for marker, pts in points:
+                text = text.replace(f'"{marker}"', pts)
+            w.add_message(c_scene, ns, text.encode(), ns, seq)
+            seq += 1
+        summary = {
+            "schema_version": L.SCHEMA_VERSION,
+            "summary": fr.summary(),
+            "rollouts": [fr.metrics(k) for k in range(fr.count)],
+            "certificate_status": certificate_status,
+            "run": {name: getattr(first, name) for name in RUN_SCALARS},
+            "fleet": fr.fleet_dict(),
+            "agents": [
+                {
+                    "agent": name,
+                    "summary": r.summary(),
+                    "rollouts": [r.metrics(k) for k in range(r.count)],
+                    "run": {f: getattr(r, f) for f in RUN_SCALARS},
+                }
+                for name, r in zip(fr.agents, ros, strict=True)
+            ],  # fmt: skip
+        }
+        end = int(log_start_ns) + L._ns(times[-1])
+        w.add_message(c_sum, end, L._dump(summary), end, seq)
+        w.finish()
+    return Path(path)
+
+
+def _agent_entities(ents: list[dict], name: str, a: int, first_agent: bool) -> list[dict]:
+    """One agent's entities of a one-robot scene, renamed ``agent/<name>/...`` and coloured;
+    the shared ones (workspace, obstacles) only from the first agent."""
+    out = []
+    for e in ents:
+        eid = e["id"]
+        if eid in _SHARED or eid.startswith("obstacle/"):
+            if first_agent:
+                out.append(e)
+            continue
+        e = {**e, "id": f"agent/{name}/{eid}"}
+        if eid == "tube":
+            for s in e["spheres"]:
+                s["color"] = agent_colour(a, 0.25)
+        elif eid.startswith("robot/"):
+            failed = any(p["color"] == RED for p in e["spheres"])
+            for key in ("spheres", "arrows"):
+                for p in e[key]:
+                    p["color"] = p["color"] if failed else agent_colour(a, 1.0)
+        elif eid.startswith("trail/"):
+            for p in e["lines"]:
+                p["color"] = agent_colour(a, 0.9)
+        out.append(e)
+    return out
+
+
+def fleet_rollouts(log: Any) -> Any:
+    """A fleet's log (:class:`.mcap_log.RolloutLog` with ``agents``) as a
+    :class:`~pinstt_cli.sim.fleet_rollouts.FleetRollouts`; ValueError/KeyError when malformed."""
+    from ..sim.fleet_rollouts import FleetRollouts
+
+    names = log.agents
+    if names is None:
+        raise ValueError("not a fleet's log (no agents in its metadata)")
+    sections = log.summary["agents"]
+    if [s["agent"] for s in sections] != names:
+        raise ValueError("the summary's agents differ from the metadata's")
+    meta = {**log.metadata, "agents": "null"}
+    agent_ros = []
+    for name, sec in zip(names, sections, strict=True):
+        sel = log.agent == name
+        sub = replace(
+            log, metadata=meta, t=log.t[sel], log_time=log.log_time[sel],
+            rollout=log.rollout[sel], x=log.x[sel], y=log.y[sel], u=log.u[sel],
+            center=log.center[sel], radius=log.radius[sel], e1=log.e1[sel],
+            clearance=log.clearance[sel], agent=log.agent[sel],
+            summary={"summary": sec["summary"], "rollouts": sec["rollouts"], "run": sec["run"]},
+        )  # fmt: skip
+        ro = sub.rollouts
+        agent_ros.append(replace(ro, metadata=dict(log.metadata)))
+    return FleetRollouts.from_parts(log.summary["fleet"], tuple(agent_ros), dict(log.metadata))
