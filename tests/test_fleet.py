@@ -223,3 +223,23 @@ def test_load_certificate_reads_a_fleet_certificate(crossing_fleet: FleetTube, t
     path.write_text(cert.to_json().replace('"certified"', '"violated"', 1))
     with pytest.raises(ArtifactError, match="checksum"):
         load_certificate(path)
+
+
+def test_an_impossible_swap_stops_on_a_stall_not_converged(monkeypatch) -> None:
+    from pinstt_cli.learn import fleet_training
+
+    monkeypatch.setattr(fleet_training, "STALL_EPOCHS", 100)  # the test's patience
+    # a corridor 0.36 m wide: two balls of radius >= 0.1 cannot pass each other in it, so the
+    # swap is impossible for any horizon; training says "not converged" (exit 1), early
+    yaml = (
+        "task:\n  horizon: 6.0\n  workspace: {box: {lower: [0, 0], upper: [8, 0.36]}}\n"
+        "  min_radius: 0.1\n  agents:\n"
+        "    - {name: a0, start: {center: [0.5, 0.18], radius: 0.15}, target: {center: [7.5, 0.18], radius: 0.15}}\n"  # noqa: E501
+        "    - {name: a1, start: {center: [7.5, 0.18], radius: 0.15}, target: {center: [0.5, 0.18], radius: 0.15}}\n"  # noqa: E501
+        "system: {plant: single_integrator}\n"
+    )
+    spec = load_spec_text(yaml)
+    fleet = train_fleet(spec, epochs=4000)
+    tr = fleet.metadata["training"]
+    assert not tr["converged"] and tr["stalled"] and tr["epochs"] < 4000
+    assert verify_fleet(fleet).status != "certified"

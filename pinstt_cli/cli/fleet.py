@@ -48,9 +48,11 @@ def train_fleet_command(spec: Any, out: Path, seed: Any, epochs: Any, device: An
             highlight=False,
         )
         raise typer.Exit(EXIT_OK)
+    spent = (f"stalled after {tr['epochs']} epochs (no progress in the last 1000)"
+             if tr.get("stalled") else f"budget of {tr['epochs']} epochs spent")  # fmt: skip
     console.print(
-        f"[red]not converged[/red] {name}: {agents} agents, budget of {tr['epochs']} epochs "
-        f"spent ({timing}), loss {tr['final_loss']:.3e}{verified}{how}; wrote "
+        f"[red]not converged[/red] {name}: {agents} agents, {spent} ({timing}), loss "
+        f"{tr['final_loss']:.3e}{verified}{how}; wrote "
         f"{escape(str(out))} (sha256 {sha}, marked not converged)",
         highlight=False,
     )

@@ -16,6 +16,9 @@ every agent's constraints hold at its points and every pair (all of them, checke
 times. Then the verifier in the loop: each agent's tube by :func:`~pinstt_cli.proof.verify`,
 the pairs by :func:`~pinstt_cli.proof.separation.prove_separation`; a counterexample or the
 unproved pieces become new points (of the agent, or pair times), as in :mod:`.training`.
+Training stops early when STALL_EPOCHS epochs pass without progress (the loss 1 % below its
+best, or fewer violated points): the fleet is then "not converged", as at the end of the budget
+(there is no escalation for fleets yet).
 """
 
 from __future__ import annotations
@@ -44,9 +47,17 @@ from .trainer import (
     resolve_device,
     workspace_extent,
 )
-from .training import REFINE_MARGIN_FACTOR, _downsample, _metadata, _refine, derive_seed
+from .training import (
+    REFINE_MARGIN_FACTOR,
+    _downsample,
+    _metadata,
+    _refine,
+    _Stall,
+    derive_seed,
+)
 
 ACTIVE_EVERY = 10  # epochs between recomputations of the active pairs
+STALL_EPOCHS = 1000  # training stops after this many epochs without progress (training._Stall)
 PAIR_EPS = 1e-12  # inside the square root of the pair distance (its gradient at 0)
 
 
@@ -263,6 +274,7 @@ def train_fleet(
                 pv.numel() else 0  # fmt: skip
             progress(TrainProgress(epoch, budget, loss, counts, rnd, phase))
 
+        stall, stalled = _Stall(STALL_EPOCHS), False
         while True:
             t0 = time.perf_counter()
             while True:
@@ -272,6 +284,10 @@ def train_fleet(
                 hist[1].append(loss)
                 met = loss == 0.0 and ft.met(per, pv)
                 if met or epoch >= budget:
+                    break
+                viol = {f"{k}.{name}": v for k, p in enumerate(per) for name, v in p[2].items()}
+                if stall(epoch, loss, {**viol, "separation": pv}):
+                    stalled = True
                     break
                 if epoch % PROGRESS_EVERY == 0:
                     report(loss, "adam")
@@ -334,6 +350,7 @@ def train_fleet(
             "planning_time_s": plan_s,
             "route_search_time_s": search_s,
             "agents": len(subs),
+            "stalled": stalled,
         }
         return ft.fleet(stats)
 
