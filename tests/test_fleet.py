@@ -243,3 +243,40 @@ def test_an_impossible_swap_stops_on_a_stall_not_converged(monkeypatch) -> None:
     tr = fleet.metadata["training"]
     assert not tr["converged"] and tr["stalled"] and tr["epochs"] < 4000
     assert verify_fleet(fleet).status != "certified"
+
+
+@pytest.mark.parametrize("name", ["office-fleet", "omni-fleet"])
+def test_fleets_with_a_map_and_moving_obstacles_are_certified(name: str) -> None:
+    # a map with a visitor walking the corridor; three omnibots crossing oscillating obstacles
+    from pathlib import Path
+
+    texts = {
+        "office-fleet": (
+            "task:\n  horizon: 20.0\n  map: {file: maps/office.yaml}\n  min_radius: 0.1\n"
+            "  obstacles:\n    - name: visitor\n      ball: {center: [9.2, 3.2], radius: 0.25}\n"
+            "      motion: {waypoints: {times: [0.0, 20.0], offsets: [[0, 0], [-8.4, 0]]}}\n"
+            "  agents:\n"
+            "    - {name: a0, start: {center: [1.8, 4.9], radius: 0.3}, target: {center: [8.3, 1.1], radius: 0.3}}\n"  # noqa: E501
+            "    - {name: a1, start: {center: [8.3, 4.9], radius: 0.3}, target: {center: [1.8, 1.1], radius: 0.3}}\n"  # noqa: E501
+            "system: {plant: single_integrator}\n"
+        ),
+        "omni-fleet": (
+            "task:\n  horizon: 10.0\n  workspace: {box: {lower: [0, 0], upper: [7, 7]}}\n"
+            "  min_radius: 0.1\n  obstacles:\n"
+            "    - {name: h1, ball: {center: [2.6, 2.6], radius: 0.45}, motion: {oscillate: {axis: 0, amplitude: 1.0, period: 6.0}}}\n"  # noqa: E501
+            "    - {name: v1, ball: {center: [3.6, 3.6], radius: 0.45}, motion: {oscillate: {axis: 1, amplitude: 1.0, period: 5.0, phase: 1.0}}}\n"  # noqa: E501
+            "  agents:\n"
+            "    - {name: a0, start: {center: [1.5, 1.5], radius: 0.25}, target: {center: [5.5, 5.5], radius: 0.25}}\n"  # noqa: E501
+            "    - {name: a1, start: {center: [5.5, 1.5], radius: 0.25}, target: {center: [1.5, 5.5], radius: 0.25}}\n"  # noqa: E501
+            "    - {name: a2, start: {center: [1.5, 5.5], radius: 0.25}, target: {center: [5.5, 1.5], radius: 0.25}}\n"  # noqa: E501
+            "system: {plant: omnidirectional_robot}\n"
+        ),
+    }
+    specs_dir = Path(__file__).resolve().parents[1] / "specs"
+    spec = load_spec_text(texts[name], base=specs_dir)
+    fleet = train_fleet(spec)
+    assert fleet.metadata["training"]["converged"]
+    cert = verify_fleet(fleet)
+    assert cert.certified, (cert.reason, cert.counterexample)
+    # every agent's own certificate covers the map's boxes and the moving obstacles
+    assert all(c.certified for c in cert.agent_certificates)
