@@ -8,6 +8,7 @@ Public API (imported lazily, so ``import pinstt_cli`` does not load torch)::
     cert = verify(tube)               # -> Certificate naming tube_sha256(tube) and its spec
     certificate_mismatch(cert, tube)  # -> None: the certificate vouches for this tube
     rollouts = simulate(tube, spec)   # -> Rollouts
+    fleet_ro = simulate_fleet(load_tube("fleet/tube.pt"))  # -> FleetRollouts (task.agents)
     record = run_pipeline("specs/omnibot-dynamic.yaml")  # -> RunRecord (runs/<name>/...)
 """
 
@@ -40,6 +41,8 @@ __all__ = [
     "tube_sha256",
     "simulate",
     "Rollouts",
+    "simulate_fleet",
+    "FleetRollouts",
     "build_report",
     "generate_report",
     "run_pipeline",
@@ -60,6 +63,8 @@ _LAZY = {
     "tube_sha256": "tube",
     "simulate": "sim.simulation",
     "Rollouts": "sim.simulation",
+    "simulate_fleet": "sim.fleet_simulation",
+    "FleetRollouts": "sim.fleet_rollouts",
     "build_report": "outputs.report",
     "generate_report": "pipeline",
     "run_pipeline": "pipeline",

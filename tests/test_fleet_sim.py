@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from test_fleet import _fleet_yaml, _straight_fleet
 
+from pinstt_cli.errors import InputError
 from pinstt_cli.sim.fleet_rollouts import SeparationAccumulator, finish_separation, pair_indices
 from pinstt_cli.sim.fleet_simulation import agent_seed, simulate_fleet
 from pinstt_cli.sim.simulation import simulate
@@ -60,7 +61,9 @@ def _swap(sep: float = 0.0):
 
 def test_a_fleet_simulates_every_agent_with_its_own_seed() -> None:
     fleet = _straight_fleet(_swap())
-    ro = simulate(fleet, rollouts=3, dt=0.02, record_every=5, seed=4)
+    ro = simulate_fleet(fleet, rollouts=3, dt=0.02, record_every=5, seed=4)
+    with pytest.raises(InputError, match="simulate_fleet"):
+        simulate(fleet)
     assert ro.agents == ("a0", "a1", "a2") and ro.count == 3
     assert ro.agent_seeds == tuple(agent_seed(4, a) for a in range(3))
     assert len(set(ro.agent_seeds)) == 3

@@ -242,10 +242,10 @@ def test_run_json_version_1_still_reads(tmp_path: Path) -> None:
         "stages": [],
     }
     assert RunRecord.from_dict(rec).status == "ok"
-    assert RUN_SCHEMA_VERSION == 3
+    assert RUN_SCHEMA_VERSION == 4
     assert RunRecord.from_dict({**rec, "schema_version": 2}).status == "ok"
-    with pytest.raises(Exception, match="unknown schema_version 4"):
-        RunRecord.from_dict({**rec, "schema_version": 4})
+    with pytest.raises(Exception, match="unknown schema_version 5"):
+        RunRecord.from_dict({**rec, "schema_version": 5})
 
 
 # ----------------------------------------------------------------------------------------

@@ -99,7 +99,7 @@ def test_first_run_writes_every_artifact(first: tuple) -> None:
 def test_run_json_records_inputs_outputs_status_and_time(first: tuple) -> None:
     spec_path, out, _lines, record = first
     data = json.loads((out / "run.json").read_text())
-    assert data["schema_version"] == 3 and data["status"] == "ok" and data["exit_code"] == 0
+    assert data["schema_version"] == 4 and data["status"] == "ok" and data["exit_code"] == 0
     assert [s["name"] for s in data["stages"]] == list(STAGES)
     sha = spec_sha256(load_spec(spec_path))
     assert data["spec_sha256"] == sha

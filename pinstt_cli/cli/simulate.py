@@ -205,6 +205,10 @@ def simulate(
     an MCAP log (/pinstt/state, /pinstt/scene for Foxglove,
     /pinstt/summary; see docs/simulate.md).
 
+    A fleet (task.agents): every agent's plant follows its own tube
+    with its own disturbance; the metrics add the robots' pairwise
+    separation and the log every agent (docs/simulate.md, "Fleets").
+
     Exit 0 when every rollout satisfies the task, 1 otherwise, 2 bad input, 70 internal error.
 
     Example: pinstt simulate runs/omnibot/tube.pt --rollouts 100 --workers 2
@@ -230,7 +234,8 @@ def simulate(
             "these rollouts are evidence, not a proof",
             highlight=False,
         )
-    check = _speed_check(spec, cert)
+    fleet = tube.agents is not None  # a FleetTube: every agent (cli/simulate_fleet.py)
+    check = None if fleet else _speed_check(spec, cert)
 
     from ..outputs.mcap_log import write_rollouts
     from ..sim.simulation import simulate as run_simulation
@@ -250,6 +255,25 @@ def simulate(
                 "steps; metrics still use every step; --log-every to change)",
                 highlight=False,
             )
+    if fleet:
+        from .simulate_fleet import simulate_fleet_command
+
+        simulate_fleet_command(
+            tube,
+            spec,
+            out,
+            status,
+            cert,
+            stride,
+            step,
+            start_ns,
+            as_json,
+            console,
+            _progress_bar(is_tty() and k * samples * len(tube.agents) > 20_000),
+            dict(
+                rollouts=rollouts, seed=seed, dt=dt, workers=workers, start_fraction=start_fraction
+            ),
+        )
     with _progress_bar(is_tty() and k * samples > 20_000) as progress:
         ro = run_simulation(
             tube,

@@ -34,10 +34,17 @@ from .foxglove_scene import RED, _color, scene_update, scene_update_schema, trai
 
 # the report's agent colours (figures.style.AGENT_COLOURS), as RGB in [0, 1]
 AGENT_COLOURS = (
-    (0.12, 0.47, 0.71), (1.0, 0.5, 0.05), (0.17, 0.63, 0.17), (0.84, 0.15, 0.16),
-    (0.58, 0.4, 0.74), (0.55, 0.34, 0.29), (0.89, 0.47, 0.76), (0.5, 0.5, 0.5),
-    (0.74, 0.74, 0.13), (0.09, 0.75, 0.81),
-)  # fmt: skip
+    (0.12, 0.47, 0.71),
+    (1.0, 0.5, 0.05),
+    (0.17, 0.63, 0.17),
+    (0.84, 0.15, 0.16),
+    (0.58, 0.4, 0.74),
+    (0.55, 0.34, 0.29),
+    (0.89, 0.47, 0.76),
+    (0.5, 0.5, 0.5),
+    (0.74, 0.74, 0.13),
+    (0.09, 0.75, 0.81),
+)
 _SHARED = ("workspace",)  # drawn once, from the first agent
 
 
@@ -141,8 +148,9 @@ def write_fleet_rollouts(
             ns = int(log_start_ns) + L._ns(t)
             if state_set is None or i in state_set:
                 for a, r in enumerate(ros):
-                    seq = L._write_states(w, c_state, ns, seq, r, i, lasts[a], ids, vec,
-                                          fr.agents[a])  # fmt: skip
+                    seq = L._write_states(
+                        w, c_state, ns, seq, r, i, lasts[a], ids, vec, fr.agents[a]
+                    )
             if i not in scene_set:
                 continue
             ents: list[dict[str, Any]] = []
@@ -155,8 +163,9 @@ def write_fleet_rollouts(
                 part.append(trail_entity(ns, r, 0, marker, scale))
                 points.append((marker, "[" + ",".join(trails[a][-L.TRAIL_POINTS :]) + "]"))
                 ents.extend(_agent_entities(part, fr.agents[a], a, first_agent=a == 0))
-            text = json.dumps({"deletions": [], "entities": ents}, separators=(",", ":"),
-                              allow_nan=False)  # fmt: skip
+            text = json.dumps(
+                {"deletions": [], "entities": ents}, separators=(",", ":"), allow_nan=False
+            )
             for marker, pts in points:
                 text = text.replace(f'"{marker}"', pts)
             w.add_message(c_scene, ns, text.encode(), ns, seq)
@@ -176,7 +185,7 @@ def write_fleet_rollouts(
                     "run": {f: getattr(r, f) for f in RUN_SCALARS},
                 }
                 for name, r in zip(fr.agents, ros, strict=True)
-            ],  # fmt: skip
+            ],
         }
         end = int(log_start_ns) + L._ns(times[-1])
         w.add_message(c_sum, end, L._dump(summary), end, seq)
@@ -226,12 +235,21 @@ def fleet_rollouts(log: Any) -> Any:
     for name, sec in zip(names, sections, strict=True):
         sel = log.agent == name
         sub = replace(
-            log, metadata=meta, t=log.t[sel], log_time=log.log_time[sel],
-            rollout=log.rollout[sel], x=log.x[sel], y=log.y[sel], u=log.u[sel],
-            center=log.center[sel], radius=log.radius[sel], e1=log.e1[sel],
-            clearance=log.clearance[sel], agent=log.agent[sel],
+            log,
+            metadata=meta,
+            t=log.t[sel],
+            log_time=log.log_time[sel],
+            rollout=log.rollout[sel],
+            x=log.x[sel],
+            y=log.y[sel],
+            u=log.u[sel],
+            center=log.center[sel],
+            radius=log.radius[sel],
+            e1=log.e1[sel],
+            clearance=log.clearance[sel],
+            agent=log.agent[sel],
             summary={"summary": sec["summary"], "rollouts": sec["rollouts"], "run": sec["run"]},
-        )  # fmt: skip
+        )
         ro = sub.rollouts
         agent_ros.append(replace(ro, metadata=dict(log.metadata)))
     return FleetRollouts.from_parts(log.summary["fleet"], tuple(agent_ros), dict(log.metadata))

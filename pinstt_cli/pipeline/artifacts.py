@@ -18,6 +18,7 @@ from .record import (
     CERTIFICATE,
     FIGURE_KEYS,
     FIGURES,
+    FLEET_FIGURE_KEYS,
     HTML,
     MARKDOWN,
     ROLLOUT,
@@ -143,12 +144,16 @@ def load_artifacts(
 
 
 def read_rollouts(path: str | os.PathLike[str]) -> tuple[Any, dict[str, Any]]:
-    """A rollout.mcap as (RolloutData, its ``pinstt`` metadata record)."""
+    """A rollout.mcap as (RolloutData, its ``pinstt`` metadata record); a fleet's log as
+    (:class:`~pinstt_cli.sim.fleet_rollouts.FleetRollouts`, metadata)."""
+    from ..outputs.fleet_log import fleet_rollouts
     from ..outputs.mcap_log import read_rollouts as read_log
     from ..outputs.report import RolloutData
 
     log = read_log(path)
     try:
+        if log.agents is not None:
+            return fleet_rollouts(log), dict(log.metadata)
         rollouts = log.rollouts
     except (KeyError, TypeError, ValueError) as exc:
         raise ArtifactError(
@@ -177,7 +182,7 @@ def write_report(report: Any, out_dir: str | os.PathLike[str]) -> dict[str, Path
             p = atomic_write_bytes(figdir / f"{f.key}.gif", f.gif)
             written[f"{FIGURES}/{f.key}.gif"] = p
             keep.add(p.name)
-    for key in FIGURE_KEYS:
+    for key in (*FIGURE_KEYS, *FLEET_FIGURE_KEYS):
         for ext in ("png", "gif"):
             stale = figdir / f"{key}.{ext}"
             if stale.name not in keep and stale.is_file():
@@ -229,5 +234,5 @@ def check_outputs(out: Path, names: tuple[str, ...], figures: bool) -> None:
     for name in names:
         prepare_output(out / name)
     if figures:
-        for key in FIGURE_KEYS:
+        for key in (*FIGURE_KEYS, *FLEET_FIGURE_KEYS):
             prepare_output(out / FIGURES / f"{key}.png")

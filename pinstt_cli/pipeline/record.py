@@ -17,12 +17,14 @@ from .._version import __version__
 from ..errors import ArtifactError
 from ..learn.checkpoint import file_sha256
 
-RUN_SCHEMA_VERSION = 3  # 3: the simulate summary holds visits; 2: saturation and speed_check
-RUN_READS = (1, 2, 3)  # older run.json files read as they were (no visits, no limits in 1)
+RUN_SCHEMA_VERSION = 4  # 4: agents (a fleet's names, null for one robot); 3: the simulate
+RUN_READS = (1, 2, 3, 4)  # summary holds visits; 2: saturation and speed_check; older files
+# read as they were (no agents before 4, no visits before 3, no limits in 1)
 STAGES = ("train", "verify", "simulate", "report")
 TUBE, CERTIFICATE, ROLLOUT = "tube.pt", "certificate.json", "rollout.mcap"
 HTML, MARKDOWN, RUN_JSON, FIGURES = "report.html", "report.md", "run.json", "figures"
 FIGURE_KEYS = ("overview", "frames", "tube", "clearance", "loss", "e1", "controls")
+FLEET_FIGURE_KEYS = ("separation",)  # a fleet's report adds these (outputs/report/fleet.py)
 MAX_RUN_JSON_BYTES = 10_000_000
 
 Log = Callable[[str], None]
@@ -97,6 +99,7 @@ class RunRecord:
     stages: tuple[StageRecord, ...]
     pinstt_version: str = __version__
     schema_version: int = RUN_SCHEMA_VERSION
+    agents: tuple[str, ...] | None = None  # a fleet's agents (task.agents), None: one robot
 
     @property
     def ok(self) -> bool:
@@ -119,6 +122,7 @@ class RunRecord:
             "spec_path": self.spec_path,
             "spec_name": self.spec_name,
             "spec_sha256": self.spec_sha256,
+            "agents": None if self.agents is None else list(self.agents),
             "out_dir": self.out_dir,
             "status": self.status,
             "exit_code": self.exit_code,
@@ -158,6 +162,7 @@ class RunRecord:
                 force=bool(d.get("force", False)),
                 stages=tuple(StageRecord.from_dict(s) for s in d["stages"]),
                 pinstt_version=str(d.get("pinstt_version", "?")),
+                agents=None if d.get("agents") is None else tuple(str(a) for a in d["agents"]),
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise ArtifactError(f"run.json: malformed ({type(exc).__name__}: {exc})") from None

@@ -17,6 +17,7 @@ from ..errors import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, EXIT_TASK_FAILED, P
 from ..learn.checkpoint import file_sha256
 from ..spec import Spec, load_spec, spec_sha256
 from .artifacts import check_outputs, read_rollouts, write_report
+from .fleet_stages import fleet_verify_summary, simulate_fleet_stage
 from .lock import folder_lock
 from .record import (
     CERTIFICATE,
@@ -167,6 +168,7 @@ def run_pipeline(
             elapsed_s=time.perf_counter() - t0,
             force=force,
             stages=tuple(run.records[n] for n in STAGES),
+            agents=tuple(spec.task.agent_names) if spec.task.is_fleet else None,
         )
         atomic_write_text(out / RUN_JSON, record.to_json())
     if error is not None:
@@ -293,6 +295,10 @@ def _verify_stage(run: _Run, _progress: Any, _sim: Any) -> StageRecord:
     started, t0 = now(), time.perf_counter()
     cert = verify(run.tube())
     save_certificate(cert, run.path(CERTIFICATE))
+    if getattr(cert, "agent_certificates", None) is not None:  # a fleet's
+        summary, msg = fleet_verify_summary(cert)
+        outputs = {CERTIFICATE: file_sha256(run.path(CERTIFICATE))}
+        return _finished(run, "verify", cert.certified, inputs, outputs, started, t0, summary, msg)
     tube_kinds = [c for c in cert.constraints if c.kind in ("workspace", "radius", "obstacle")]
     weakest = min(tube_kinds, key=lambda c: c.min_margin, default=None)
     summary = {
@@ -342,6 +348,8 @@ def _simulate_stage(run: _Run, _progress: Any, sim_progress: Any) -> StageRecord
     if run.records.get("verify") is not None and run.certificate_problem() is None:
         cert = run.certificate()  # this tube's and this spec's own certificate
         status = cert.status
+    if run.spec.task.is_fleet:
+        return _simulate_fleet(run, tube, cert, status, inputs, sim_progress, started, t0)
     lip = None if cert is None else cert.lipschitz
     # before simulating: can the plant keep up with the tube under its input limits?
     check = speed_check(
@@ -438,6 +446,25 @@ def _report_stage(run: _Run, animate: bool, figures: bool) -> StageRecord:
     return _finished(
         run, "report", True, inputs, outputs, started, t0, {"figures": len(rep.figures)}, msg
     )
+
+
+def _simulate_fleet(
+    run: _Run,
+    tube: Any,
+    cert: Any,
+    status: Any,
+    inputs: dict[str, str],
+    progress: Any,
+    started: str,
+    t0: float,
+) -> StageRecord:
+    fr, summary, msg = simulate_fleet_stage(
+        run.spec, tube, cert, status, run.path(ROLLOUT), progress, run.log
+    )
+    run._rollouts = fr  # the report uses every recorded step (from memory), the log 50 Hz
+    ok = fr.all_satisfied
+    outputs = {ROLLOUT: file_sha256(run.path(ROLLOUT))}
+    return _finished(run, "simulate", ok, inputs, outputs, started, t0, summary, msg)
 
 
 _STAGE_FUNCS = {"train": _train_stage, "verify": _verify_stage, "simulate": _simulate_stage}

@@ -104,14 +104,10 @@ def simulate(
     keeps every s-th sample of the trajectories (0: only t = 0 and t_c); metrics always use
     every step. ``progress`` is called with (rollout-steps done, total). Raises InputError
     for inconsistent settings. A :class:`~pinstt_cli.tube.FleetTube` is simulated by
-    :func:`.fleet_simulation.simulate_fleet` (a :class:`~.fleet_rollouts.FleetRollouts`).
+    :func:`.fleet_simulation.simulate_fleet` (public: ``pinstt_cli.simulate_fleet``).
     """
-    if getattr(tube, "agents", None) is not None:  # a FleetTube: every agent, together
-        from .fleet_simulation import simulate_fleet
-
-        return simulate_fleet(tube, spec, rollouts=rollouts, seed=seed, dt=dt, workers=workers,
-                              start_fraction=start_fraction, record_every=record_every,
-                              progress=progress)  # fmt: skip
+    if getattr(tube, "agents", None) is not None:  # a FleetTube (this module is below it)
+        raise InputError("a fleet's tubes: simulate them with sim.fleet_simulation.simulate_fleet")
     spec = tube.spec if spec is None else spec
     if spec.task != tube.spec.task:
         raise InputError("the spec's task differs from the task the tube was trained for")

@@ -18,6 +18,7 @@ t_c); obstacles are red, the start set blue, the target set green, trajectories 
 """
 
 from .feasibility import feasibility
+from .fleet import fleet_frames, fleet_top_view, separation_plot
 from .overview import overview
 from .series import clearance, controls, e1_curves, loss_curve, margin_curves, tube_vs_time
 from .style import (
@@ -49,6 +50,8 @@ __all__ = [
     "dense_times",
     "e1_curves",
     "feasibility",
+    "fleet_frames",
+    "fleet_top_view",
     "frame_times",
     "frames",
     "is_dynamic",
@@ -57,6 +60,7 @@ __all__ = [
     "new_figure",
     "overview",
     "png",
+    "separation_plot",
     "top_view",
     "tube_vs_time",
 ]

@@ -40,7 +40,9 @@ def build_report(
     ``certificate`` is the certificate's JSON data; ``certificate_problem`` why it does not
     vouch for this tube and spec (:func:`pinstt_cli.proof.certificate.certificate_mismatch`):
     then the report says "not certified for this tube" in red, shows the certificate only for
-    reference and draws none of its bounds. ``run`` the run.json data. ``animate``:
+    reference and draws none of its bounds. ``run`` the run.json data. A fleet spec
+    (``task.agents``) gets :func:`.fleet.build_fleet_report` (``tube`` a FleetTube,
+    ``rollouts`` a FleetRollouts). ``animate``:
     add an animated GIF for tasks with moving obstacles (about a second of rendering);
     ``figures=False``: tables only (no matplotlib).
     """
@@ -50,6 +52,14 @@ def build_report(
     for what, have in (("tube", tube), ("certificate", certificate), ("rollouts", rollouts)):
         if have is None and not any(m.split(":")[0].strip() == what for m in missing):
             missing.append(f"{what}: not given")
+    if spec.task.is_fleet:  # task.agents: every agent and the pairs (fleet.py)
+        from .fleet import build_fleet_report
+
+        return build_fleet_report(
+            spec, tube=tube, certificate=certificate, certificate_problem=certificate_problem,
+            rollouts=rollouts, run=run, missing=missing, warnings=list(warnings),
+            sources=sources, animate=animate, frames=frames, figures=figures,
+        )  # fmt: skip
 
     def fig(key: str, title: str, caption: str, draw: Any, gif: Any = None) -> list[FigureItem]:
         if not figures:

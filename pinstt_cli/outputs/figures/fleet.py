@@ -1,0 +1,197 @@
+"""A fleet's figures (``task.agents``): every agent in its own colour (:data:`AGENT_COLOURS`,
+the log's), the top view, frames at evenly spaced times, and the separation over time.
+
+Inputs: the fleet spec, the :class:`~pinstt_cli.tube.FleetTube` (or None) and the
+:class:`~pinstt_cli.sim.fleet_rollouts.FleetRollouts` (or None). Pure: data in, Figure out.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ...geometry import Obstacles
+from ...spec import Spec
+from .style import dense_times, new_figure
+from .top_view import _ball, _obstacles_at, _workspace, frame_planes, frame_times, map_image
+
+# matplotlib's tab10, the log's agent colours (outputs.fleet_log.AGENT_COLOURS)
+AGENT_COLOURS = (
+    "#1f77b4",
+    "#ff7f0e",
+    "#2ca02c",
+    "#d62728",
+    "#9467bd",
+    "#8c564b",
+    "#e377c2",
+    "#7f7f7f",
+    "#bcbd22",
+    "#17becf",
+)
+SNAPSHOTS = 9
+
+
+def agent_colour(a: int) -> str:
+    return AGENT_COLOURS[a % len(AGENT_COLOURS)]
+
+
+def _agents(spec: Spec) -> list[Any]:
+    return list(spec.task.agents)
+
+
+def _fleet_panel(
+    ax: Any, spec: Spec, fleet: Any, fr: Any, t: float | None, plane: tuple[int, int] = (0, 1)
+) -> None:
+    """One top view: obstacles, every agent's start, target, tube and robots in its colour.
+    ``t`` None: the whole run (tube snapshots, centre paths, full trajectories); a time: the
+    tubes and the robots at t and their paths so far."""
+    i, j = plane
+    _workspace(ax, spec, i, j)
+    map_image(ax, spec, i, j)
+    obs = Obstacles.from_task(spec.task)
+    _obstacles_at(ax, obs, 0.0 if t is None else t, i, j, len(spec.task.obstacles))
+    horizon = spec.task.horizon
+    dense = dense_times(horizon, 201)
+    tt = dense if t is None else dense[dense <= t]
+    cs = rs = None
+    if fleet is not None:
+        cs, rs = fleet.evaluate(dense)  # (T, A, n), (T, A)
+        snap = (
+            np.linspace(0, dense.size - 1, SNAPSHOTS).astype(int)
+            if t is None
+            else [int(np.searchsorted(dense, t).clip(0, dense.size - 1))]
+        )
+    for a, ag in enumerate(_agents(spec)):
+        col = agent_colour(a)
+        _ball(
+            ax,
+            ag.start.center,
+            ag.start.radius,
+            i,
+            j,
+            fc=col,
+            alpha=0.15,
+            ec=col,
+            lw=1.0,
+            ls="--",
+            zorder=2,
+        )
+        _ball(ax, ag.target.center, ag.target.radius, i, j, fc="none", ec=col, lw=1.5, zorder=2)
+        ax.annotate(
+            ag.name,
+            (ag.start.center[i], ag.start.center[j]),
+            ha="center",
+            va="bottom",
+            color=col,
+            fontsize=7,
+            zorder=7,
+        )
+        if cs is not None:
+            for k in snap:
+                _ball(
+                    ax,
+                    cs[k, a],
+                    float(rs[k, a]),
+                    i,
+                    j,
+                    fc=col,
+                    alpha=0.12,
+                    ec=col,
+                    lw=0.6,
+                    zorder=3,
+                )
+            m = tt.size if t is not None else dense.size
+            ax.plot(
+                cs[: max(m, 1), a, i], cs[: max(m, 1), a, j], color=col, lw=0.8, ls=":", zorder=4
+            )
+        if fr is not None:
+            ro = fr.agent_rollouts[a]
+            y = ro.output()
+            upto = ro.t.size if t is None else int(np.searchsorted(ro.t, t, side="right"))
+            for k in range(min(ro.count, 10)):
+                end = min(upto, int(ro.last[k]) + 1)
+                ax.plot(y[k, :end, i], y[k, :end, j], color=col, lw=1.0, alpha=0.8, zorder=5)
+                if t is not None and end > 0:
+                    ax.plot(y[k, end - 1, i], y[k, end - 1, j], "o", color=col, ms=3, zorder=6)
+
+
+def fleet_top_view(spec: Spec, fleet: Any, fr: Any = None) -> Any:
+    """The workspace from above (x-y; a 3-D task also x-z, y-z) with every agent."""
+    planes = frame_planes(spec) if spec.dim >= 2 else []
+    fig = new_figure(5.5 * max(1, len(planes)), 5.0)
+    if not planes:  # a 1-D fleet: the agents' centres over time
+        ax = fig.add_subplot(1, 1, 1)
+        t = dense_times(spec.task.horizon, 201)
+        if fleet is not None:
+            cs, _ = fleet.evaluate(t)
+            for a, ag in enumerate(_agents(spec)):
+                ax.plot(t, cs[:, a, 0], color=agent_colour(a), label=ag.name)
+            ax.legend(loc="best")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("x [m]")
+        return fig
+    for q, plane in enumerate(planes):
+        ax = fig.add_subplot(1, len(planes), q + 1)
+        _fleet_panel(ax, spec, fleet, fr, None, plane)
+    return fig
+
+
+def fleet_frames(spec: Spec, fleet: Any, fr: Any = None, count: int = 6) -> Any:
+    """The fleet at ``count`` evenly spaced times (x-y plane): tubes and robots at t."""
+    times = frame_times(spec.task.horizon, count)
+    cols = min(3, count)
+    rows = -(-count // cols)
+    fig = new_figure(4.0 * cols, 3.8 * rows)
+    for q, t in enumerate(times):
+        ax = fig.add_subplot(rows, cols, q + 1)
+        _fleet_panel(ax, spec, fleet, fr, float(t))
+        ax.set_title(f"t = {t:.3g} s")
+    return fig
+
+
+def pair_margin_series(fleet: Any, separation: float, times: np.ndarray) -> np.ndarray:
+    """min over pairs of ||c_i - c_j|| - r_i - r_j - separation at ``times``: (T,)."""
+    cs, rs = fleet.evaluate(times)
+    out = np.full(times.size, np.inf)
+    for a in range(cs.shape[1] - 1):
+        d = np.sqrt(((cs[:, a + 1 :] - cs[:, a : a + 1]) ** 2).sum(axis=-1))
+        m = d - rs[:, a + 1 :] - rs[:, a : a + 1] - separation
+        out = np.minimum(out, m.min(axis=1))
+    return out
+
+
+def separation_plot(spec: Spec, fleet: Any, fr: Any = None, proved: float | None = None) -> Any:
+    """The tubes' least pair margin over time (from the tubes), the robots' least pairwise
+    distance per rollout (from the recorded trajectories) and the separation."""
+    fig = new_figure(7.5, 3.6)
+    ax = fig.add_subplot(1, 1, 1)
+    sep = float(spec.task.separation_m)
+    if fleet is not None:
+        t = dense_times(spec.task.horizon)
+        ax.plot(
+            t,
+            pair_margin_series(fleet, sep, t),
+            color="#333333",
+            lw=1.6,
+            label="tubes: min pair margin ‖c_i−c_j‖−r_i−r_j−sep",
+        )
+    if proved is not None and np.isfinite(proved):
+        ax.axhline(proved, color="#333333", ls="--", lw=1.0, label="proved lower bound")
+    if fr is not None:
+        d = fr.distance_series()
+        for k in range(min(fr.count, 20)):
+            ax.plot(
+                fr.t,
+                d[k],
+                color="#e8590c",
+                lw=0.9,
+                alpha=0.6,
+                label="robots: min pairwise distance" if k == 0 else None,
+            )
+    ax.axhline(sep, color="#c0392b", lw=1.0, ls=":", label=f"separation {sep:g} m")
+    ax.axhline(0.0, color="black", lw=0.5)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("[m]")
+    ax.legend(loc="best")
+    return fig
