@@ -31,7 +31,6 @@ from typing import Any
 import numpy as np
 
 from .._version import __version__
-from ..errors import InputError
 from ..proof.collocation import collocation_times
 from ..spec import Spec
 from ..spec.fleet import agent_specs
@@ -44,7 +43,7 @@ from .trainer import (
     PROGRESS_EVERY,
     Trainer,
     _torch_threads,
-    resolve_device,
+    resolve_options,
     workspace_extent,
 )
 from .training import (
@@ -233,15 +232,7 @@ def train_fleet(
 
     t_start = time.perf_counter()
     cfg = spec.tube
-    seed = cfg.seed if seed is None else int(seed)
-    budget = cfg.epochs if epochs is None else int(epochs)
-    if budget < 1:
-        raise InputError(f"--epochs must be >= 1 (got {budget})")
-    if seed < 0:
-        raise InputError(f"--seed must be >= 0 (got {seed})")
-    dev_name = cfg.device if device is None else device
-    dev = resolve_device(dev_name)
-    dtype = torch.float64 if cfg.dtype == "float64" else torch.float32
+    seed, budget, dev_name, dev, dtype = resolve_options(spec, seed, epochs, device)
     verify = _verify_fleet if verifier is True else verifier
     subs = agent_specs(spec)
     if route:

@@ -78,6 +78,25 @@ def resolve_device(device: str) -> Any:
     raise InputError(f"unknown device '{device}' (valid: cpu, cuda)")
 
 
+def resolve_options(
+    spec: Spec, seed: int | None, epochs: int | None, device: str | None
+) -> tuple[int, int, str, Any, Any]:
+    """(seed, epoch budget, device name, torch device, torch dtype) of a training run: the
+    overrides, else the spec's ``tube`` settings; InputError for a bad override."""
+    import torch
+
+    cfg = spec.tube
+    seed = cfg.seed if seed is None else int(seed)
+    budget = cfg.epochs if epochs is None else int(epochs)
+    if budget < 1:
+        raise InputError(f"--epochs must be >= 1 (got {budget})")
+    if seed < 0:
+        raise InputError(f"--seed must be >= 0 (got {seed})")
+    dev_name = cfg.device if device is None else device
+    dtype = torch.float64 if cfg.dtype == "float64" else torch.float32
+    return seed, budget, dev_name, resolve_device(dev_name), dtype
+
+
 def init_parameters(sizes: list[int], seed: int, dtype: Any, device: Any) -> list[Any]:
     """[W_1, b_1, ..., W_L, b_L], torch.nn.Linear's init: uniform in +-1/sqrt(fan_in).
 

@@ -35,7 +35,6 @@ from typing import Any
 import numpy as np
 
 from .._version import __version__
-from ..errors import InputError
 from ..proof.collocation import (  # noqa: F401  (re-exported: training.collocation_times)
     MAX_POINTS,
     MIN_POINTS,
@@ -61,6 +60,7 @@ from .trainer import (  # noqa: F401  (re-exported: the trainer's constants and 
     lbfgs,
     optimize,
     resolve_device,
+    resolve_options,
     workspace_extent,
 )
 from .visits import visit_base_curve
@@ -127,15 +127,7 @@ def train(
         return TrainResult.from_dict(fleet.metadata["training"], fleet)
     t_start = time.perf_counter()
     cfg = spec.tube
-    seed = cfg.seed if seed is None else int(seed)
-    budget = cfg.epochs if epochs is None else int(epochs)
-    if budget < 1:
-        raise InputError(f"--epochs must be >= 1 (got {budget})")
-    if seed < 0:
-        raise InputError(f"--seed must be >= 0 (got {seed})")
-    dev_name = cfg.device if device is None else device
-    dev = resolve_device(dev_name)
-    dtype = torch.float64 if cfg.dtype == "float64" else torch.float32
+    seed, budget, dev_name, dev, dtype = resolve_options(spec, seed, epochs, device)
     if verifier is _AUTO:
         verifier = _default_verifier()
 
