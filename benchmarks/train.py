@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from pinstt_cli.learn.training import auto_collocation_points, train  # noqa: E402
-from pinstt_cli.spec import load_spec, spec_from_dict, spec_to_dict  # noqa: E402
+from pinstt_cli.spec import agent_spec, load_spec, spec_from_dict, spec_to_dict  # noqa: E402
 
 
 def process_time(spec_path: Path, runs: int) -> tuple[float, float]:
@@ -59,7 +59,8 @@ def bench(spec, seeds: int) -> dict:
     results = [train(spec, seed=s) for s in range(seeds)]
     opt = [r.optimization_time_s for r in results]
     return {
-        "points": auto_collocation_points(spec),
+        # a fleet (task.agents): each agent's tube has its own collocation set; agent 0's
+        "points": auto_collocation_points(agent_spec(spec, 0) if spec.task.is_fleet else spec),
         "opt_med": statistics.median(opt),
         "opt_max": max(opt),
         "epochs": statistics.median(r.epochs for r in results),

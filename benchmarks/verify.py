@@ -48,6 +48,28 @@ def _timed(tube, repeat: int, prune: bool):
     return cert, times, cpu
 
 
+def _fleet_row(path: Path, fleet, repeat: int, train_s) -> tuple[str, bool]:
+    """A fleet's row: verify_fleet's status, pairs proved, time, the weakest pair."""
+    from pinstt_cli.proof.fleet_verification import verify_fleet
+
+    verify_fleet(fleet)  # warm-up
+    times, cert = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        cert = verify_fleet(fleet)
+        times.append(time.perf_counter() - t0)
+    med = statistics.median(times)
+    w = cert.weakest_pair
+    proved = sum(p.status == "proved" for p in cert.constraints)
+    weakest = "-" if w is None else f"{w.min_margin:.4f} (separation {' '.join(w.agents)})"
+    row = (
+        f"| {path.stem} | {cert.status} | {len(fleet.agents)} agents, {proved} / "
+        f"{len(cert.constraints)} pairs proved | - | {med * 1e3:.1f} ({min(times) * 1e3:.1f}) "
+        f"| - | - | {weakest} | (per agent) | {'-' if train_s is None else f'{train_s:.1f}'} |"
+    )
+    return row, cert.status == "certified"
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tubes", type=Path, default=None, help="folder with <spec name>.pt")
@@ -56,6 +78,11 @@ def main() -> int:
     rows, ok = [], True
     for path in sorted((ROOT / "specs").glob("*.yaml")):
         tube, train_s = _tube(path, args.tubes)
+        if tube.agents is not None:  # a fleet: every agent's proof and every pair's
+            row, good = _fleet_row(path, tube, args.repeat, train_s)
+            rows.append(row)
+            ok &= good
+            continue
         cert, times, cpu = _timed(tube, args.repeat, prune=True)
         _, times_np, _ = _timed(tube, args.repeat, prune=False)
         inner = [c for c in cert.constraints if c.kind not in ("start", "target")]

@@ -1,9 +1,9 @@
 """The fleet example specs (task.agents, issue 17) among specs/*.yaml.
 
-Fleet training, verification and simulation land separately (the lead is writing them). Until
-then, the tests that train, verify or simulate every example spec, or read each one's
-task.start, leave these out through :data:`FLEET_SPECS` (never silently: every such loop says
-so). Remove this list and its uses when fleets train.
+Fleets simulate, log, report and run (tests/test_fleet_sim.py, test_fleet_outputs.py; `make
+examples` runs specs/fleet-swap-8.yaml). The tests that read each example's task.start, and
+the slow train-and-verify loop over every example, still leave these out through
+:data:`FLEET_SPECS` (never silently: every such loop says so).
 """
 
 from __future__ import annotations

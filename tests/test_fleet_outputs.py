@@ -1,0 +1,100 @@
+"""Fleets through the whole pipeline (issue 17): pinstt run trains, verifies, simulates and
+reports a 2-agent fleet; the log reads back as FleetRollouts; simulate --json and report."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from pinstt_cli.cli import app
+from pinstt_cli.outputs.mcap_log import read_rollouts
+from pinstt_cli.pipeline.artifacts import read_rollouts as read_report_rollouts
+
+FLEET = """\
+name: fleet-pass
+task:
+  horizon: 4.0
+  workspace: {box: {lower: [-8, -8], upper: [8, 8]}}
+  min_radius: 0.1
+  separation: 0.2
+  agents:
+    - {name: east, start: {center: [-5, 2], radius: 0.3}, target: {center: [5, 2], radius: 0.4}}
+    - {name: west, start: {center: [5, -2], radius: 0.3}, target: {center: [-5, -2], radius: 0.4}}
+system: {plant: single_integrator}
+simulation: {rollouts: 2, dt: 0.02}
+"""
+
+
+@pytest.fixture(scope="module")
+def fleet_run(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("fleet")
+    spec = root / "fleet.yaml"
+    spec.write_text(FLEET)
+    res = CliRunner().invoke(app, ["run", str(spec), "-o", str(root / "run")])
+    assert res.exit_code == 0, res.output
+    return root / "run"
+
+
+def test_pinstt_run_on_a_fleet(fleet_run: Path) -> None:
+    rec = json.loads((fleet_run / "run.json").read_text())
+    assert rec["schema_version"] == 4 and rec["agents"] == ["east", "west"]
+    assert [s["status"] for s in rec["stages"]] == ["ok"] * 4
+    sim = next(s for s in rec["stages"] if s["name"] == "simulate")["summary"]
+    assert sim["agents"] == ["east", "west"] and sim["min_distance"] > 0.2
+    md = (fleet_run / "report.md").read_text()
+    for part in (
+        "## Agents",
+        "## Separation",
+        "weakest of 1 pairs",
+        "east / west",
+        "(figures/separation.png)",
+        "(figures/overview.png)",
+        "2/2 rollouts satisfy",
+    ):
+        assert part in md, part
+    assert (fleet_run / "figures" / "separation.png").is_file()
+
+
+def test_the_fleet_log_has_every_agent(fleet_run: Path) -> None:
+    log = read_rollouts(fleet_run / "rollout.mcap")
+    assert log.agents == ["east", "west"] and set(log.agent) == {"east", "west"}
+    assert log.metadata["schema_version"] == "5" and log.metadata["separation_m"] == "0.2"
+    ids = {e["id"] for _, s in log.scenes for e in s["entities"]}
+    assert {"agent/east/tube", "agent/west/tube", "agent/west/robot/1"} <= ids
+    fr, meta = read_report_rollouts(fleet_run / "rollout.mcap")
+    assert fr.agents == ("east", "west") and fr.count == 2 and fr.all_satisfied
+    assert fr.summary()["min_distance"] == log.summary["summary"]["min_distance"]
+    with pytest.raises(ValueError, match="fleet"):
+        _ = log.rollouts  # one robot's reader refuses to mix the agents
+
+
+def test_simulate_json_and_report_on_a_fleet(fleet_run: Path, tmp_path: Path) -> None:
+    out = tmp_path / "r.mcap"
+    res = CliRunner().invoke(
+        app,
+        [
+            "simulate",
+            str(fleet_run / "tube.pt"),
+            "--json",
+            "--rollouts",
+            "2",
+            "--dt",
+            "0.02",
+            "-o",
+            str(out),
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert doc["agents"] == ["east", "west"] and doc["certificate_status"] == "certified"
+    assert len(doc["rollouts"]) == 2 and len(doc["agent_rollouts"]) == 2
+    assert doc["rollouts"][0]["closest_agents"] == ["east", "west"]
+    assert doc["summary"]["separated_rollouts"] == 2 and doc["summary"]["in_tubes_rollouts"] == 2
+    res = CliRunner().invoke(
+        app, ["report", str(fleet_run), "--rollout", str(out), "-o", str(tmp_path / "rep")]
+    )
+    assert res.exit_code == 0, res.output
+    assert "2/2 rollouts satisfy the fleet task" in (tmp_path / "rep" / "report.md").read_text()
