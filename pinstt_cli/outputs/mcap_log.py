@@ -85,8 +85,9 @@ _VEC = {"type": "array", "items": _NUM}
 STATE_SCHEMA: dict[str, Any] = {
     "$schema": "https://json-schema.org/draft/2020-12/schema",
     "title": "pinstt.State",
-    "description": "One rollout's state at time t (s) (of agent `agent`, in a fleet): plant state x, output y = x_1, input u "
-    "held until the next sample, tube center/radius at t, normalized error e1 = ||y - c||/r, "
+    "description": "One rollout's state at time t (s) (of agent `agent` in a fleet): plant "
+    "state x, output y = x_1, input u held until the next sample, tube center/radius at t, "
+    "normalized error e1 = ||y - c||/r, "
     "and the signed distance to the nearest obstacle (null without obstacles).",
     "type": "object",
     "properties": {
