@@ -56,7 +56,7 @@ _LAZY = {
     "save_tube": "learn.checkpoint",
     "train": "learn.training",
     "TrainResult": "learn.training",
-    "verify": "proof.verification",
+    "verify": "proof.verify_any",
     "Certificate": "proof.certificate",
     "load_certificate": "proof.certificate",
     "certificate_mismatch": "proof.certificate",

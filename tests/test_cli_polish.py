@@ -131,7 +131,8 @@ def test_validate_json(tmp_path: Path) -> None:
     problem = {"file": str(bad), "line": 4, "field": "task.horizon"}
     problem["message"] = "must be > 0 (got -1.0)"
     assert first == {"path": str(bad), "valid": False, "problems": [problem]}
-    keys = {"path", "valid", "problems", "name", "dim", "horizon_s", "obstacles", "map_boxes", "agents"}
+    keys = {"path", "valid", "problems", "name", "dim", "horizon_s", "obstacles", "map_boxes"}
+    keys |= {"agents"}
     for row, path in zip(rest, SPECS, strict=True):
         assert set(row) == keys | {"plant", "spec_sha256"} and row["valid"] is True
         assert row["path"] == str(path) and len(row["spec_sha256"]) == 64

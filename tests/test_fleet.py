@@ -16,6 +16,7 @@ from pinstt_cli.cli import app
 from pinstt_cli.errors import ArtifactError
 from pinstt_cli.learn.checkpoint import fleet_to_dict, load_tube, save_tube
 from pinstt_cli.learn.fleet_training import train_fleet
+from pinstt_cli.proof.certificate import Certificate
 from pinstt_cli.proof.fleet_certificate import FleetCertificate
 from pinstt_cli.proof.fleet_verification import verify_fleet
 from pinstt_cli.proof.separation import prove_separation
@@ -162,13 +163,13 @@ def test_fleet_certificate_round_trip(crossing_fleet: FleetTube) -> None:
     assert data["schema_version"] == 4
     assert [c["kind"] for c in data["constraints"]] == ["separation"]
     assert data["weakest_pair"]["agents"] == ["a0", "a1"]
-    back = FleetCertificate._from_dict(data, require_payload=True)
+    back = FleetCertificate._from_dict(data, Certificate._from_dict, require_payload=True)
     assert back.status == cert.status and back.weakest_pair == cert.weakest_pair
     data["constraints"][0]["min_margin"] = 99.0
     from pinstt_cli.proof.certificate import _Bad
 
     with pytest.raises(_Bad, match="checksum"):
-        FleetCertificate._from_dict(data, require_payload=True)
+        FleetCertificate._from_dict(data, Certificate._from_dict, require_payload=True)
 
 
 def test_cli_train_and_verify_a_fleet(tmp_path) -> None:

@@ -37,6 +37,14 @@ from ..spec.fleet import agent_specs
 from ..tube import FleetTube, architecture
 from .fleet_plan import plan_fleet
 from .result import TrainProgress
+from .rounds import (
+    REFINE_MARGIN_FACTOR,
+    _downsample,
+    _metadata,
+    _refine,
+    _Stall,
+    derive_seed,
+)
 from .trainer import (
     ACTIVE_BUFFER,
     ACTIVE_MIN_PAIRS,
@@ -45,14 +53,6 @@ from .trainer import (
     _torch_threads,
     resolve_options,
     workspace_extent,
-)
-from .training import (
-    REFINE_MARGIN_FACTOR,
-    _downsample,
-    _metadata,
-    _refine,
-    _Stall,
-    derive_seed,
 )
 
 ACTIVE_EVERY = 10  # epochs between recomputations of the active pairs

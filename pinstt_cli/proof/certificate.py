@@ -23,7 +23,6 @@ invalid JSON, a missing or mismatched payload_sha256, an older or unknown ``sche
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 from dataclasses import dataclass, field
@@ -34,6 +33,17 @@ from ..atomic import atomic_write_text
 from ..errors import ArtifactError
 from ..spec import spec_sha256
 from ..tube import tube_sha256
+from .certificate_fields import (  # noqa: F401  (re-exported: the readers' helpers)
+    _REQUIRED,
+    _Bad,
+    _choice,
+    _get,
+    _no_extra,
+    _num_in,
+    _num_out,
+    _sha,
+    payload_sha256,
+)
 from .certificate_schema import (
     _LIPSCHITZ_SCHEMA,
     CERTIFICATE_SCHEMA,
@@ -47,78 +57,6 @@ from .certificate_schema import (
 OLDER_VERSIONS = (1,)  # refused: their tube_sha256 was a file hash, or null
 REVERIFY = "verify the tube again to make a new one: pinstt verify TUBE"
 MAX_CERTIFICATE_BYTES = 200_000_000
-
-
-class _Bad(Exception):
-    """A malformed field while reading a certificate (becomes ArtifactError)."""
-
-
-def payload_sha256(data: dict[str, Any]) -> str:
-    """sha256 (hex) of a certificate's JSON data without ``payload_sha256``: canonical JSON
-    (sorted keys, no spaces, ASCII), the same for the written file and for what it reads as."""
-    body = {k: v for k, v in data.items() if k != "payload_sha256"}
-    text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False)
-    return hashlib.sha256(text.encode("ascii")).hexdigest()
-
-
-def _num_out(x: float | None) -> float | None:
-    """A JSON-safe number: non-finite values become null."""
-    if x is None:
-        return None
-    x = float(x)
-    return x if math.isfinite(x) else None
-
-
-_REQUIRED = object()
-
-
-def _num_in(d: dict[str, Any], key: str, *, none: Any = _REQUIRED) -> Any:
-    """A number field; ``null`` maps to ``none`` (refused when ``none`` is not given)."""
-    if key not in d:
-        raise _Bad(f"missing field '{key}'")
-    v = d[key]
-    if v is None:
-        if none is _REQUIRED:
-            raise _Bad(f"field '{key}' must be a number (got null)")
-        return none
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise _Bad(f"field '{key}' must be a number (got {type(v).__name__})")
-    return float(v)
-
-
-def _get(
-    d: dict[str, Any], key: str, types: type | tuple[type, ...], nullable: bool = False
-) -> Any:
-    if key not in d:
-        raise _Bad(f"missing field '{key}'")
-    v = d[key]
-    if v is None and nullable:
-        return None
-    if isinstance(v, bool) and bool not in (types if isinstance(types, tuple) else (types,)):
-        raise _Bad(f"field '{key}' has the wrong type (bool)")
-    if not isinstance(v, types):
-        raise _Bad(f"field '{key}' has the wrong type ({type(v).__name__})")
-    return v
-
-
-def _choice(d: dict[str, Any], key: str, allowed: tuple[str, ...]) -> str:
-    v = _get(d, key, str)
-    if v not in allowed:
-        raise _Bad(f"field '{key}' must be one of {', '.join(allowed)} (got {v!r})")
-    return v
-
-
-def _sha(d: dict[str, Any], key: str, nullable: bool = False) -> str | None:
-    v = _get(d, key, str, nullable=nullable)
-    if v is not None and not (len(v) == 64 and all(ch in "0123456789abcdef" for ch in v)):
-        raise _Bad(f"field '{key}' must be a sha256 (64 lowercase hex digits)")
-    return v
-
-
-def _no_extra(d: dict[str, Any], allowed: set[str], where: str) -> None:
-    extra = sorted(set(d) - allowed)
-    if extra:
-        raise _Bad(f"{where}: unknown field(s) {', '.join(extra)}")
 
 
 @dataclass(frozen=True)
@@ -481,7 +419,9 @@ def load_certificate(path: str | Path) -> Certificate:
         if isinstance(data, dict) and data.get("schema_version") == 4:  # a fleet's
             from .fleet_certificate import FleetCertificate
 
-            return FleetCertificate._from_dict(data, require_payload=True)  # type: ignore[return-value]
+            return FleetCertificate._from_dict(  # type: ignore[return-value]
+                data, Certificate._from_dict, require_payload=True
+            )
         return Certificate._from_dict(data, require_payload=True)
     except _Bad as exc:
         hint = "" if REVERIFY in str(exc) else f"; {REVERIFY}"

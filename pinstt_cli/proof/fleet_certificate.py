@@ -18,7 +18,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from .certificate import Certificate, _Bad, _num_in, _num_out, payload_sha256
+from .certificate_fields import _Bad, _num_in, _num_out, payload_sha256
 
 FLEET_SCHEMA_VERSION = 4
 PAIR_STATUSES = ("proved", "violated", "unproved")
@@ -97,7 +97,7 @@ class FleetCertificate:
     pinstt_version: str
     horizon: float
     agents: tuple[str, ...]
-    agent_certificates: tuple[Certificate, ...]
+    agent_certificates: tuple[Any, ...]  # each a proof.certificate.Certificate
     constraints: tuple[SeparationResult, ...]
     counterexample: FleetCounterexample | None
     unproved_pieces: list[tuple[float, float]]  # the pairs' (seconds); agents' are their own
@@ -151,7 +151,12 @@ class FleetCertificate:
         return json.dumps(d, indent=2, allow_nan=False) + "\n"
 
     @classmethod
-    def _from_dict(cls, d: Any, require_payload: bool = False) -> FleetCertificate:
+    def _from_dict(
+        cls, d: Any, parse_agent: Any, require_payload: bool = False
+    ) -> FleetCertificate:
+        """Validate a fleet certificate's JSON data; ``parse_agent`` reads each agent's
+        certificate (``Certificate._from_dict``; :func:`~.certificate.load_certificate`
+        passes it)."""
         if not isinstance(d, dict) or d.get("schema_version") != FLEET_SCHEMA_VERSION:
             raise _Bad("not a fleet certificate (schema_version 4)")
         keys = set(cls.__dataclass_fields__) - {"separation", "schema_version"}
@@ -169,7 +174,7 @@ class FleetCertificate:
         subs = d.get("agent_certificates")
         if not (isinstance(agents, list) and isinstance(subs, list) and len(agents) == len(subs)):
             raise _Bad("agents and agent_certificates must be lists of the same length")
-        certs = tuple(Certificate._from_dict(c) for c in subs)
+        certs = tuple(parse_agent(c) for c in subs)
         cons = d.get("constraints")
         if not isinstance(cons, list):
             raise _Bad("constraints must be a list")

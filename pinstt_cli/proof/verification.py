@@ -323,13 +323,9 @@ def verify(
     arithmetic for the float64 weights (rounding-safe), and Γ(0) ⊆ S, Γ(t_c) ⊆ T.
     The certificate names the tube by its content hash (:func:`pinstt_cli.tube.tube_sha256`:
     the same for the tube in memory and for its checkpoint) and the spec by its sha256.
-    A :class:`~pinstt_cli.tube.FleetTube` gets a fleet certificate
-    (:func:`.fleet_verification.verify_fleet`).
+    (A fleet: :func:`.fleet_verification.verify_fleet`; the library's ``pinstt_cli.verify``
+    takes either, :func:`.verify_any.verify`.)
     """
-    if getattr(tube, "agents", None) is not None:  # a fleet: every agent and every pair
-        from .fleet_verification import verify_fleet
-
-        return verify_fleet(tube, max_depth=max_depth, time_budget=time_budget)  # type: ignore[return-value]
     if isinstance(max_depth, bool) or not isinstance(max_depth, int) or max_depth < 0:
         raise ValueError(f"max_depth must be an integer >= 0 (got {max_depth!r})")
     if max_depth > 60:
