@@ -281,3 +281,26 @@ def test_fleets_with_a_map_and_moving_obstacles_are_certified(name: str) -> None
     assert cert.certified, (cert.reason, cert.counterexample)
     # every agent's own certificate covers the map's boxes and the moving obstacles
     assert all(c.certified for c in cert.agent_certificates)
+
+
+def _diagonal(sep: float) -> FleetTube:
+    """Two agents whose difference is (-6 + 12 s, 2): far apart near the ends, closest at
+    t_c / 2 (margin 2 - 0.6 - sep); the pieces near the ends are proved at once, those
+    near t_c / 2 only when short (t_c / 2^10 for sep = 1.39)."""
+    spec = load_spec_text(_fleet_yaml([([0, -5], [0, 5], 0.3), ([-6, -3], [6, 7], 0.3)], sep))
+    return _straight_fleet(spec)
+
+
+@pytest.mark.parametrize("max_depth", [3, 6, 8])
+def test_a_pair_left_unproved_is_never_certified(max_depth: int) -> None:
+    # a shallow proof must stop inconclusive with the pair "unproved", never "certified"
+    # from the pieces it did prove
+    tubes = list(_diagonal(1.39).tubes)
+    proof = prove_separation(tubes, 1.39, max_depth=max_depth,
+                             initial_depth=min(max_depth, 6))  # fmt: skip
+    assert proof.status == "inconclusive" and proof.reason == "max_depth"
+    assert proof.pairs[0].status == "unproved" and proof.pairs[0].min_margin == -math.inf
+    assert proof.unproved_pieces
+    deep = prove_separation(tubes, 1.39)
+    assert deep.status == "certified" and 0 <= deep.pairs[0].min_margin <= 0.01 + 1e-12
+    assert deep.max_depth_reached >= 10

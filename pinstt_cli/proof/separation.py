@@ -139,7 +139,8 @@ def prove_separation(
     params = [TubeParams.from_tube(t) for t in tubes]
     pi, pj, sampled, sampled_t = sampled_margins(tubes, sep)
     npairs = len(pi)
-    min_lb = np.full(npairs, np.inf)
+    min_lb = np.full(npairs, np.inf)  # over the pieces where the pair was proved
+    pending = np.zeros(npairs, bool)  # the pair still had unproved pieces when the loop stopped
     worst = np.zeros(npairs)
     bad: tuple[int, int, float, float] | None = None
     unproved: list[tuple[float, float]] = []
@@ -177,6 +178,7 @@ def prove_separation(
                     q = int(left_pair[h])
                     bad = (int(pi[q]), int(pj[q]), float(mid[left_piece[h]]) * horizon,
                            float(ub[h]))  # fmt: skip
+                    pending[left_pair] = True
                     break
             if depth >= max_depth or time.perf_counter() > deadline or (
                     2 * len(left_pair) > MAX_FRONTIER):  # fmt: skip
@@ -184,6 +186,7 @@ def prove_separation(
                           if time.perf_counter() > deadline else "max_pieces")  # fmt: skip
                 for p in np.unique(left_piece):
                     unproved.append((float(lo[p]) * horizon, float(hi[p]) * horizon))
+                pending[left_pair] = True  # not proved on every piece: never "proved"
                 break
             # bisect the pieces that hold unproved pairs (to the initial depth: all pieces)
             pieces = np.unique(left_piece)
@@ -196,7 +199,8 @@ def prove_separation(
             rows_piece = np.concatenate([remap[left_piece], remap[left_piece] + half])
             rows_pair = np.concatenate([left_pair, left_pair])
             depth += 1
-    status_of = np.where(np.isfinite(min_lb) & (min_lb >= 0), "proved", "unproved")
+    proved = ~pending & np.isfinite(min_lb) & (min_lb >= 0)
+    status_of = np.where(proved, "proved", "unproved")
     results = []
     for q in range(npairs):
         st = str(status_of[q])
