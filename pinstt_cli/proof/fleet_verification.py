@@ -12,7 +12,8 @@ import time
 from typing import Any
 
 from .._version import __version__
-from ..spec import spec_sha256
+from ..errors import ArtifactError
+from ..spec import agent_spec, spec_sha256
 from .fleet_certificate import FleetCertificate, FleetCounterexample, SeparationResult
 from .separation import prove_separation
 from .verification import DEFAULT_MAX_DEPTH, DEFAULT_TIME_BUDGET, verify
@@ -27,6 +28,7 @@ def verify_fleet(
     """Prove (or refute) a :class:`~pinstt_cli.tube.FleetTube`; see the module docstring."""
     start = time.perf_counter()
     names = fleet.agents
+    _check_agents(fleet)
     certs = []
     for tube in fleet.tubes:
         left = None if time_budget is None else max(
@@ -73,3 +75,16 @@ def verify_fleet(
         separation=sep, spec_name=fleet.spec.name, reason=reason,
         settings={"max_depth": max_depth, "time_budget": time_budget},
     )  # fmt: skip
+
+
+def _check_agents(fleet: Any) -> None:
+    """Each agent's tube must be for that agent's spec: :func:`verify` proves a tube against
+    the spec it carries, so a tube of another fleet's (or another agent's) spec would be
+    certified for constraints that are not this fleet's."""
+    names = fleet.agents
+    if len(fleet.tubes) != len(names):
+        raise ArtifactError(f"fleet: {len(fleet.tubes)} tubes for {len(names)} agents")
+    for i, (name, tube) in enumerate(zip(names, fleet.tubes, strict=True)):
+        if spec_sha256(tube.spec) != spec_sha256(agent_spec(fleet.spec, i)):
+            raise ArtifactError(f"fleet: the tube of agent {name} was made for another spec "
+                                f"({tube.spec.name or 'unnamed'}), not this agent's")  # fmt: skip

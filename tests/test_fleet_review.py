@@ -1,0 +1,32 @@
+"""Fleets, reviewed for soundness: what must never come out "certified"."""
+
+from __future__ import annotations
+
+import pytest
+from test_fleet import _fleet_yaml, _straight_fleet
+
+from pinstt_cli.errors import ArtifactError
+from pinstt_cli.proof.fleet_verification import verify_fleet
+from pinstt_cli.spec import load_spec_text
+from pinstt_cli.tube import FleetTube
+
+_AGENTS = [([-5, 1], [5, 1], 0.3), ([5, -4], [-5, -4], 0.3)]
+_WALL = "  obstacles:\n    - {name: wall, box: {lower: [-0.5, 0.0], upper: [0.5, 2.0]}}\n"
+
+
+def test_a_fleet_of_tubes_for_other_agent_specs_is_refused() -> None:
+    # fleet Y puts a wall across a0's straight line; X has none. X's tubes are certified for
+    # X's agents, so a FleetTube of Y's spec holding them must not be certified for Y (each
+    # agent's tube was proved against its own embedded spec, not against Y's agents)
+    x = load_spec_text(_fleet_yaml(_AGENTS))
+    y = load_spec_text(_fleet_yaml(_AGENTS).replace("  agents:", _WALL + "  agents:"))
+    fx, fy = _straight_fleet(x), _straight_fleet(y)
+    assert verify_fleet(fx).status == "certified"
+    assert verify_fleet(fy).status == "violated"  # a0 crosses the wall
+    with pytest.raises(ArtifactError, match="agent a0"):
+        verify_fleet(FleetTube(y, fx.tubes, {}))
+    # the agents' tubes swapped: a0 holds a1's tube (its start and target), and back
+    with pytest.raises(ArtifactError, match="agent a0"):
+        verify_fleet(FleetTube(x, (fx.tubes[1], fx.tubes[0]), {}))
+    with pytest.raises(ArtifactError, match="2 agents"):
+        verify_fleet(FleetTube(x, fx.tubes[:1], {}))
