@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import json
+import math
+from pathlib import Path
+
 import pytest
 from test_fleet import _fleet_yaml, _straight_fleet
 
 from pinstt_cli.errors import ArtifactError
+from pinstt_cli.proof.certificate import load_certificate
+from pinstt_cli.proof.certificate_fields import payload_sha256
 from pinstt_cli.proof.fleet_verification import verify_fleet
 from pinstt_cli.spec import load_spec_text
 from pinstt_cli.tube import FleetTube
@@ -30,3 +36,28 @@ def test_a_fleet_of_tubes_for_other_agent_specs_is_refused() -> None:
         verify_fleet(FleetTube(x, (fx.tubes[1], fx.tubes[0]), {}))
     with pytest.raises(ArtifactError, match="2 agents"):
         verify_fleet(FleetTube(x, fx.tubes[:1], {}))
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("unproved_pieces", [[1.0]]),
+        ("unproved_pieces", [["a", "b"]]),
+        ("settings", [1, 2]),
+        ("settings", "ab"),
+        ("horizon", math.inf),  # written as 1e999: parses as inf, is not canonical JSON
+    ],
+)
+def test_a_malformed_fleet_certificate_is_an_artifact_error(
+    tmp_path: Path, field: str, value: object
+) -> None:
+    # a damaged file is refused as a bad artifact (exit 2), never a crash with a traceback
+    fleet = _straight_fleet(load_spec_text(_fleet_yaml(_AGENTS)))
+    data = json.loads(verify_fleet(fleet).to_json())
+    data[field] = value
+    if not (isinstance(value, float) and math.isinf(value)):
+        data["payload_sha256"] = payload_sha256(data)
+    path = tmp_path / "certificate.json"
+    path.write_text(json.dumps(data).replace("Infinity", "1e999"), encoding="utf-8")
+    with pytest.raises(ArtifactError, match="invalid certificate"):
+        load_certificate(path)

@@ -166,8 +166,13 @@ class FleetCertificate:
             raise _Bad(f"unknown field(s) in fleet certificate: {', '.join(extra)}")
         if require_payload and "payload_sha256" not in d:
             raise _Bad("missing field 'payload_sha256' (every certificate has one)")
-        if "payload_sha256" in d and payload_sha256(d) != d["payload_sha256"]:
-            raise _Bad("checksum mismatch (payload_sha256): the content was altered or damaged")
+        if "payload_sha256" in d:
+            try:
+                got = payload_sha256(d)
+            except (TypeError, ValueError) as exc:  # 1e999 parses as inf: not canonical JSON
+                raise _Bad(f"unreadable content ({exc})") from None
+            if got != d["payload_sha256"]:
+                raise _Bad("checksum mismatch (payload_sha256): the content was altered or damaged")
         if d.get("status") not in ("certified", "violated", "inconclusive"):
             raise _Bad("status must be certified, violated or inconclusive")
         agents = d.get("agents")
@@ -180,8 +185,12 @@ class FleetCertificate:
             raise _Bad("constraints must be a list")
         cex = d.get("counterexample")
         pieces = d.get("unproved_pieces")
-        if not isinstance(pieces, list):
+        if not (isinstance(pieces, list)
+                and all(isinstance(p, list) and len(p) == 2 for p in pieces)):  # fmt: skip
             raise _Bad("unproved_pieces must be a list of [a, b] pairs")
+        settings = d.get("settings") or {}
+        if not isinstance(settings, dict):
+            raise _Bad("settings must be an object")
         return cls(
             status=d["status"], spec_sha256=str(d.get("spec_sha256")),
             tube_sha256=str(d.get("tube_sha256")), pinstt_version=str(d.get("pinstt_version")),
@@ -189,9 +198,9 @@ class FleetCertificate:
             agent_certificates=certs,
             constraints=tuple(SeparationResult.from_dict(c) for c in cons),
             counterexample=None if cex is None else FleetCounterexample.from_dict(cex),
-            unproved_pieces=[(float(a), float(b)) for a, b in pieces],
+            unproved_pieces=[(_num_in({"a": a}, "a"), _num_in({"b": b}, "b")) for a, b in pieces],
             elapsed_s=_num_in(d, "elapsed_s"), spec_name=d.get("spec_name"),
-            reason=d.get("reason"), settings=dict(d.get("settings") or {}),
+            reason=d.get("reason"), settings=dict(settings),
         )  # fmt: skip
 
 
