@@ -61,3 +61,24 @@ def test_a_malformed_fleet_certificate_is_an_artifact_error(
     path.write_text(json.dumps(data).replace("Infinity", "1e999"), encoding="utf-8")
     with pytest.raises(ArtifactError, match="invalid certificate"):
         load_certificate(path)
+
+
+def test_the_report_shows_no_proved_pairs_from_another_fleets_certificate() -> None:
+    # fleet X's certificate next to fleet Z (X with a separation of 0.5): the report says
+    # "not certified for this tube"; its Separation section must not list X's pairs as
+    # "proved" with their proved margins as if they were Z's
+    from pinstt_cli.outputs.report import build_report
+    from pinstt_cli.proof.certificate import certificate_mismatch
+
+    fx = _straight_fleet(load_spec_text(_fleet_yaml(_AGENTS)))
+    fz = _straight_fleet(load_spec_text(_fleet_yaml(_AGENTS, sep=0.5)))
+    cert = verify_fleet(fx)
+    why = certificate_mismatch(cert, fz)
+    assert why is not None
+    rep = build_report(fz.spec, tube=fz, certificate=cert.to_dict(), certificate_problem=why,
+                       figures=False)  # fmt: skip
+    (sep,) = [s for s in rep.sections if s.title == "Separation"]
+    cells = [cell for t in sep.tables for row in t.rows for cell in row]
+    assert "proved" not in cells
+    assert not any("proved" in h for t in sep.tables for h in t.headers)
+    assert not rep.ok

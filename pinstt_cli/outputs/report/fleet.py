@@ -92,13 +92,16 @@ def build_fleet_report(
             "separation apart.",
             lambda: F.separation_plot(spec, tube, fr, proved),
         )
-    pairs = pair_table(certificate, fr) if certificate is not None or fr is not None else None
+    # only this fleet's certificate gives proved pair margins (another's: none, a warning)
+    pairs = pair_table(own, fr) if own is not None or fr is not None else None
+    foreign = "" if certificate_problem is None else f"{NOT_FOR_THIS_TUBE}: no proved margins"
     sections.append(
         Section(
             "Separation",
             (pairs,) if pairs else (),
             tuple(sep_figs),
             missing="" if pairs else _why(missing, "certificate"),
+            warning=foreign,
         )
     )
     if certificate is not None:
