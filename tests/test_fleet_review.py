@@ -82,3 +82,50 @@ def test_the_report_shows_no_proved_pairs_from_another_fleets_certificate() -> N
     assert "proved" not in cells
     assert not any("proved" in h for t in sep.tables for h in t.headers)
     assert not rep.ok
+
+
+def _rewritten(tmp_path: Path, data: dict) -> Path:
+    data["payload_sha256"] = payload_sha256(data)  # a consistent checksum: edited, not damaged
+    path = tmp_path / "certificate.json"
+    path.write_text(json.dumps(data), encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize("edit", ["pair unproved", "agent inconclusive", "no pairs", "pairs"])
+def test_a_certified_fleet_certificate_must_agree_with_its_parts(tmp_path: Path, edit: str) -> None:
+    fleet = _straight_fleet(load_spec_text(_fleet_yaml([*_AGENTS, ([5, 4], [-5, 4], 0.3)])))
+    data = json.loads(verify_fleet(fleet).to_json())
+    assert data["status"] == "certified"
+    if edit == "pair unproved":
+        data["constraints"][1]["status"] = "unproved"
+    elif edit == "agent inconclusive":
+        data["agent_certificates"][2]["status"] = "inconclusive"
+    elif edit == "no pairs":
+        data["constraints"] = []
+    else:  # a pair named twice, another missing
+        data["constraints"][2] = data["constraints"][0]
+    with pytest.raises(ArtifactError, match="invalid certificate"):
+        load_certificate(_rewritten(tmp_path, data))
+
+
+def test_an_agent_certificate_of_another_tube_does_not_vouch_for_the_fleet(
+    tmp_path: Path,
+) -> None:
+    # the fleet certificate of X with agent a0's certificate taken from another fleet X'
+    # (a0's tube slightly different, certified too): it is not X's certificate
+    from pinstt_cli.proof.certificate import certificate_mismatch
+
+    fx = _straight_fleet(load_spec_text(_fleet_yaml(_AGENTS)))
+    t0 = fx.tubes[0]
+    ws = list(t0.weights)
+    ws[-1] = ws[-1].copy()
+    ws[-1][0, 0] = 1e-3
+    other = FleetTube(fx.spec, (type(t0)(t0.spec, tuple(ws), t0.biases, t0.activation, {}),
+                                fx.tubes[1]), {})  # fmt: skip
+    cx, co = verify_fleet(fx), verify_fleet(other)
+    assert cx.certified and co.certified
+    assert certificate_mismatch(cx, fx) is None
+    data = json.loads(cx.to_json())
+    data["agent_certificates"][0] = json.loads(co.to_json())["agent_certificates"][0]
+    cert = load_certificate(_rewritten(tmp_path, data))
+    assert "agent a0" in (certificate_mismatch(cert, fx) or "")

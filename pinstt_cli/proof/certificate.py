@@ -439,6 +439,10 @@ def certificate_mismatch(cert: Certificate | dict[str, Any], tube: Any) -> str |
     want_tube, want_spec = tube.sha256 if fleet else tube_sha256(tube), spec_sha256(tube.spec)
     got_tube, got_spec = data.get("tube_sha256"), data.get("spec_sha256")
     if got_tube == want_tube and got_spec == want_spec:
+        if fleet:  # and every agent's certificate is of that agent's tube
+            from .fleet_certificate import agent_certificates_mismatch
+
+            return agent_certificates_mismatch(data, tube)
         return None
     return (
         f"it certifies tube {_short(got_tube)} of spec {_short(got_spec)}, not this tube "

@@ -191,12 +191,22 @@ class FleetCertificate:
         settings = d.get("settings") or {}
         if not isinstance(settings, dict):
             raise _Bad("settings must be an object")
+        pairs = tuple(SeparationResult.from_dict(c) for c in cons)
+        names = [str(a) for a in agents]
+        want = [(names[i], names[j]) for i in range(len(names)) for j in range(i + 1, len(names))]
+        if [p.agents for p in pairs] != want:
+            raise _Bad("constraints must be one separation per pair of agents, in order")
+        if d["status"] == "certified" and not (
+            all(c.certified for c in certs) and all(p.status == "proved" for p in pairs)
+            and cex is None
+        ):  # fmt: skip
+            raise _Bad("status 'certified', but an agent or a pair is not proved")
         return cls(
             status=d["status"], spec_sha256=str(d.get("spec_sha256")),
             tube_sha256=str(d.get("tube_sha256")), pinstt_version=str(d.get("pinstt_version")),
             horizon=_num_in(d, "horizon"), agents=tuple(str(a) for a in agents),
             agent_certificates=certs,
-            constraints=tuple(SeparationResult.from_dict(c) for c in cons),
+            constraints=pairs,
             counterexample=None if cex is None else FleetCounterexample.from_dict(cex),
             unproved_pieces=[(_num_in({"a": a}, "a"), _num_in({"b": b}, "b")) for a, b in pieces],
             elapsed_s=_num_in(d, "elapsed_s"), spec_name=d.get("spec_name"),
@@ -209,6 +219,22 @@ def fleet_certificate_mismatch(cert: FleetCertificate, fleet: Any) -> str | None
     from ..spec import spec_sha256
 
     if cert.tube_sha256 == fleet.sha256 and cert.spec_sha256 == spec_sha256(fleet.spec):
-        return None
+        return agent_certificates_mismatch(cert.to_dict(), fleet)
     return (f"it certifies fleet {cert.tube_sha256[:12]} of spec {cert.spec_sha256[:12]}, not "
             f"this fleet {fleet.sha256[:12]} of spec {spec_sha256(fleet.spec)[:12]}")  # fmt: skip
+
+
+def agent_certificates_mismatch(data: dict[str, Any], fleet: Any) -> str | None:
+    """Why the agent certificates of a fleet certificate's JSON data are not those of the
+    fleet's agents' tubes (in order), or None when each is."""
+    from ..spec import agent_spec, spec_sha256
+    from ..tube import tube_sha256
+
+    subs = data.get("agent_certificates")
+    if not isinstance(subs, list) or len(subs) != len(fleet.tubes):
+        return f"it does not hold one certificate per agent ({len(fleet.tubes)})"
+    for i, (name, sub, tube) in enumerate(zip(fleet.agents, subs, fleet.tubes, strict=True)):
+        if not isinstance(sub, dict) or (sub.get("tube_sha256"), sub.get("spec_sha256")) != (
+                tube_sha256(tube), spec_sha256(agent_spec(fleet.spec, i))):  # fmt: skip
+            return f"its certificate of agent {name} is another tube's"
+    return None
