@@ -304,3 +304,15 @@ def test_a_pair_left_unproved_is_never_certified(max_depth: int) -> None:
     deep = prove_separation(tubes, 1.39)
     assert deep.status == "certified" and 0 <= deep.pairs[0].min_margin <= 0.01 + 1e-12
     assert deep.max_depth_reached >= 10
+
+
+def test_separation_refuses_non_finite_weights() -> None:
+    fleet = _passing(0.0)
+    bad = fleet.tubes[1]
+    w = [np.array(x, copy=True) for x in bad.weights]
+    w[0][0, 0] = np.nan
+    from dataclasses import replace
+
+    tubes = [fleet.tubes[0], replace(bad, weights=tuple(w))]
+    with pytest.raises(ValueError, match="non-finite"):
+        prove_separation(tubes, 0.0)

@@ -137,6 +137,9 @@ def prove_separation(
     sep = float(separation)
     horizon = float(tubes[0].horizon)
     params = [TubeParams.from_tube(t) for t in tubes]
+    for k, p in enumerate(params):  # enclosures of NaN are not bounds: refuse, never prove
+        if not all(np.isfinite(w).all() for w in (*p.weights, *p.biases)):
+            raise ValueError(f"agent {k}'s tube has non-finite weights (NaN or infinity)")
     pi, pj, sampled, sampled_t = sampled_margins(tubes, sep)
     npairs = len(pi)
     min_lb = np.full(npairs, np.inf)  # over the pieces where the pair was proved
