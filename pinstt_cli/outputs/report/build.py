@@ -15,6 +15,7 @@ from typing import Any
 from ...spec import Spec
 from ..figures import is_dynamic
 from . import tables
+from .assemble import assemble_report, why
 from .model import FigureItem, Report, RolloutData, Section
 from .tables import NOT_FOR_THIS_TUBE, TUBE_KINDS, fmt
 from .visit_table import visit_table
@@ -136,7 +137,7 @@ def build_report(
             )
         sections.append(Section("Tube and training", (tables.training_table(tube),), tuple(figs)))
     else:
-        sections.append(Section("Tube and training", missing=_why(missing, "tube")))
+        sections.append(Section("Tube and training", missing=why(missing, "tube")))
 
     boxes = spec.task.obstacle_count - len(spec.task.obstacles)  # the map's, one table row
     if certificate is not None and certificate_problem is not None:
@@ -149,7 +150,7 @@ def build_report(
     elif certificate is not None:
         sections.append(Section("Certificate", tables.certificate_tables(certificate, None, boxes)))
     else:
-        sections.append(Section("Certificate", missing=_why(missing, "certificate")))
+        sections.append(Section("Certificate", missing=why(missing, "certificate")))
 
     visits = visit_table(spec, tube, own, rollouts)
     if visits is not None:
@@ -181,34 +182,21 @@ def build_report(
         )
         sections.append(Section("Rollouts", tables.rollout_tables(rollouts), tuple(figs)))
     else:
-        sections.append(Section("Rollouts", missing=_why(missing, "rollouts")))
+        sections.append(Section("Rollouts", missing=why(missing, "rollouts")))
 
     sections.append(Section("Spec", tables.spec_tables(spec)))
     headline, ok = _headline(spec, tube, certificate, rollouts, certificate_problem)
-    if certificate_problem is not None and not any(NOT_FOR_THIS_TUBE in w for w in warnings):
-        warnings = [*warnings, f"{NOT_FOR_THIS_TUBE}: {certificate_problem}"]
-    if warnings:
-        ok = False
-        headline += " · WARNING: artifacts do not belong together"
-    summary = _summary(spec, tube, certificate, rollouts, missing, certificate_problem)
-    summary += [("warning", w) for w in warnings]
-    return Report(
+    return assemble_report(
         title=f"pinstt report: {spec.name or 'unnamed spec'}",
         headline=headline,
         ok=ok,
-        sections=tuple(sections),
-        missing=tuple(missing),
-        summary=tuple(summary),
-        warnings=tuple(warnings),
-        sources=dict(sources or {}),
+        sections=sections,
+        summary=_summary(spec, tube, certificate, rollouts, missing, certificate_problem),
+        missing=missing,
+        warnings=list(warnings),
+        certificate_problem=certificate_problem,
+        sources=sources,
     )
-
-
-def _why(missing: list[str], what: str) -> str:
-    for m in missing:
-        if m.split(":")[0].strip() == what:
-            return m
-    return f"{what}: not available"
 
 
 def _overview_caption(spec: Spec, tube: Any, ro: RolloutData | None) -> str:

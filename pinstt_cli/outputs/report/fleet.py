@@ -19,6 +19,7 @@ import numpy as np
 
 from ...spec import Spec, spec_sha256
 from . import tables
+from .assemble import assemble_report, why
 from .model import FigureItem, Report, Section, Table
 from .tables import NOT_FOR_THIS_TUBE, TUBE_KINDS, fmt
 
@@ -73,7 +74,7 @@ def build_fleet_report(
     if tube is not None:
         sections.append(Section("Tube and training", (training_table(tube),)))
     else:
-        sections.append(Section("Tube and training", missing=_why(missing, "tube")))
+        sections.append(Section("Tube and training", missing=why(missing, "tube")))
     sections.append(Section("Agents", (agent_table(spec, own, fr),)))
 
     proved = None
@@ -100,7 +101,7 @@ def build_fleet_report(
             "Separation",
             (pairs,) if pairs else (),
             tuple(sep_figs),
-            missing="" if pairs else _why(missing, "certificate"),
+            missing="" if pairs else why(missing, "certificate"),
             warning=foreign,
         )
     )
@@ -113,38 +114,25 @@ def build_fleet_report(
             )
         sections.append(Section("Certificate", (certificate_table(certificate),), warning=warning))
     else:
-        sections.append(Section("Certificate", missing=_why(missing, "certificate")))
+        sections.append(Section("Certificate", missing=why(missing, "certificate")))
     if fr is not None:
         sections.append(Section("Rollouts", (rollout_table(fr),)))
     else:
-        sections.append(Section("Rollouts", missing=_why(missing, "rollouts")))
+        sections.append(Section("Rollouts", missing=why(missing, "rollouts")))
     sections.append(Section("Spec", spec_tables(spec)))
 
     headline, ok = _headline(spec, tube, certificate, fr, certificate_problem)
-    if certificate_problem is not None and not any(NOT_FOR_THIS_TUBE in w for w in warnings):
-        warnings = [*warnings, f"{NOT_FOR_THIS_TUBE}: {certificate_problem}"]
-    if warnings:
-        ok = False
-        headline += " · WARNING: artifacts do not belong together"
-    summary = _summary(spec, tube, certificate, fr, missing, certificate_problem)
-    summary += [("warning", w) for w in warnings]
-    return Report(
+    return assemble_report(
         title=f"pinstt report: {spec.name or 'unnamed fleet'}",
         headline=headline,
         ok=ok,
-        sections=tuple(sections),
-        missing=tuple(missing),
-        summary=tuple(summary),
-        warnings=tuple(warnings),
-        sources=dict(sources or {}),
+        sections=sections,
+        summary=_summary(spec, tube, certificate, fr, missing, certificate_problem),
+        missing=missing,
+        warnings=list(warnings),
+        certificate_problem=certificate_problem,
+        sources=sources,
     )
-
-
-def _why(missing: list[str], what: str) -> str:
-    for m in missing:
-        if m.split(":")[0].strip() == what:
-            return m
-    return f"{what}: not available"
 
 
 def _own_margin(cert: dict[str, Any]) -> tuple[float | None, str | None]:
