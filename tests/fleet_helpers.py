@@ -1,9 +1,9 @@
 """The fleet example specs (task.agents, issue 17) among specs/*.yaml.
 
-Fleets simulate, log, report and run (tests/test_fleet_sim.py, test_fleet_outputs.py; `make
-examples` runs specs/fleet-swap-8.yaml). The tests that read each example's task.start, and
-the slow train-and-verify loop over every example, still leave these out through
-:data:`FLEET_SPECS` (never silently: every such loop says so).
+Fleets train, verify, simulate, log, report and run (tests/test_fleet*.py; `make examples` and
+the slow train-and-verify loop over every example include specs/fleet-swap-8.yaml). The few
+tests that need one robot's spec or tube (they read task.start, or build a single tube) take
+:func:`single_robot` of the examples and say so.
 """
 
 from __future__ import annotations

@@ -200,11 +200,22 @@ def test_python_m_pinstt_cli_help() -> None:
 
 # ----------------------------------------------------------------------------------------
 # The example specs are non-trivial: the straight line is blocked
-# (fleets, FLEET_SPECS, are left out until fleet training lands: their straight lines meet)
-@pytest.mark.parametrize("path", SINGLE, ids=[p.stem for p in SINGLE])
+# (a fleet's straight tubes meet each other instead)
+@pytest.mark.parametrize("path", SPECS, ids=[p.stem for p in SPECS])
 def test_straight_line_from_start_to_target_hits_an_obstacle(path: Path) -> None:
     spec = load_spec(path)
     task = spec.task
+    if task.is_fleet:
+        from pinstt_cli.learn.fleet_plan import pair_gaps, straight_tubes
+        from pinstt_cli.spec import agent_specs
+
+        t = np.linspace(0.0, task.horizon, 4001)
+        c, r = straight_tubes(agent_specs(spec), t)
+        gaps = pair_gaps(c, r, task.separation_m)
+        assert gaps.min() < 0, f"{path.name}: the straight tubes never meet"
+        hit = np.argwhere(gaps < 0)
+        assert 0 < t[hit[0, 0]] < task.horizon
+        return
     t = np.linspace(0.0, task.horizon, 4001)
     s = t / task.horizon
     c_s, c_t = np.asarray(task.start.center), np.asarray(task.target.center)

@@ -19,7 +19,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-from fleet_helpers import single_robot
 from obstacle_helpers import make_obstacles
 
 from pinstt_cli.geometry import Obstacles
@@ -539,11 +538,14 @@ def test_spec_files_are_not_called_infeasible() -> None:
     import pathlib
 
     specs = sorted((pathlib.Path(__file__).parent.parent / "specs").glob("*.yaml"))
-    # fleets (FLEET_SPECS) have no task.start: left out until fleet training lands
-    specs = single_robot(specs)
     assert specs
-    for path in specs:
+    from pinstt_cli.spec import agent_specs
+
+    examples = []
+    for path in specs:  # a fleet's agents each as one robot
         spec = load_spec(path)
+        examples += [(path, s) for s in agent_specs(spec)] if spec.task.is_fleet else [(path, spec)]
+    for path, spec in examples:
         task = spec.task
         speed = spec.tube.lipschitz.center
         res = prove_infeasible(

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fleet_helpers import single_robot
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from verify_helpers import make_spec, random_tube, straight_tube
@@ -408,14 +407,14 @@ def test_covering_radius() -> None:
 
 
 @pytest.mark.slow
-# (fleets, FLEET_SPECS, are left out: fleet training lands separately, with its own tests)
-@pytest.mark.parametrize("name", sorted(p.stem for p in single_robot(SPECS.glob("*.yaml"))))
+@pytest.mark.parametrize("name", sorted(p.stem for p in SPECS.glob("*.yaml")))
 def test_every_example_spec_trains_to_a_certified_tube(name: str) -> None:
     from pinstt_cli.learn.training import train
+    from pinstt_cli.proof.verify_any import verify as verify_any  # a fleet's too
     from pinstt_cli.spec import load_spec
 
     spec = load_spec(SPECS / f"{name}.yaml")
-    cert = verify(train(spec).tube)
+    cert = verify_any(train(spec).tube)
     assert cert.status == "certified", (cert.counterexample, cert.reason)
     assert cert.elapsed_s < 2.0  # the benchmark's target is 0.2 s on an idle machine
 
