@@ -13,7 +13,6 @@ the results do not depend on the batching.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -54,23 +53,15 @@ def simulate_fleet(
     spec = fleet.spec if spec is None else spec
     if spec.task != fleet.spec.task:
         raise InputError("the spec's task differs from the task the tubes were trained for")
-    sim = spec.simulation
-    k = sim.rollouts if rollouts is None else int(rollouts)
-    seed = sim.seed if seed is None else int(seed)
-    dt = sim.dt if dt is None else float(dt)
-    workers = sim.workers if workers is None else int(workers)
-    frac = sim.start_fraction if start_fraction is None else float(start_fraction)
+    k, seed, dt, workers, frac = S.resolve_settings(
+        spec, rollouts, seed, dt, workers, start_fraction
+    )
     subs = agent_specs(spec)
     seeds = [agent_seed(seed, a) for a in range(len(subs))]
     for sub in subs:
-        _check(sub, k, seed, dt, workers, frac)
-    ids = np.arange(k, dtype=np.int64)
-    workers = min(workers, k)
+        S.check_settings(sub, k, seed, dt, workers, frac)
     args = (fleet, spec, seed, dt, record_every, frac)
-    if workers == 1:
-        parts = [_fleet_batch(*args, ids, progress)]
-    else:
-        parts = S.run_parallel(args, np.array_split(ids, workers), progress, _fleet_worker)
+    parts = S.run_batches(args, k, workers, progress, _fleet_batch, _fleet_worker)
     plant = S.make_plant(subs[0])
     agent_ro = tuple(
         S._merge([p["agents"][a] for p in parts], subs[a], plant, seeds[a], dt, record_every, frac)
@@ -90,26 +81,6 @@ def simulate_fleet(
         metadata={"workers": len(parts)},
         **sep,
     )
-
-
-def _check(spec: Spec, k: int, seed: int, dt: float, workers: int, frac: float) -> None:
-    """simulate's checks of the settings (InputError), without simulating."""
-    if not 0.0 < frac <= 1.0:
-        raise InputError(f"start_fraction must be in (0, 1] (got {frac})")
-    if k < 1:
-        raise InputError(f"rollouts must be >= 1 (got {k})")
-    if not (dt > 0 and math.isfinite(dt)):
-        raise InputError(f"dt must be a positive number (got {dt})")
-    if workers < 1:
-        raise InputError(f"workers must be >= 1 (got {workers})")
-    if seed < 0:
-        raise InputError(f"seed must be >= 0 (got {seed})")
-    try:
-        plant = S.make_plant(spec)
-        S.ControllerConfig.from_spec(spec.controller, plant.order, dt, plant.DEFAULT_GAINS)
-        S.input_limits(spec, plant)
-    except (KeyError, ValueError) as exc:
-        raise InputError(str(exc.args[0] if exc.args else exc)) from None
 
 
 def _fleet_worker(args: tuple, ids: np.ndarray) -> dict[str, Any]:

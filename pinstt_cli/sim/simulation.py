@@ -111,12 +111,35 @@ def simulate(
     spec = tube.spec if spec is None else spec
     if spec.task != tube.spec.task:
         raise InputError("the spec's task differs from the task the tube was trained for")
+    k, seed, dt, workers, frac = resolve_settings(spec, rollouts, seed, dt, workers, start_fraction)
+    plant = check_settings(spec, k, seed, dt, workers, frac)
+    args = (tube, spec, seed, dt, record_every, frac)
+    parts = run_batches(args, k, workers, progress)
+    return _merge(parts, spec, plant, seed, dt, record_every, frac)
+
+
+def resolve_settings(
+    spec: Spec,
+    rollouts: int | None,
+    seed: int | None,
+    dt: float | None,
+    workers: int | None,
+    start_fraction: float | None,
+) -> tuple[int, int, float, int, float]:
+    """(K, seed, dt, workers, start_fraction): each argument, or ``spec.simulation``'s value
+    where it is None."""
     sim = spec.simulation
-    k = sim.rollouts if rollouts is None else int(rollouts)
-    seed = sim.seed if seed is None else int(seed)
-    dt = sim.dt if dt is None else float(dt)
-    workers = sim.workers if workers is None else int(workers)
-    frac = sim.start_fraction if start_fraction is None else float(start_fraction)
+    return (
+        sim.rollouts if rollouts is None else int(rollouts),
+        sim.seed if seed is None else int(seed),
+        sim.dt if dt is None else float(dt),
+        sim.workers if workers is None else int(workers),
+        sim.start_fraction if start_fraction is None else float(start_fraction),
+    )
+
+
+def check_settings(spec: Spec, k: int, seed: int, dt: float, workers: int, frac: float) -> Any:
+    """simulate's checks of the settings (InputError), without simulating; returns the plant."""
     if not 0.0 < frac <= 1.0:
         raise InputError(f"start_fraction must be in (0, 1] (got {frac})")
     if k < 1:
@@ -133,14 +156,25 @@ def simulate(
         input_limits(spec, plant)
     except (KeyError, ValueError) as exc:
         raise InputError(str(exc.args[0] if exc.args else exc)) from None
+    return plant
+
+
+def run_batches(
+    args: tuple,
+    k: int,
+    workers: int,
+    progress: Progress | None,
+    batch: Any = None,
+    worker: Any = None,
+) -> list[Any]:
+    """Rollouts 0..K-1 split into ``min(workers, K)`` batches: ``batch(*args, ids, progress)``
+    in this process when that is one (default: one robot's), else :func:`run_parallel` with
+    ``worker``."""
     ids = np.arange(k, dtype=np.int64)
     workers = min(workers, k)
-    args = (tube, spec, seed, dt, record_every, frac)
     if workers == 1:
-        parts = [_batch(*args, ids, progress)]
-    else:
-        parts = run_parallel(args, np.array_split(ids, workers), progress)
-    return _merge(parts, spec, plant, seed, dt, record_every, frac)
+        return [(batch or _batch)(*args, ids, progress)]
+    return run_parallel(args, np.array_split(ids, workers), progress, worker)
 
 
 _QUEUE: Any = None
