@@ -26,11 +26,10 @@ from typing import Any
 
 import numpy as np
 
-from .._version import __version__
 from ..atomic import atomic_open
 from ..sim.rollout_metrics import RUN_SCALARS
 from . import mcap_log as L
-from .foxglove_scene import RED, _color, scene_update, scene_update_schema, trail_entity, vec3
+from .foxglove_scene import RED, _color, scene_update, trail_entity, vec3
 
 # the report's agent colours (figures.style.AGENT_COLOURS), as RGB in [0, 1]
 AGENT_COLOURS = (
@@ -68,11 +67,8 @@ def write_fleet_rollouts(
 ) -> Path:
     """Write a :class:`~pinstt_cli.sim.fleet_rollouts.FleetRollouts` as an MCAP log,
     atomically (the arguments as :func:`.mcap_log.write_rollouts`'s; see the module doc)."""
-    from mcap.writer import CompressionType, Writer
-
     from .. import geometry
     from ..sim.fleet_simulation import agent_specs
-    from ..spec import spec_sha256
 
     spec = spec if spec is not None else fleet.spec
     subs = agent_specs(spec)
@@ -82,62 +78,31 @@ def write_fleet_rollouts(
     times = [float(v) for v in first.t]
     scene_idx = L._scene_indices(first.t, scene_rate)
     scene_rows = list(range(min(scene_rollouts, fr.count)))
-    certified = certificate_status == "certified"
-    meta = {
-        "schema_version": str(L.SCHEMA_VERSION),
-        "spec_sha256": spec_sha256(spec),
-        "tube_sha256": fleet.sha256 if fleet is not None else "",
-        "pinstt_version": __version__,
-        "plant": first.plant,
-        "rollouts": str(fr.count),
-        "seed": str(fr.seed),
-        "dt": repr(first.dt),
-        "state_stride": str(max(first.record_every, 0)),
-        "start_fraction": repr(float(first.start_fraction)),
-        "scene_rate": repr(float(scene_rate)),
-        "log_rate": "all" if log_rate is None else repr(float(log_rate)),
-        "log_start_ns": str(int(log_start_ns)),
-        "certified": "true" if certified else "false",
-        "certificate_status": certificate_status or "absent",
-        "all_satisfied": "true" if fr.all_satisfied else "false",
-        "input_limits": json.dumps(first.input_limits),
-        "saturated_rollouts": str(fr.summary()["saturated_rollouts"]),
-        "visits": "[]",
-        "agents": json.dumps(list(fr.agents)),
-        "separation_m": repr(float(fr.separation_m)),
-        "agent_seeds": json.dumps(list(fr.agent_seeds)),
-    }
-    if speed_check:
-        meta["speed_check"] = speed_check
-    if not certified:
-        meta["warning"] = (
-            "the fleet is not certified (certificate "
-            f"{certificate_status or 'absent'}): the rollouts are evidence, not a proof"
-        )
+    meta = L.log_metadata(
+        spec,
+        fleet.sha256 if fleet is not None else "",
+        first,
+        fr,
+        fr.summary()["saturated_rollouts"],
+        scene_rate=scene_rate,
+        log_rate=log_rate,
+        log_start_ns=log_start_ns,
+        certificate_status=certificate_status,
+        speed_check=speed_check,
+        extra={
+            "visits": "[]",
+            "agents": json.dumps(list(fr.agents)),
+            "separation_m": repr(float(fr.separation_m)),
+            "agent_seeds": json.dumps(list(fr.agent_seeds)),
+        },
+        what="fleet",
+    )
     state_set = None if log_rate is None else set(L._scene_indices(first.t, log_rate))
     lasts = [[int(v) for v in r.last] for r in ros]
     ids = [int(v) for v in first.rollout_ids]
     n = first.n
     with atomic_open(path, "wb") as fh:
-        w = Writer(fh, compression=CompressionType.ZSTD, enable_data_crcs=True)
-        w.start(profile="", library=f"pinstt {__version__}")
-        s_state = w.register_schema("pinstt.State", "jsonschema", L._dump(L.STATE_SCHEMA))
-        s_scene = w.register_schema(
-            "foxglove.SceneUpdate", "jsonschema", L._dump(scene_update_schema())
-        )
-        s_sum = w.register_schema("pinstt.Summary", "jsonschema", L._dump(L.SUMMARY_SCHEMA))
-        c_state = w.register_channel(L.STATE_TOPIC, "json", s_state)
-        c_scene = w.register_channel(L.SCENE_TOPIC, "json", s_scene)
-        c_sum = w.register_channel(L.SUMMARY_TOPIC, "json", s_sum)
-        w.add_metadata(L.METADATA_NAME, meta)
-        seq = 0
-        if spec.task.grid_map is not None:
-            s_map = w.register_schema("foxglove.Grid", "jsonschema", L._dump(L.grid_schema()))
-            c_map = w.register_channel(L.MAP_TOPIC, "json", s_map)
-            start = int(log_start_ns)
-            grid = L.map_grid(start, spec.task.grid_map)
-            w.add_message(c_map, start, L._dump(grid), start, seq)
-            seq += 1
+        w, c_state, c_scene, c_sum, seq = L.start_log(fh, spec, meta, log_start_ns)
         scale = max(float(spec.task.min_radius), 1e-3)
         scene_set = set(scene_idx)
         trails: list[list[str]] = [[] for _ in ros]

@@ -66,7 +66,7 @@ from .foxglove_scene import (
     trail_entity,
     vec3,
 )
-from .visit_scene import visit_parts, visit_schedule
+from .visit_scene import visit_parts, visit_schedule, visit_taus
 
 DEFAULT_LOG_RATE = 50.0  # Hz of logged states for pinstt run (pinstt simulate --log-rate)
 SCHEMA_VERSION = 5  # 5: agents (fleets, .fleet_log); 4: visits; 3: input_limits, saturation
@@ -159,11 +159,7 @@ def write_rollouts(
     epoch; 0 shows as 1970 in Foxglove). Messages are converted one time step at a time and
     streamed to the file, so memory does not grow with the number of messages.
     """
-    from ..spec import spec_sha256 as _spec_sha
-
     spec = spec if spec is not None else tube.spec
-    from mcap.writer import CompressionType, Writer
-
     from .. import geometry
 
     ro = rollouts
@@ -171,62 +167,30 @@ def write_rollouts(
     times = [float(v) for v in ro.t]
     scene_idx = _scene_indices(ro.t, scene_rate)
     scene_rows = list(range(min(scene_rollouts, ro.count)))
-    certified = certificate_status == "certified"
-    meta = {
-        "schema_version": str(SCHEMA_VERSION),
-        "spec_sha256": _spec_sha(spec),
-        "tube_sha256": tube_sha256 or (tube.sha256 if tube is not None else ""),
-        "pinstt_version": __version__,
-        "plant": ro.plant,
-        "rollouts": str(ro.count),
-        "seed": str(ro.seed),
-        "dt": repr(ro.dt),
-        "state_stride": str(max(ro.record_every, 0)),
-        "start_fraction": repr(float(ro.start_fraction)),
-        "scene_rate": repr(float(scene_rate)),
-        "log_rate": "all" if log_rate is None else repr(float(log_rate)),
-        "log_start_ns": str(int(log_start_ns)),
-        "certified": "true" if certified else "false",
-        "certificate_status": certificate_status or "absent",
-        "all_satisfied": "true" if ro.all_satisfied else "false",
-        "input_limits": json.dumps(ro.input_limits),
-        "saturated_rollouts": str(int(ro.saturated.sum())),
-        "agents": "null",  # a fleet's agents (JSON list; .fleet_log)
-    }
-    taus = _visit_taus(tube, spec)
-    meta["visits"] = json.dumps(
+    taus = visit_taus(tube, spec)
+    visits = json.dumps(
         [{"name": v["name"], "mode": v["mode"], "window": v["window"],
           "tau": None if taus is None else taus[q]} for q, v in enumerate(ro.visits)]
     )  # fmt: skip
-    if speed_check:
-        meta["speed_check"] = speed_check
-    if not certified:
-        meta["warning"] = (
-            "the tube is not certified (certificate "
-            f"{certificate_status or 'absent'}): the rollouts are evidence, not a proof"
-        )
+    meta = log_metadata(
+        spec,
+        tube_sha256 or (tube.sha256 if tube is not None else ""),
+        ro,
+        ro,
+        int(ro.saturated.sum()),
+        scene_rate=scene_rate,
+        log_rate=log_rate,
+        log_start_ns=log_start_ns,
+        certificate_status=certificate_status,
+        speed_check=speed_check,
+        extra={"agents": "null", "visits": visits},  # a fleet's agents: JSON list (.fleet_log)
+        what="tube",
+    )
     state_set = None if log_rate is None else set(_scene_indices(ro.t, log_rate))
     last = [int(v) for v in ro.last]
     ids = [int(v) for v in ro.rollout_ids]
     with atomic_open(path, "wb") as fh:
-        w = Writer(fh, compression=CompressionType.ZSTD, enable_data_crcs=True)
-        w.start(profile="", library=f"pinstt {__version__}")
-        s_state = w.register_schema("pinstt.State", "jsonschema", _dump(STATE_SCHEMA))
-        s_scene = w.register_schema(
-            "foxglove.SceneUpdate", "jsonschema", _dump(scene_update_schema())
-        )
-        s_sum = w.register_schema("pinstt.Summary", "jsonschema", _dump(SUMMARY_SCHEMA))
-        c_state = w.register_channel(STATE_TOPIC, "json", s_state)
-        c_scene = w.register_channel(SCENE_TOPIC, "json", s_scene)
-        c_sum = w.register_channel(SUMMARY_TOPIC, "json", s_sum)
-        w.add_metadata(METADATA_NAME, meta)
-        seq = 0
-        if spec.task.grid_map is not None:
-            s_map = w.register_schema("foxglove.Grid", "jsonschema", _dump(grid_schema()))
-            c_map = w.register_channel(MAP_TOPIC, "json", s_map)
-            start = int(log_start_ns)
-            w.add_message(c_map, start, _dump(map_grid(start, spec.task.grid_map)), start, seq)
-            seq += 1
+        w, c_state, c_scene, c_sum, seq = start_log(fh, spec, meta, log_start_ns)
         scale = max(float(spec.task.min_radius), 1e-3)
         scene_set = set(scene_idx)
         trail: list[str] = []
@@ -267,12 +231,79 @@ def write_rollouts(
     return Path(path)
 
 
-def _visit_taus(tube: Any, spec: Any) -> list[float | None] | None:
-    """The recorded τ of each visit (None for ``during``) from the tube's base curve."""
-    if not spec.task.visit_list or tube is None or getattr(tube, "base", None) is None:
-        return None
-    vt = tube.base.visit_times
-    return None if vt is None else [None if x is None else float(x) for x in vt]
+def log_metadata(
+    spec: Any,
+    tube_sha256: str,
+    ro: Any,
+    whole: Any,
+    saturated: int,
+    *,
+    scene_rate: float,
+    log_rate: float | None,
+    log_start_ns: int,
+    certificate_status: str | None,
+    speed_check: str | None,
+    extra: dict[str, str],
+    what: str,
+) -> dict[str, str]:
+    """The ``pinstt`` metadata: ``ro``'s run settings (a fleet's: its first agent's), ``whole``'s
+    counts (a FleetRollouts), then ``extra``, and the warning if ``what`` is not certified."""
+    from ..spec import spec_sha256
+
+    certified = certificate_status == "certified"
+    meta = {
+        "schema_version": str(SCHEMA_VERSION),
+        "spec_sha256": spec_sha256(spec),
+        "tube_sha256": tube_sha256,
+        "pinstt_version": __version__,
+        "plant": ro.plant,
+        "rollouts": str(whole.count),
+        "seed": str(whole.seed),
+        "dt": repr(ro.dt),
+        "state_stride": str(max(ro.record_every, 0)),
+        "start_fraction": repr(float(ro.start_fraction)),
+        "scene_rate": repr(float(scene_rate)),
+        "log_rate": "all" if log_rate is None else repr(float(log_rate)),
+        "log_start_ns": str(int(log_start_ns)),
+        "certified": "true" if certified else "false",
+        "certificate_status": certificate_status or "absent",
+        "all_satisfied": "true" if whole.all_satisfied else "false",
+        "input_limits": json.dumps(ro.input_limits),
+        "saturated_rollouts": str(saturated),
+        **extra,
+    }
+    if speed_check:
+        meta["speed_check"] = speed_check
+    if not certified:
+        meta["warning"] = (
+            f"the {what} is not certified (certificate "
+            f"{certificate_status or 'absent'}): the rollouts are evidence, not a proof"
+        )
+    return meta
+
+
+def start_log(fh: Any, spec: Any, meta: dict[str, str], log_start_ns: int) -> tuple:
+    """An MCAP writer on ``fh`` with the channels, ``meta`` and the task's map (if any):
+    (writer, state channel, scene channel, summary channel, next sequence number)."""
+    from mcap.writer import CompressionType, Writer
+
+    w = Writer(fh, compression=CompressionType.ZSTD, enable_data_crcs=True)
+    w.start(profile="", library=f"pinstt {__version__}")
+    s_state = w.register_schema("pinstt.State", "jsonschema", _dump(STATE_SCHEMA))
+    s_scene = w.register_schema("foxglove.SceneUpdate", "jsonschema", _dump(scene_update_schema()))
+    s_sum = w.register_schema("pinstt.Summary", "jsonschema", _dump(SUMMARY_SCHEMA))
+    c_state = w.register_channel(STATE_TOPIC, "json", s_state)
+    c_scene = w.register_channel(SCENE_TOPIC, "json", s_scene)
+    c_sum = w.register_channel(SUMMARY_TOPIC, "json", s_sum)
+    w.add_metadata(METADATA_NAME, meta)
+    seq = 0
+    if spec.task.grid_map is not None:
+        s_map = w.register_schema("foxglove.Grid", "jsonschema", _dump(grid_schema()))
+        c_map = w.register_channel(MAP_TOPIC, "json", s_map)
+        start = int(log_start_ns)
+        w.add_message(c_map, start, _dump(map_grid(start, spec.task.grid_map)), start, seq)
+        seq += 1
+    return w, c_state, c_scene, c_sum, seq
 
 
 def _write_states(

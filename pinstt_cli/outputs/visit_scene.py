@@ -32,6 +32,14 @@ def visit_ids(task: Any) -> list[str]:
     return out
 
 
+def visit_taus(tube: Any, spec: Any) -> list[float | None] | None:
+    """The recorded τ of each visit (None for ``during``) from the tube's base curve."""
+    if not spec.task.visit_list or tube is None or getattr(tube, "base", None) is None:
+        return None
+    vt = tube.base.visit_times
+    return None if vt is None else [None if x is None else float(x) for x in vt]
+
+
 def visit_schedule(scene_times: Any, task: Any) -> list[set[int]]:
     """Per visit, the indices of the scene times that show it (see the module doc)."""
     st = np.asarray(scene_times, float)
