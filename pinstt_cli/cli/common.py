@@ -15,6 +15,7 @@ from typing import Any, TypeVar
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from ..errors import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, PinsttError
 
@@ -131,3 +132,29 @@ def save_traceback(exc: BaseException) -> str | None:
 
 def is_tty() -> bool:
     return sys.stderr.isatty()
+
+
+def fmt_cell(v: Any) -> str:
+    """A number in a printed table or line: "-" for None, "inf", 3 significant digits."""
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return "inf" if math.isinf(v) else f"{v:.3g}"
+    return str(v)
+
+
+def lipschitz_speed_check(spec: Any, cert: Any, who: str = "") -> Any:
+    """:func:`~pinstt_cli.sim.limits.speed_check` of ``spec`` with the Lipschitz bounds of
+    ``cert`` (None: none); a warning or a note is printed on stderr, after ``who``."""
+    from ..sim.limits import speed_check
+
+    lip = cert.lipschitz if cert is not None else None
+    check = speed_check(
+        spec,
+        None if lip is None else lip.center_bound,
+        None if lip is None else lip.radius_bound,
+    )
+    if check is not None and check.level != "ok":
+        tag = "[yellow]warning:[/yellow]" if check.level == "warning" else "note:"
+        err_console.print(f"{tag} {who}{escape(check.message)}", highlight=False)
+    return check

@@ -14,8 +14,18 @@ from rich.table import Table
 
 from ..atomic import prepare_output
 from ..errors import EXIT_OK, EXIT_TASK_FAILED, ArtifactError, InputError
+from ..outputs.labels import shown_rollouts
 from . import app
-from .common import JSON_OPTION_HELP, err_console, handle_errors, is_tty, output_console, print_json
+from .common import (
+    JSON_OPTION_HELP,
+    err_console,
+    fmt_cell,
+    handle_errors,
+    is_tty,
+    lipschitz_speed_check,
+    output_console,
+    print_json,
+)
 
 MAX_LOGGED_STATES = 1_000_000  # above this many state messages the log keeps every k-th step
 # Hz: smoother than Foxglove plays, 20x fewer messages than 1 kHz (outputs.mcap_log's, repeated
@@ -85,30 +95,6 @@ def _certificate_status(tube_path: Path, cert_path: Path | None, tube: Any) -> t
         )
         return "for-another-tube", None
     return str(cert.status), cert
-
-
-def _speed_check(spec: Any, cert: Any) -> Any:
-    """Warn before simulating when the tube is faster than the plant's input limits allow."""
-    from ..sim.limits import speed_check
-
-    lip = cert.lipschitz if cert is not None else None
-    check = speed_check(
-        spec,
-        None if lip is None else lip.center_bound,
-        None if lip is None else lip.radius_bound,
-    )
-    if check is not None and check.level != "ok":
-        tag = "[yellow]warning:[/yellow]" if check.level == "warning" else "note:"
-        err_console.print(f"{tag} {escape(check.message)}", highlight=False)
-    return check
-
-
-def _fmt(v: Any) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        return "inf" if math.isinf(v) else f"{v:.3g}"
-    return str(v)
 
 
 def _log_start_ns(text: str | None) -> int:
@@ -235,7 +221,7 @@ def simulate(
             highlight=False,
         )
     fleet = tube.agents is not None  # a FleetTube: every agent (cli/simulate_fleet.py)
-    check = None if fleet else _speed_check(spec, cert)
+    check = None if fleet else lipschitz_speed_check(spec, cert)
 
     from ..outputs.mcap_log import write_rollouts
     from ..sim.simulation import simulate as run_simulation
@@ -311,18 +297,15 @@ def simulate(
     cols += ["visits met"] if nv else []
     for col in cols:
         table.add_column(escape(col), justify="left" if col == "T-RAS" else "right", no_wrap=True)
-    rows = list(range(ro.count))
-    if ro.count > TABLE_ROWS:  # the first rollouts and then the failures
-        fails = [i for i in rows if not ro.satisfied[i]]
-        rows = sorted(set(rows[: TABLE_ROWS // 2]) | set(fails[: TABLE_ROWS // 2]))
+    rows = shown_rollouts(ro.count, ro.satisfied, TABLE_ROWS)  # the first, then the failures
     for i in rows:
         m = ro.metrics(i)
         table.add_row(
             str(m["rollout"]),
             "[green]ok[/green]" if m["satisfied"] else "[red]violated[/red]",
-            *(_fmt(m[k]) for k in ("worst_e1", "min_clearance", "target_distance")),
-            _fmt(m["effort_l1"]),
-            *(_fmt(v) for v in m["u_max_inputs"]),
+            *(fmt_cell(m[k]) for k in ("worst_e1", "min_clearance", "target_distance")),
+            fmt_cell(m["effort_l1"]),
+            *(fmt_cell(v) for v in m["u_max_inputs"]),
             *([f"{100 * m['saturated_share']:.2g}%"] if limited else []),
             *([f"{sum(m['visited'])}/{nv}"] if nv else []),
         )
@@ -340,7 +323,7 @@ def simulate(
     verdict = "[green]all satisfy[/green]" if ro.all_satisfied else "[red]not all satisfy[/red]"
     console.print(
         f"{verdict} the task: {summary['satisfied']}/{summary['rollouts']} rollouts; worst e1 "
-        f"{_fmt(summary['worst_e1'])}, min clearance {_fmt(summary['min_clearance'])} m; "
+        f"{fmt_cell(summary['worst_e1'])}, min clearance {fmt_cell(summary['min_clearance'])} m; "
         f"controller {us:.1f} us/step per rollout; wrote {escape(str(out))} "
         f"({_size(log_bytes)}, states every {stride * step:.4g} s)",
         highlight=False,

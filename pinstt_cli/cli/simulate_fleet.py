@@ -3,7 +3,6 @@ log, print the rollouts (with the robots' pairwise separation) and each agent's 
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
@@ -12,39 +11,22 @@ from rich.markup import escape
 from rich.table import Table
 
 from ..errors import EXIT_OK, EXIT_TASK_FAILED
-from .common import err_console, print_json
+from ..outputs.labels import shown_rollouts
+from .common import fmt_cell, lipschitz_speed_check, print_json
 
 TABLE_ROWS = 20
-
-
-def _fmt(v: Any) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, float):
-        return "inf" if math.isinf(v) else f"{v:.3g}"
-    return str(v)
 
 
 def fleet_speed_check(spec: Any, cert: Any) -> str | None:
     """Each agent's input-limit check (its own certificate's Lipschitz bounds): the first
     warning or note, printed; the message to keep in the log (None when all are ok)."""
     from ..sim.fleet_simulation import agent_specs
-    from ..sim.limits import speed_check
 
     subs = agent_specs(spec)
     certs = getattr(cert, "agent_certificates", None) or [None] * len(subs)
     for name, sub, c in zip(spec.task.agent_names, subs, certs, strict=True):
-        lip = None if c is None else c.lipschitz
-        check = speed_check(
-            sub,
-            None if lip is None else lip.center_bound,
-            None if lip is None else lip.radius_bound,
-        )
+        check = lipschitz_speed_check(sub, c, who=f"agent {escape(name)}: ")
         if check is not None and check.level != "ok":
-            tag = "[yellow]warning:[/yellow]" if check.level == "warning" else "note:"
-            err_console.print(
-                f"{tag} agent {escape(name)}: {escape(check.message)}", highlight=False
-            )
             return f"agent {name}: {check.message}" if check.level == "warning" else None
     return None
 
@@ -100,19 +82,16 @@ def simulate_fleet_command(
     ]
     for col in cols:
         table.add_column(escape(col), justify="left" if "T-RAS" in col else "right", no_wrap=True)
-    rows = list(range(fr.count))
-    if fr.count > TABLE_ROWS:  # the first rollouts and then the failures
-        fails = [i for i in rows if not fr.satisfied[i]]
-        rows = sorted(set(rows[: TABLE_ROWS // 2]) | set(fails[: TABLE_ROWS // 2]))
+    rows = shown_rollouts(fr.count, fr.satisfied, TABLE_ROWS)  # the first, then the failures
     for i in rows:
         m = fr.metrics(i)
         table.add_row(
             str(m["rollout"]),
             "[green]ok[/green]" if m["satisfied"] else "[red]violated[/red]",
             f"{sum(m['agents_satisfied'])}/{len(fr.agents)}",
-            _fmt(m["min_distance"]),
+            fmt_cell(m["min_distance"]),
             escape(" / ".join(m["closest_agents"])),
-            _fmt(m["closest_time"]),
+            fmt_cell(m["closest_time"]),
             "yes" if m["in_tubes"] else "no",
         )
     console.print(table)
@@ -126,9 +105,9 @@ def simulate_fleet_command(
         agents.add_row(
             escape(pa["agent"]),
             f"[{'green' if ok else 'red'}]{pa['satisfied']}/{pa['rollouts']}[/]",
-            _fmt(pa["worst_e1"]),
-            _fmt(pa["min_clearance"]),
-            _fmt(pa["max_target_distance"]),
+            fmt_cell(pa["worst_e1"]),
+            fmt_cell(pa["min_clearance"]),
+            fmt_cell(pa["max_target_distance"]),
         )
     console.print(agents)
     for f in summary["failures"][:10]:
@@ -138,9 +117,9 @@ def simulate_fleet_command(
     console.print(
         f"{verdict} the fleet task: {summary['satisfied']}/{summary['rollouts']} rollouts; "
         f"closest robots {escape(' / '.join(close.get('agents', [])))} "
-        f"{_fmt(summary['min_distance'])} m apart at t={_fmt(close.get('time'))} s (rollout "
-        f"{close.get('rollout')}); {summary['in_tubes_rollouts']}/{summary['rollouts']} with "
-        f"every robot in its own tube; wrote {escape(str(out))} ({log_bytes / 1e3:.0f} kB, "
+        f"{fmt_cell(summary['min_distance'])} m apart at t={fmt_cell(close.get('time'))} s "
+        f"(rollout {close.get('rollout')}); {summary['in_tubes_rollouts']}/{summary['rollouts']} "
+        f"with every robot in its own tube; wrote {escape(str(out))} ({log_bytes / 1e3:.0f} kB, "
         f"states every {stride * step:.4g} s)",
         highlight=False,
     )

@@ -3,6 +3,7 @@
 A figure labels at most :data:`MOST` obstacles; a table or a printout lists at most that many
 obstacle constraints and sums up the rest in one row. A map's boxes (``map-<k>``) are always
 one row: "the map". Used by the report's figures and tables and by ``pinstt verify``.
+A table of rollouts lists the first ones and then the failures (:func:`shown_rollouts`).
 """
 
 from __future__ import annotations
@@ -96,3 +97,13 @@ def short_list(items: Sequence[str], most: int = MOST) -> str:
     if len(items) <= most:
         return ", ".join(items)
     return ", ".join(items[:most]) + f", ... and {len(items) - most} more"
+
+
+def shown_rollouts(count: int, satisfied: Sequence[bool], most: int) -> list[int]:
+    """The rollouts a table or a printout lists: all ``count`` when at most ``most``, else the
+    first ``most // 2`` and the first ``most // 2`` that fail (``satisfied[i]`` false), in order."""
+    rows = list(range(count))
+    if count > most:
+        fails = [i for i in rows if not satisfied[i]]
+        rows = sorted(set(rows[: most // 2]) | set(fails[: most // 2]))
+    return rows

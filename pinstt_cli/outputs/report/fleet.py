@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from ...spec import Spec, spec_sha256
+from ..labels import shown_rollouts
 from . import tables
 from .assemble import assemble_report, why
 from .model import FigureItem, Report, Section, Table
@@ -290,10 +291,7 @@ def certificate_table(cert: dict[str, Any]) -> Table:
 
 def rollout_table(fr: Any) -> Table:
     rows = []
-    idx = list(range(fr.count))
-    if fr.count > ROLLOUT_ROWS:
-        fails = [i for i in idx if not fr.satisfied[i]]
-        idx = sorted(set(idx[: ROLLOUT_ROWS // 2]) | set(fails[: ROLLOUT_ROWS // 2]))
+    idx = shown_rollouts(fr.count, fr.satisfied, ROLLOUT_ROWS)
     for i in idx:
         m = fr.metrics(i)
         rows.append(
