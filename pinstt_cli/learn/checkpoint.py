@@ -257,20 +257,8 @@ def _tube_from_obj(obj: dict[str, Any], source: str, spec: Spec | None, bad: Any
     if digest != obj["payload_sha256"]:
         raise bad("checksum mismatch: the content was altered or damaged")
 
-    try:
-        embedded = spec_from_dict(obj["spec"], source=f"{source}: embedded spec")
-    except SpecError as exc:
-        raise bad(f"the embedded spec is invalid:\n{exc}") from None
-    sha = spec_sha256(embedded)
-    if sha != obj["spec_sha256"]:
-        raise bad("the embedded spec does not match its recorded sha256")
-    if spec is not None:
-        other = spec_sha256(spec)
-        if other != sha:
-            raise ArtifactError(
-                f"{source}: checkpoint was trained for spec {sha[:12]}, not {other[:12]} "
-                "(the given spec differs from the one embedded in the tube)"
-            )
+    embedded, sha = _embedded_spec(obj, source, bad)
+    _check_given_spec(spec, sha, source)
     arch = _recorded_architecture(obj["architecture"], embedded, obj["training"], bad)
     weights, biases = obj["weights"], obj["biases"]
     shapes = architecture_shapes(arch)
@@ -416,6 +404,29 @@ def _fleet_digest(obj: dict[str, Any]) -> str:
     return h.hexdigest()
 
 
+def _embedded_spec(obj: dict[str, Any], source: str, bad: Any) -> tuple[Spec, str]:
+    """The checkpoint's embedded spec, checked against its recorded sha256, and that sha256."""
+    try:
+        embedded = spec_from_dict(obj["spec"], source=f"{source}: embedded spec")
+    except SpecError as exc:
+        raise bad(f"the embedded spec is invalid:\n{exc}") from None
+    sha = spec_sha256(embedded)
+    if sha != obj["spec_sha256"]:
+        raise bad("the embedded spec does not match its recorded sha256")
+    return embedded, sha
+
+
+def _check_given_spec(spec: Spec | None, sha: str, source: str) -> None:
+    """ArtifactError when a ``spec`` is given and it is not the embedded one (``sha``)."""
+    if spec is not None:
+        other = spec_sha256(spec)
+        if other != sha:
+            raise ArtifactError(
+                f"{source}: checkpoint was trained for spec {sha[:12]}, not {other[:12]} "
+                "(the given spec differs from the one embedded in the tube)"
+            )
+
+
 def _fleet_from_obj(obj: dict[str, Any], source: str, spec: Spec | None, bad: Any) -> FleetTube:
     from ..spec.fleet import agent_spec
 
@@ -431,20 +442,10 @@ def _fleet_from_obj(obj: dict[str, Any], source: str, spec: Spec | None, bad: An
         raise bad(f"unreadable content ({_short(exc)})") from None
     if digest != obj["payload_sha256"]:
         raise bad("checksum mismatch: the content was altered or damaged")
-    try:
-        embedded = spec_from_dict(obj["spec"], source=f"{source}: embedded spec")
-    except SpecError as exc:
-        raise bad(f"the embedded spec is invalid:\n{exc}") from None
-    sha = spec_sha256(embedded)
-    if sha != obj["spec_sha256"]:
-        raise bad("the embedded spec does not match its recorded sha256")
+    embedded, sha = _embedded_spec(obj, source, bad)
     if not embedded.task.is_fleet:
         raise bad("schema_version 4 is a fleet's, but the embedded spec has no task.agents")
-    if spec is not None and spec_sha256(spec) != sha:
-        raise ArtifactError(
-            f"{source}: checkpoint was trained for spec {sha[:12]}, not {spec_sha256(spec)[:12]} "
-            "(the given spec differs from the one embedded in the tube)"
-        )
+    _check_given_spec(spec, sha, source)
     names = embedded.task.agent_names or ()
     if obj["agent_names"] != list(names) or len(obj["agents"]) != len(names):
         raise bad(f"the checkpoint's agents do not match the spec's ({', '.join(names)})")
