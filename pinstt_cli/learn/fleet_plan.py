@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -100,7 +101,7 @@ def _polyline_at(times: np.ndarray, points: np.ndarray, u: np.ndarray) -> np.nda
 
 
 def _candidates(sub: Spec, routes: list[tuple[np.ndarray, np.ndarray]], spacing: float,
-                obs: Obstacles, t: np.ndarray) -> list[_Candidate]:  # fmt: skip
+                obs: Obstacles, t: np.ndarray) -> Iterator[_Candidate]:  # fmt: skip
     """The candidates of one agent, cheapest first: per route, per bulge, per warp."""
     task, cfg = sub.task, sub.tube
     horizon = float(task.horizon)
@@ -108,7 +109,6 @@ def _candidates(sub: Spec, routes: list[tuple[np.ndarray, np.ndarray]], spacing:
     cs, ct = np.asarray(task.start.center, float), np.asarray(task.target.center, float)
     dirs = _directions(cs, ct)
     cap = travel_radius(sub)
-    out: list[_Candidate] = []
     for times, points in routes:
         length = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
         m = int(np.clip(math.ceil(length / 0.1) + 1, KNOTS, 400)) if len(times) > 2 else KNOTS
@@ -125,8 +125,7 @@ def _candidates(sub: Spec, routes: list[tuple[np.ndarray, np.ndarray]], spacing:
                     base = base_curve(tk, pts, clr, bc, float(task.min_radius),
                                       float(cfg.margin), float(cfg.lipschitz.radius), None,
                                       cap=cap)  # fmt: skip
-                    out.append(_Candidate(base, t, horizon))
-    return out
+                    yield _Candidate(base, t, horizon)  # built only when asked for
 
 
 def _fits(cand: _Candidate, sub: Spec, obs: Obstacles, t: np.ndarray,
@@ -208,12 +207,15 @@ def plan_fleet(spec: Spec, subs: list[Spec]) -> tuple[list[BaseCurve | None], di
             routes += [(rt.times, rt.points) for rt in search.routes]
             if not routes:
                 routes.append((np.array([0.0, float(task.horizon)]), np.vstack([cs, ct])))
-        cands = _candidates(sub, routes, spacing, obs, tc)
-        pick = next((i for i, cd in enumerate(cands) if _fits(cd, sub, obs, tc, chosen, sep)),
-                    None)  # fmt: skip
+        first, pick = None, None
+        for i, cd in enumerate(_candidates(sub, routes, spacing, obs, tc)):
+            first = cd if first is None else first
+            if _fits(cd, sub, obs, tc, chosen, sep):
+                pick = i
+                chosen.append(cd)
+                break
         if pick is not None:
-            chosen.append(cands[pick])
-            labels.append(f"{tk_name(spec, k)}: candidate {pick + 1} of {len(cands)}")
+            labels.append(f"{tk_name(spec, k)}: candidate {pick + 1}")
             continue
         base, label, dt_s, dc = _reserved_route(spec, sub, obs, chosen, tc)
         search_s += dt_s
@@ -222,7 +224,7 @@ def plan_fleet(spec: Spec, subs: list[Spec]) -> tuple[list[BaseCurve | None], di
             chosen.append(_Candidate(base, tc, float(task.horizon)))
             labels.append(f"{tk_name(spec, k)}: {label}")
         else:
-            chosen.append(cands[0])
+            chosen.append(first)
             labels.append(f"{tk_name(spec, k)}: none clear, candidate 1 ({label})")
     rec.update(method="prioritized candidates and space-time routes", feasibility="route found",
                labels=labels, cells=cells, search_s=search_s)  # fmt: skip
