@@ -316,3 +316,28 @@ def test_separation_refuses_non_finite_weights() -> None:
     tubes = [fleet.tubes[0], replace(bad, weights=tuple(w))]
     with pytest.raises(ValueError, match="non-finite"):
         prove_separation(tubes, 0.0)
+
+
+def test_a_fleet_with_an_agent_sealed_off_is_proved_infeasible(tmp_path) -> None:
+    # agent a1's target lies in a closed room: no tube reaches it even without the others
+    walls = "\n".join(
+        f"    - {{name: w{k}, box: {{lower: {lo}, upper: {hi}}}}}"
+        for k, (lo, hi) in enumerate([([6.8, 6.8], [7.0, 9.2]), ([9.0, 6.8], [9.2, 9.2]),
+                                      ([6.8, 6.8], [9.2, 7.0]), ([6.8, 9.0], [9.2, 9.2])])
+    )  # fmt: skip
+    yaml = (
+        "task:\n  horizon: 10.0\n  workspace: {box: {lower: [0, 0], upper: [10, 10]}}\n"
+        f"  min_radius: 0.1\n  obstacles:\n{walls}\n  agents:\n"
+        "    - {name: a0, start: {center: [1, 9], radius: 0.3}, target: {center: [5, 1], radius: 0.3}}\n"  # noqa: E501
+        "    - {name: a1, start: {center: [1, 1], radius: 0.3}, target: {center: [8, 8], radius: 0.3}}\n"  # noqa: E501
+        "system: {plant: single_integrator}\n"
+    )
+    from pinstt_cli.errors import TaskInfeasible
+
+    with pytest.raises(TaskInfeasible, match="agent a1, even alone"):
+        train_fleet(load_spec_text(yaml))
+    spec_file = tmp_path / "sealed.yaml"
+    spec_file.write_text(yaml)
+    res = CliRunner().invoke(app, ["train", str(spec_file), "-o", str(tmp_path / "t.pt"), "-q"])
+    assert res.exit_code == 1 and "infeasible (proved)" in res.output
+    assert not (tmp_path / "t.pt").exists()

@@ -28,7 +28,7 @@ from ..geometry import Obstacles
 from ..spec import Spec
 from ..tube import BaseCurve, Boundary
 from .base_curve import base_curve
-from .planning import ROUTE_BUDGET_S, SEARCH_DIMS, deadline_check
+from .planning import PROOF_BUDGET_S, ROUTE_BUDGET_S, SEARCH_DIMS, deadline_check
 from .route import true_clearance
 
 RESERVATION_STEPS = 48  # waypoints of a reservation over [0, t_c]
@@ -205,7 +205,8 @@ def plan_fleet(spec: Spec, subs: list[Spec]) -> tuple[list[BaseCurve | None], di
             search_s += float(search.elapsed_s)
             cells += int(search.cells)
             routes += [(rt.times, rt.points) for rt in search.routes]
-            if not routes:
+            if not routes:  # alone among the obstacles: is this agent's task impossible?
+                _prove_alone(spec, sub, k, obs, rec, t0)
                 routes.append((np.array([0.0, float(task.horizon)]), np.vstack([cs, ct])))
         first, pick = None, None
         for i, cd in enumerate(_candidates(sub, routes, spacing, obs, tc)):
@@ -229,6 +230,30 @@ def plan_fleet(spec: Spec, subs: list[Spec]) -> tuple[list[BaseCurve | None], di
     rec.update(method="prioritized candidates and space-time routes", feasibility="route found",
                labels=labels, cells=cells, search_s=search_s)  # fmt: skip
     return [cd.base for cd in chosen], _done(rec, t0)
+
+
+def _prove_alone(spec: Spec, sub: Spec, k: int, obs: Obstacles, rec: dict[str, Any],
+                 t0: float) -> None:  # fmt: skip
+    """Raise TaskInfeasible when agent k cannot reach its target even alone (the sound
+    prover of the hard tasks, :func:`pinstt_cli.proof.infeasibility.prove_infeasible`): then
+    no fleet can. Returns when that is not proved."""
+    from ..errors import TaskInfeasible
+    from ..proof.infeasibility import prove_infeasible
+
+    tk = sub.task
+    proof = prove_infeasible(
+        obs, tk.workspace, tk.start.center, tk.target.center, float(tk.horizon),
+        float(tk.min_radius), float(sub.tube.lipschitz.center), time_budget_s=PROOF_BUDGET_S,
+    )  # fmt: skip
+    if proof.status != "infeasible":
+        return
+    name = tk_name(spec, k)
+    reason = f"agent {name}, even alone: {proof.reason}"
+    rec.update(feasibility="infeasible", reason=reason, blocking=list(proof.blocking),
+               proof_s=float(proof.elapsed_s))  # fmt: skip
+    raise TaskInfeasible(reason, blocking=tuple(proof.blocking), record=_done(rec, t0),
+                         blocked_boxes=np.asarray(proof.blocked_boxes),
+                         reachable_boxes=np.asarray(proof.reachable_boxes))  # fmt: skip
 
 
 def _reserved_route(spec: Spec, sub: Spec, obs: Obstacles, chosen: list[_Candidate],
