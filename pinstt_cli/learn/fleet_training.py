@@ -79,10 +79,13 @@ class FleetTrainer:
         self.margin = float(spec.tube.margin)
         self.weight = float(spec.tube.weights.obstacle)
         self.buffer = ACTIVE_BUFFER * workspace_extent(spec)
-        self.pi, self.pj = (torch.as_tensor(x) for x in np.triu_indices(len(subs), 1))
+        self.pi, self.pj = (
+            torch.as_tensor(x, device=device) for x in np.triu_indices(len(subs), 1)
+        )
+        self.pairs_all = torch.arange(len(self.pi), device=device)
         base = collocation_times(subs[0])
         self.set_pair_times(base, np.full(base.shape, self.margin))
-        self.active = torch.arange(len(self.pi))
+        self.active = self.pairs_all
         self.since = ACTIVE_EVERY  # recompute the active pairs at the first epoch
         self.invalidate()
 
@@ -157,7 +160,7 @@ class FleetTrainer:
         c, r = torch.stack(cs, dim=1), torch.stack(rs, dim=1)
         if self.since >= ACTIVE_EVERY:
             with torch.no_grad():
-                allg = self._gaps(c, r, torch.arange(len(self.pi))).amax(dim=0)
+                allg = self._gaps(c, r, self.pairs_all).amax(dim=0)
                 self.active = torch.nonzero(allg > -self.buffer).reshape(-1)
             self.since = 0
         self.since += 1
@@ -165,8 +168,8 @@ class FleetTrainer:
         with torch.no_grad():
             moving = np.array([float(p[0].detach()) > 0.0 for p in per])
             hit = self.active[pv.amax(dim=0) > 0] if pv.numel() else self.active[:0]
-            moving[self.pi[hit].numpy()] = True
-            moving[self.pj[hit].numpy()] = True
+            moving[self.pi[hit].cpu().numpy()] = True
+            moving[self.pj[hit].cpu().numpy()] = True
         self.moving = moving
         total = sum(p[0] for p in per) + self.weight * pv.sum()
         return total, per, pv
@@ -179,7 +182,7 @@ class FleetTrainer:
             return False
         with self.torch.no_grad():  # every pair, not only the active ones
             c, r = self._pair_state()
-            return bool((self._gaps(c, r, self.torch.arange(len(self.pi))) <= 0).all())
+            return bool((self._gaps(c, r, self.pairs_all) <= 0).all())
 
     def step(self, total: Any) -> None:
         if not total.requires_grad:
