@@ -341,3 +341,27 @@ def test_a_fleet_with_an_agent_sealed_off_is_proved_infeasible(tmp_path) -> None
     res = CliRunner().invoke(app, ["train", str(spec_file), "-o", str(tmp_path / "t.pt"), "-q"])
     assert res.exit_code == 1 and "infeasible (proved)" in res.output
     assert not (tmp_path / "t.pt").exists()
+
+
+def test_a_one_lane_corridor_is_shared_by_waiting() -> None:
+    # the corridor (0.32 m) holds one robot at a time: one agent must leave first and clear
+    # it, the other wait (the "asap" pass of the planner: leave at once and arrive early,
+    # then wait before starting)
+    yaml = (
+        "task:\n  horizon: 12.0\n  workspace: {box: {lower: [0, 0], upper: [8, 3]}}\n"
+        "  min_radius: 0.1\n  obstacles:\n"
+        "    - {name: low, box: {lower: [2, 0], upper: [6, 1.34]}}\n"
+        "    - {name: high, box: {lower: [2, 1.66], upper: [6, 3]}}\n  agents:\n"
+        "    - {name: east, start: {center: [0.8, 1.5], radius: 0.13}, target: {center: [7.2, 1.5], radius: 0.13}}\n"  # noqa: E501
+        "    - {name: west, start: {center: [7.2, 2.4], radius: 0.13}, target: {center: [0.8, 2.4], radius: 0.13}}\n"  # noqa: E501
+        "system: {plant: single_integrator}\n"
+    )
+    fleet = train_fleet(load_spec_text(yaml))
+    tr = fleet.metadata["training"]
+    assert tr["converged"] and tr["verified"] == "certified", tr["route"]
+    assert verify_fleet(fleet).certified
+    # they really take turns: never both inside the corridor at once
+    t = np.linspace(0.0, 12.0, 4001)
+    c, _ = fleet.evaluate(t)
+    inside = (c[:, :, 0] > 2.0) & (c[:, :, 0] < 6.0)
+    assert inside.any(axis=0).all() and not (inside[:, 0] & inside[:, 1]).any()

@@ -27,7 +27,7 @@ import numpy as np
 from ..geometry import Obstacles
 from ..spec import Spec
 from ..tube import BaseCurve, Boundary
-from .base_curve import base_curve
+from .base_curve import RADIUS_RATE_SHARE, base_curve
 from .planning import PROOF_BUDGET_S, ROUTE_BUDGET_S, SEARCH_DIMS, deadline_check
 from .route import true_clearance
 
@@ -63,11 +63,15 @@ def pair_gaps(c: np.ndarray, r: np.ndarray, separation: float) -> np.ndarray:
 
 
 WARPS = (0.0, 0.5, -0.5, 0.9, -0.9)  # time warps phi(s) = s + w s (1 - s) of a candidate
+RESTS = ((0.0, 0.45), (0.45, 0.0), (0.25, 0.25), (0.0, 0.25), (0.25, 0.0))  # (wait, early):
+# rest-to-rest profiles: wait at the start for the first `wait` of [0, t_c], move (smootherstep)
+# and arrive `early` before t_c, then wait at the target
 BULGES = (0.0, 1.0, 2.0, 3.0, 4.5, 6.0)  # bulge amplitudes, in units of the pair spacing
 CHECK = 257  # times of a candidate's dense check
 SPEED_SHARE = 0.9  # a candidate's speed is at most this share of L_c ...
 ROUTE_SPEED_SHARE = 0.75  # ... and a route is searched at this share (its spline is faster)
 KNOTS = 65  # knots of a candidate without a route (straight line and bulge)
+MAX_OBSTACLE_CHECK = 8193  # samples of a candidate's obstacle check at most
 
 
 class _Candidate:
@@ -100,9 +104,31 @@ def _polyline_at(times: np.ndarray, points: np.ndarray, u: np.ndarray) -> np.nda
     return np.stack([np.interp(u, times, points[:, i]) for i in range(points.shape[1])], axis=1)
 
 
+def _profile(prof: tuple[Any, ...], s: np.ndarray) -> np.ndarray:
+    """A time profile phi: [0, 1] -> [0, 1] (the share of the route done at s = t / t_c)."""
+    if prof[0] == "warp":
+        return s + prof[1] * s * (1.0 - s)
+    wait, early = prof[1], prof[2]
+    x = np.clip((s - wait) / (1.0 - wait - early), 0.0, 1.0)
+    return x * x * x * (x * (6.0 * x - 15.0) + 10.0)  # smootherstep: rest to rest
+
+
+def _passes(policy: str) -> list[list[tuple[Any, ...]]]:
+    """The profiles of an agent's candidates, in passes over all bulges: "default" tries the
+    warps first and the rest-to-rest profiles after them; "asap" first leaves at once and
+    arrives early (out of the others' way), then the warps, then the waits."""
+    warps = [("warp", w) for w in WARPS]
+    rests = [("rest", a, b) for a, b in RESTS]
+    if policy == "asap":
+        return [[rests[0]], warps, rests[1:]]
+    return [warps, rests]
+
+
 def _candidates(sub: Spec, routes: list[tuple[np.ndarray, np.ndarray]], spacing: float,
-                obs: Obstacles, t: np.ndarray) -> Iterator[_Candidate]:  # fmt: skip
-    """The candidates of one agent, cheapest first: per route, per bulge, per warp."""
+                obs: Obstacles, t: np.ndarray,
+                policy: str = "default") -> Iterator[_Candidate]:  # fmt: skip
+    """The candidates of one agent, cheapest first: per route, per pass of profiles
+    (:func:`_passes`), per bulge, per profile."""
     task, cfg = sub.task, sub.tube
     horizon = float(task.horizon)
     bc = Boundary.from_spec(sub)
@@ -114,18 +140,23 @@ def _candidates(sub: Spec, routes: list[tuple[np.ndarray, np.ndarray]], spacing:
         m = int(np.clip(math.ceil(length / 0.1) + 1, KNOTS, 400)) if len(times) > 2 else KNOTS
         tk = np.linspace(0.0, horizon, m)
         sk = tk / horizon
-        for amp in BULGES:
-            for d in dirs if amp > 0 else [np.zeros(len(cs))]:
-                for w in WARPS:
-                    u = (sk + w * sk * (1.0 - sk)) * horizon
-                    pts = _polyline_at(times, points, u) + np.sin(np.pi * sk)[:, None] * (
-                        amp * spacing * d)  # fmt: skip
-                    pts[0], pts[-1] = cs, ct
-                    clr = true_clearance(obs, task.workspace, pts, tk)
-                    base = base_curve(tk, pts, clr, bc, float(task.min_radius),
-                                      float(cfg.margin), float(cfg.lipschitz.radius), None,
-                                      cap=cap)  # fmt: skip
-                    yield _Candidate(base, t, horizon)  # built only when asked for
+        for profiles in _passes(policy):
+            for amp in BULGES:
+                for d in dirs if amp > 0 else [np.zeros(len(cs))]:
+                    for prof in profiles:
+                        phi = _profile(prof, sk)
+                        u = phi * horizon
+                        # a warp bulges in time, a rest-to-rest profile with its progress
+                        # (it stays put while it waits)
+                        arc = sk if prof[0] == "warp" else phi
+                        bulge = np.sin(np.pi * arc)[:, None] * (amp * spacing * d)
+                        pts = _polyline_at(times, points, u) + bulge
+                        pts[0], pts[-1] = cs, ct
+                        clr = true_clearance(obs, task.workspace, pts, tk)
+                        base = base_curve(tk, pts, clr, bc, float(task.min_radius),
+                                          float(cfg.margin), float(cfg.lipschitz.radius), None,
+                                          cap=cap)  # fmt: skip
+                        yield _Candidate(base, t, horizon)  # built only when asked for
 
 
 def _fits(cand: _Candidate, sub: Spec, obs: Obstacles, t: np.ndarray,
@@ -137,11 +168,26 @@ def _fits(cand: _Candidate, sub: Spec, obs: Obstacles, t: np.ndarray,
     if cand.speed > SPEED_SHARE * float(cfg.lipschitz.center):
         return False
     dt = float(t[1] - t[0])
-    slack = cand.speed * dt / 2
     if np.any(cand.r < float(sub.task.min_radius) + margin):
         return False
-    if np.any(true_clearance(obs, sub.task.workspace, cand.c, t) < cand.r + margin + slack):
+    # the obstacles: at the check times, what the samples could miss is at most rate * dt / 2
+    # (the center's speed, the obstacles' and the radius's rates); clear by that: clear; short
+    # of the margin even without it: not clear; in between, a grid fine enough that the
+    # clearance changes by at most margin / 4 between samples decides
+    horizon = float(t[-1])
+    v_obs = float(obs.speed_bound().max()) if obs.count else 0.0
+    rate = cand.speed + v_obs + RADIUS_RATE_SHARE * float(cfg.lipschitz.radius)
+    room = true_clearance(obs, sub.task.workspace, cand.c, t) - cand.r - margin
+    if np.any(room < 0):
         return False
+    if np.any(room < rate * dt / 2):
+        n = int(np.clip(math.ceil(rate * horizon / (margin / 2)) + 1, len(t), MAX_OBSTACLE_CHECK))
+        tf = np.linspace(0.0, horizon, n)
+        val = cand.base.evaluate(tf / horizon)[0]
+        slack = rate * (tf[1] - tf[0]) / 2
+        if np.any(true_clearance(obs, sub.task.workspace, val[:, :-1], tf) < val[:, -1] + margin
+                  + slack):  # fmt: skip
+            return False
     for o in chosen:
         gap = np.linalg.norm(cand.c - o.c, axis=1) - cand.r - o.r - sep
         if np.any(gap < 2 * margin + (cand.speed + o.speed) * dt / 2):
@@ -165,7 +211,7 @@ def plan_fleet(spec: Spec, subs: list[Spec]) -> tuple[list[BaseCurve | None], di
     sep, margin = task.separation_m, float(cfg.margin)
     rec: dict[str, Any] = {"method": "straight lines", "feasibility": "not searched"}
     t = np.linspace(0.0, float(task.horizon), DENSE)
-    from .route import find_routes, straight_line_clear
+    from .route import straight_line_clear
 
     obs = Obstacles.from_task(subs[0].task)
     ws = task.workspace
@@ -185,31 +231,64 @@ def plan_fleet(spec: Spec, subs: list[Spec]) -> tuple[list[BaseCurve | None], di
         return [None] * len(subs), _done(rec, t0)
     tc = np.linspace(0.0, float(task.horizon), CHECK)
     spacing = 2.0 * max(travel_radius(s) for s in subs) + sep + 2 * margin
-    chosen: list[_Candidate] = []
-    labels: list[str] = []
-    search_s, cells = 0.0, 0
+    routes = _agent_routes(spec, subs, obs, clear, rec, t0)
+    search_s, cells = routes.pop("search_s"), routes.pop("cells")
+    chosen, labels, failed, ds, dc = _prioritized(spec, subs, obs, routes, tc, spacing, "default")
+    search_s, cells = search_s + ds, cells + dc
+    if failed:  # an agent found no clear candidate nor route: try leaving early, then waiting
+        again = _prioritized(spec, subs, obs, routes, tc, spacing, "asap")
+        search_s, cells = search_s + again[3], cells + again[4]
+        if again[2] < failed:
+            chosen, labels, failed = again[0], [f"{x} (asap)" for x in again[1]], again[2]
+    rec.update(method="prioritized candidates and space-time routes", feasibility="route found",
+               labels=labels, cells=cells, search_s=search_s)  # fmt: skip
+    return [cd.base for cd in chosen], _done(rec, t0)
+
+
+def _agent_routes(spec: Spec, subs: list[Spec], obs: Obstacles, clear: list[bool],
+                  rec: dict[str, Any], t0: float) -> dict[Any, Any]:  # fmt: skip
+    """Each agent's routes among the obstacles alone: its straight line when clear, else up
+    to 3 candidates of the hard-tasks search (raises TaskInfeasible when an agent has none
+    and the prover shows it has none even alone). Also "search_s" and "cells"."""
+    from .route import find_routes
+
+    task, cfg = spec.task, spec.tube
+    margin = float(cfg.margin)
+    out: dict[Any, Any] = {"search_s": 0.0, "cells": 0}
     budget = ROUTE_BUDGET_S / max(1, len(subs)) * 2.0
     for k, sub in enumerate(subs):
         tk = sub.task
         cs, ct = np.asarray(tk.start.center, float), np.asarray(tk.target.center, float)
-        routes: list[tuple[np.ndarray, np.ndarray]] = []
+        straight = (np.array([0.0, float(task.horizon)]), np.vstack([cs, ct]))
         if clear[k]:
-            routes.append((np.array([0.0, float(task.horizon)]), np.vstack([cs, ct])))
-        else:
-            search = find_routes(
-                obs, ws, cs, ct, float(tk.start.radius), float(tk.target.radius),
-                float(task.horizon), float(tk.min_radius),
-                ROUTE_SPEED_SHARE * float(cfg.lipschitz.center),
-                margin=margin, candidates=3, time_budget_s=budget,
-            )  # fmt: skip
-            search_s += float(search.elapsed_s)
-            cells += int(search.cells)
-            routes += [(rt.times, rt.points) for rt in search.routes]
-            if not routes:  # alone among the obstacles: is this agent's task impossible?
-                _prove_alone(spec, sub, k, obs, rec, t0)
-                routes.append((np.array([0.0, float(task.horizon)]), np.vstack([cs, ct])))
+            out[k] = [straight]
+            continue
+        search = find_routes(
+            obs, task.workspace, cs, ct, float(tk.start.radius), float(tk.target.radius),
+            float(task.horizon), float(tk.min_radius),
+            ROUTE_SPEED_SHARE * float(cfg.lipschitz.center),
+            margin=margin, candidates=3, time_budget_s=budget,
+        )  # fmt: skip
+        out["search_s"] += float(search.elapsed_s)
+        out["cells"] += int(search.cells)
+        out[k] = [(rt.times, rt.points) for rt in search.routes]
+        if not out[k]:  # alone among the obstacles: is this agent's task impossible?
+            _prove_alone(spec, sub, k, obs, rec, t0)
+            out[k] = [straight]
+    return out
+
+
+def _prioritized(spec: Spec, subs: list[Spec], obs: Obstacles, routes: dict[Any, Any],
+                 tc: np.ndarray, spacing: float, policy: str) -> tuple[Any, ...]:  # fmt: skip
+    """One prioritized pass: (chosen candidates, labels, agents with nothing clear, search
+    seconds, cells)."""
+    sep = spec.task.separation_m
+    chosen: list[_Candidate] = []
+    labels: list[str] = []
+    failed, search_s, cells = 0, 0.0, 0
+    for k, sub in enumerate(subs):
         first, pick = None, None
-        for i, cd in enumerate(_candidates(sub, routes, spacing, obs, tc)):
+        for i, cd in enumerate(_candidates(sub, routes[k], spacing, obs, tc, policy)):
             first = cd if first is None else first
             if _fits(cd, sub, obs, tc, chosen, sep):
                 pick = i
@@ -222,14 +301,13 @@ def plan_fleet(spec: Spec, subs: list[Spec]) -> tuple[list[BaseCurve | None], di
         search_s += dt_s
         cells += dc
         if base is not None:
-            chosen.append(_Candidate(base, tc, float(task.horizon)))
+            chosen.append(_Candidate(base, tc, float(spec.task.horizon)))
             labels.append(f"{tk_name(spec, k)}: {label}")
         else:
+            failed += 1
             chosen.append(first)
             labels.append(f"{tk_name(spec, k)}: none clear, candidate 1 ({label})")
-    rec.update(method="prioritized candidates and space-time routes", feasibility="route found",
-               labels=labels, cells=cells, search_s=search_s)  # fmt: skip
-    return [cd.base for cd in chosen], _done(rec, t0)
+    return chosen, labels, failed, search_s, cells
 
 
 def _prove_alone(spec: Spec, sub: Spec, k: int, obs: Obstacles, rec: dict[str, Any],
