@@ -341,6 +341,14 @@ def test_a_fleet_with_an_agent_sealed_off_is_proved_infeasible(tmp_path) -> None
     res = CliRunner().invoke(app, ["train", str(spec_file), "-o", str(tmp_path / "t.pt"), "-q"])
     assert res.exit_code == 1 and "infeasible (proved)" in res.output
     assert not (tmp_path / "t.pt").exists()
+    # pinstt run: status infeasible, and the report shows why (the agent's blocked cells)
+    out = tmp_path / "run"
+    res = CliRunner().invoke(app, ["run", str(spec_file), "--out", str(out)])
+    assert res.exit_code == 1, res.output
+    assert json.loads((out / "run.json").read_text())["status"] == "infeasible"
+    md = (out / "report.md").read_text()
+    assert "## Feasibility" in md and "agent a1" in md
+    assert (out / "figures" / "feasibility.png").stat().st_size > 1000
 
 
 def test_a_one_lane_corridor_is_shared_by_waiting() -> None:

@@ -56,6 +56,21 @@ def build_fleet_report(
     sections: list[Section] = []
     if run is not None:
         sections.append(Section("Run", (tables.run_table(run),)))
+        proof = _infeasible_agent(spec, run)
+        if proof is not None:  # proved through one agent: no fleet can (docs/train.md)
+            sub, summary = proof
+            figs = fig(
+                "feasibility",
+                f"Why no tube exists for agent {sub.name}",
+                "Even alone, this agent has no tube. Grey: cells where no tube centre can be at "
+                "any time of their slab; green: an over-approximation of the centres reachable "
+                "from its start at the speed bound. Its target is outside it.",
+                lambda: F.feasibility(sub, summary.get("blocked_boxes", []),
+                                      summary.get("reachable_boxes", [])),
+            )  # fmt: skip
+            sections.append(
+                Section("Feasibility", (tables.feasibility_table(summary),), tuple(figs))
+            )
     over = fig(
         "overview",
         "The fleet: workspace, tubes and trajectories",
@@ -134,6 +149,22 @@ def build_fleet_report(
         certificate_problem=certificate_problem,
         sources=sources,
     )
+
+
+def _infeasible_agent(spec: Spec, run: dict[str, Any]) -> tuple[Spec, dict[str, Any]] | None:
+    """(the agent's spec, the train stage's summary) when training proved the fleet
+    infeasible through one agent ("agent NAME, even alone: ..."), else None."""
+    from ...spec import agent_spec
+
+    for stage in run.get("stages", []) or []:
+        summary = stage.get("summary") or {}
+        reason = str(summary.get("reason", ""))
+        if stage.get("name") != "train" or not summary.get("infeasible"):
+            continue
+        for i, name in enumerate(spec.task.agent_names or ()):
+            if reason.startswith(f"agent {name}, "):
+                return agent_spec(spec, i), summary
+    return None
 
 
 def _own_margin(cert: dict[str, Any]) -> tuple[float | None, str | None]:
