@@ -317,8 +317,25 @@ def tube_architecture(tube: Tube) -> dict[str, Any]:
     )
 
 
+class _TubeBasics:
+    """What a tube and a fleet share: the horizon, the dimension and the training outcome
+    (from their ``spec`` and ``metadata``)."""
+
+    @property
+    def horizon(self: Any) -> float:
+        return float(self.spec.task.horizon)
+
+    @property
+    def dim(self: Any) -> int:
+        return self.spec.dim
+
+    @property
+    def converged(self: Any) -> bool:
+        return bool(self.metadata.get("training", {}).get("converged", False))
+
+
 @dataclass(frozen=True)
-class Tube:
+class Tube(_TubeBasics):
     """A trained tube: weights (float64 numpy), its spec, and training metadata.
 
     The stable API other tools read tubes through:
@@ -337,18 +354,6 @@ class Tube:
     @cached_property
     def boundary(self) -> Boundary:
         return Boundary.from_spec(self.spec, self.base)
-
-    @property
-    def horizon(self) -> float:
-        return float(self.spec.task.horizon)
-
-    @property
-    def dim(self) -> int:
-        return self.spec.dim
-
-    @property
-    def converged(self) -> bool:
-        return bool(self.metadata.get("training", {}).get("converged", False))
 
     @property
     def agents(self) -> None:
@@ -410,7 +415,7 @@ FLEET_CONTENT_FORMAT = "pinstt-fleet-content/1"  # what :func:`fleet_sha256` cov
 
 
 @dataclass(frozen=True)
-class FleetTube:
+class FleetTube(_TubeBasics):
     """The tubes of a fleet (``task.agents``): one :class:`Tube` per agent, for its agent spec
     (:func:`~pinstt_cli.spec.fleet.agent_spec`), and the fleet spec they were trained for.
 
@@ -427,18 +432,6 @@ class FleetTube:
     @property
     def agents(self) -> tuple[str, ...]:
         return tuple(self.spec.task.agent_names or ())
-
-    @property
-    def horizon(self) -> float:
-        return float(self.spec.task.horizon)
-
-    @property
-    def dim(self) -> int:
-        return self.spec.dim
-
-    @property
-    def converged(self) -> bool:
-        return bool(self.metadata.get("training", {}).get("converged", False))
 
     def evaluate(self, t: Any) -> tuple[np.ndarray, np.ndarray]:
         out = [tb.evaluate(t) for tb in self.tubes]
