@@ -1,17 +1,25 @@
 """Fleets through the whole pipeline (issue 17): pinstt run trains, verifies, simulates and
-reports a 2-agent fleet; the log reads back as FleetRollouts; simulate --json and report."""
+reports a 2-agent fleet (with the frames' animated GIF, none with --no-animation); the log reads
+back as FleetRollouts; simulate --json and report."""
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
+from PIL import Image
+from test_fleet import _straight_fleet
 from typer.testing import CliRunner
 
 from pinstt_cli.cli import app
+from pinstt_cli.outputs.figures import fleet_animation_gif
+from pinstt_cli.outputs.figures.fleet import agent_colour
 from pinstt_cli.outputs.mcap_log import read_rollouts
 from pinstt_cli.pipeline.artifacts import read_rollouts as read_report_rollouts
+from pinstt_cli.spec import load_spec_text
 
 FLEET = """\
 name: fleet-pass
@@ -98,3 +106,52 @@ def test_simulate_json_and_report_on_a_fleet(fleet_run: Path, tmp_path: Path) ->
     )
     assert res.exit_code == 0, res.output
     assert "2/2 rollouts satisfy the fleet task" in (tmp_path / "rep" / "report.md").read_text()
+
+
+def _has_colour(frame: Image.Image, hex_colour: str, tol: int = 12) -> bool:
+    rgb = np.asarray(frame.convert("RGB"), int)
+    want = np.array([int(hex_colour[k : k + 2], 16) for k in (1, 3, 5)])
+    return bool((np.abs(rgb - want).max(axis=-1) <= tol).any())
+
+
+def test_the_fleet_report_has_its_animation(fleet_run: Path) -> None:
+    """As one robot's: figures/frames.gif, 40 frames at 10 per second, 550 px wide, every
+    agent in its colour, shown and captioned in report.md and report.html."""
+    gif = (fleet_run / "figures" / "frames.gif").read_bytes()
+    im = Image.open(io.BytesIO(gif))
+    assert im.format == "GIF" and im.n_frames == 40 and im.size[0] == 550
+    assert im.info["duration"] == 100
+    im.seek(20)  # mid-run: both agents' tubes and robots, each in its colour
+    assert _has_colour(im, agent_colour(0)) and _has_colour(im, agent_colour(1))
+    md = (fleet_run / "report.md").read_text()
+    assert "![The fleet at evenly spaced times (animation)](figures/frames.gif)" in md
+    assert "*The fleet at evenly spaced times, animated.* Animation of the frames above" in md
+    html = (fleet_run / "report.html").read_text()
+    assert "data:image/gif;base64," in html and "Animation of the frames above" in html
+
+
+def test_no_animation_gives_a_fleet_report_without_a_gif(fleet_run: Path, tmp_path: Path) -> None:
+    out = tmp_path / "rep"
+    res = CliRunner().invoke(app, ["report", str(fleet_run), "--no-animation", "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    assert (out / "figures" / "frames.png").is_file()
+    assert not (out / "figures" / "frames.gif").exists()
+    assert ".gif" not in (out / "report.md").read_text()
+    assert "data:image/gif" not in (out / "report.html").read_text()
+
+
+def test_a_3d_fleet_animation_shows_the_three_projections() -> None:
+    """As one robot's 3-D GIF: x-y, x-z and y-z side by side (a moving obstacle among them)."""
+    spec = load_spec_text(
+        "task:\n  horizon: 4.0\n  workspace: {box: {lower: [-6, -6, -6], upper: [6, 6, 6]}}\n"
+        "  min_radius: 0.1\n  obstacles:\n    - {name: rock, ball: {center: [0, 0, 3], "
+        "radius: 0.5}, motion: {oscillate: {axis: 2, amplitude: 1.5, period: 4.0}}}\n  agents:\n"
+        "    - {name: a0, start: {center: [-4, 2, 0], radius: 0.3}, "
+        "target: {center: [4, 2, 0], radius: 0.3}}\n"
+        "    - {name: a1, start: {center: [4, -2, 0], radius: 0.3}, "
+        "target: {center: [-4, -2, 0], radius: 0.3}}\nsystem: {plant: single_integrator}\n"
+    )
+    im = Image.open(io.BytesIO(fleet_animation_gif(spec, _straight_fleet(spec), None, count=3)))
+    assert im.n_frames == 3 and im.size[0] > 2 * im.size[1] and im.size[0] >= 1000
+    im.seek(1)
+    assert _has_colour(im, agent_colour(0)) and _has_colour(im, agent_colour(1))

@@ -14,11 +14,12 @@ Colours: the tube and the frames are coloured by time with ``viridis`` (dark = t
 t_c); obstacles are red, the start set blue, the target set green, trajectories orange-red.
 
 ``style.py`` holds what they share; ``top_view.py`` the plane at a time (frames, animation),
-``overview.py`` space and time at once, ``series.py`` the curves over time.
+``overview.py`` space and time at once, ``series.py`` the curves over time, ``fleet.py`` a
+fleet's figures (its GIF made by top_view's machinery).
 """
 
 from .feasibility import feasibility
-from .fleet import fleet_frames, fleet_top_view, separation_plot
+from .fleet import fleet_animation_gif, fleet_frames, fleet_top_view, separation_plot
 from .overview import overview
 from .series import clearance, controls, e1_curves, loss_curve, margin_curves, tube_vs_time
 from .style import (
@@ -50,6 +51,7 @@ __all__ = [
     "dense_times",
     "e1_curves",
     "feasibility",
+    "fleet_animation_gif",
     "fleet_frames",
     "fleet_top_view",
     "frame_times",

@@ -1,13 +1,14 @@
 """The top view: a plane (axes i, j) of the workspace with its sets, the obstacles and their
 motion, tube balls and trajectories; as the overview's panel, as frames at a few times and as
-an animated GIF (tasks with moving obstacles). A task's map is the background image (its
-occupied cells), not thousands of patches; a handful of obstacles are labelled, never hundreds
-(:mod:`..labels`)."""
+an animated GIF (tasks with moving obstacles; :func:`planes_gif` makes a fleet's too). A task's
+map is the background image (its occupied cells), not thousands of patches; a handful of
+obstacles are labelled, never hundreds (:mod:`..labels`)."""
 
 from __future__ import annotations
 
 import io
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -234,8 +235,6 @@ def _frame_dynamic(
     import matplotlib
 
     i, j = plane
-    label = _plane_label(spec, i, j)
-    title = f"t = {t:.2f} s" + (f", {label}" if label else "")
     before = set(ax.patches) | set(ax.lines) | set(ax.texts)
     _obstacles_at(ax, obs, t, i, j, len(spec.task.obstacles))  # the map is in the background
     visits_in_plane(ax, spec, i, j, t)  # the regions whose window is open at t
@@ -257,19 +256,19 @@ def _frame_dynamic(
             y = np.vstack([y, rollouts.y[r_, end - 1]])
             ax.plot(y[:, i], y[:, j], color=TRAJ, lw=1.0, zorder=5)
             ax.plot(y[-1, i], y[-1, j], "o", color=TRAJ, ms=3.5, zorder=6)
-    if blit:  # the title is redrawn with the frame's artists
-        ax.text(
-            0.5,
-            1.01,
-            title,
-            transform=ax.transAxes,
-            ha="center",
-            va="bottom",
-            fontsize=10,
-        )
+    frame_title(ax, spec, t, plane, blit)
+    return [a for a in (*ax.patches, *ax.lines, *ax.texts) if a not in before]
+
+
+def frame_title(ax: Any, spec: Spec, t: float, plane: tuple[int, int], blit: bool) -> None:
+    """``t = ... s`` (a 3-D task: with the plane's label) above a frame; ``blit``: as a text
+    artist, redrawn with the frame's moving parts (an animation's title changes each frame)."""
+    label = _plane_label(spec, *plane)
+    title = f"t = {t:.2f} s" + (f", {label}" if label else "")
+    if blit:
+        ax.text(0.5, 1.01, title, transform=ax.transAxes, ha="center", va="bottom", fontsize=10)
     else:
         ax.set_title(title)
-    return [a for a in (*ax.patches, *ax.lines, *ax.texts) if a not in before]
 
 
 def frames(spec: Spec, tube: Any, rollouts: Any = None, count: int = 6) -> Any:
@@ -306,12 +305,31 @@ def animation_gif(
     """An animated GIF (``count`` frames over [0, t_c], 10 frames per second) of the top view
     (``size`` inches at 100 dpi: 550 px); a 3-D task's shows its three projections side by
     side, each labelled."""
+    obs = Obstacles.from_task(spec.task)
+
+    def moving(ax: Any, plane: tuple[int, int], t: float) -> list[Any]:
+        return _frame_dynamic(ax, spec, tube, rollouts, t, obs, blit=True, plane=plane)
+
+    return planes_gif(spec, lambda ax, plane: _frame_static(ax, spec, *plane), moving, count, size)
+
+
+def planes_gif(
+    spec: Spec,
+    static: Callable[[Any, tuple[int, int]], None],
+    moving: Callable[[Any, tuple[int, int], float], list[Any]],
+    count: int = 40,
+    size: float = 5.5,
+) -> bytes:
+    """The animation machinery (one robot's :func:`animation_gif`, a fleet's): one panel per
+    plane of :func:`frame_planes` (a 3-D task: three side by side), ``static(ax, plane)`` drawn
+    once, then at each of ``count`` times over [0, t_c] ``moving(ax, plane, t)`` (it returns the
+    artists it added, title included) blitted over it and removed; 10 frames per second,
+    ``size`` inches at 100 dpi (550 px; a 3-D task's 2.2 times as wide), 64 colours."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from PIL import Image
 
     setup_matplotlib()
-    obs = Obstacles.from_task(spec.task)
     planes = frame_planes(spec)
     wide = len(planes) > 1
     fig = Figure(figsize=(size * (2.2 if wide else 1.0), size * (0.8 if wide else 1.0)), dpi=100)
@@ -319,7 +337,7 @@ def animation_gif(
     axes = [fig.add_subplot(1, len(planes), p + 1) for p in range(len(planes))]
     fig.subplots_adjust(left=0.14 / len(planes), right=0.98, bottom=0.12, top=0.9, wspace=0.3)
     for ax, plane in zip(axes, planes, strict=True):
-        _frame_static(ax, spec, *plane)
+        static(ax, plane)
     canvas = fig.canvas
     canvas.draw()  # axes, ticks, workspace, S and T once; then blit the moving parts
     background = canvas.copy_from_bbox(fig.bbox)
@@ -328,7 +346,7 @@ def animation_gif(
         canvas.restore_region(background)
         added = []
         for ax, plane in zip(axes, planes, strict=True):
-            mine = _frame_dynamic(ax, spec, tube, rollouts, float(t), obs, blit=True, plane=plane)
+            mine = moving(ax, plane, float(t))
             for artist in sorted(mine, key=lambda a: a.get_zorder()):
                 ax.draw_artist(artist)
             added += mine

@@ -4,10 +4,11 @@
 Inputs as for one robot, for a fleet: the :class:`~pinstt_cli.tube.FleetTube`, the fleet
 certificate's JSON data (schema_version 4) and the
 :class:`~pinstt_cli.sim.fleet_rollouts.FleetRollouts`. Sections: the run, the overview (every
-agent in its own colour: top view and frames), the agents (per agent: its certificate's status
-and weakest margin, its rollouts), the separation (the tubes' least pair margin and the robots'
-least pairwise distance over time; the weakest pairs of the certificate with the robots'
-closest approach), the certificate, the rollouts and the spec.
+agent in its own colour: top view, frames and, with ``animate``, their animated GIF), the
+agents (per agent: its certificate's status and weakest margin, its rollouts), the separation
+(the tubes' least pair margin and the robots' least pairwise distance over time; the weakest
+pairs of the certificate with the robots' closest approach), the certificate, the rollouts and
+the spec.
 """
 
 from __future__ import annotations
@@ -46,10 +47,10 @@ def build_fleet_report(
     """The fleet's report (see the module doc; the arguments as build_report's)."""
     from .. import figures as F
 
-    del animate  # a fleet's frames are drawn; no GIF yet
-
-    def fig(key: str, title: str, caption: str, draw: Any) -> list[FigureItem]:
-        return [FigureItem(key, title, caption, F.png(draw()))] if figures else []
+    def fig(key: str, title: str, caption: str, draw: Any, gif: Any = None) -> list[FigureItem]:
+        if not figures:
+            return []
+        return [FigureItem(key, title, caption, F.png(draw()), gif() if gif else None)]
 
     own = certificate if certificate_problem is None else None
     fr = rollouts
@@ -83,8 +84,15 @@ def build_fleet_report(
         over += fig(
             "frames",
             "The fleet at evenly spaced times",
-            "Each agent's tube ball and robots at t (its colour), the paths so far.",
+            "Each agent's tube ball and robots at t (its colour), the paths so far."
+            + (
+                " A 3-D fleet: the frames show the x-y plane, the animation the three "
+                "projections (x-y, x-z, y-z planes, each labelled) side by side."
+                if spec.dim == 3 and animate
+                else ""
+            ),
             lambda: F.fleet_frames(spec, tube, fr, frames),
+            (lambda: F.fleet_animation_gif(spec, tube, fr)) if animate else None,
         )
     sections.append(Section("Overview", figures=tuple(over)))
     if tube is not None:
