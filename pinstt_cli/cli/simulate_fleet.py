@@ -20,7 +20,7 @@ TABLE_ROWS = 20
 def fleet_speed_check(spec: Any, cert: Any) -> str | None:
     """Each agent's input-limit check (its own certificate's Lipschitz bounds): the first
     warning or note, printed; the message to keep in the log (None when all are ok)."""
-    from ..sim.fleet_simulation import agent_specs
+    from ..spec import agent_specs
 
     subs = agent_specs(spec)
     certs = getattr(cert, "agent_certificates", None) or [None] * len(subs)

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..geometry import Obstacles
+from ..proof.separation import pair_gaps
 from ..spec import Spec
 from ..tube import BaseCurve, Boundary
 from .base_curve import RADIUS_RATE_SHARE, base_curve
@@ -53,13 +54,6 @@ def straight_tubes(subs: list[Spec], t: np.ndarray) -> tuple[np.ndarray, np.ndar
     rt = np.array([sp.task.target.radius for sp in subs], float)
     c = (1.0 - s)[:, :, None] * cs + s[:, :, None] * ct
     return c, (1.0 - s) * rs + s * rt
-
-
-def pair_gaps(c: np.ndarray, r: np.ndarray, separation: float) -> np.ndarray:
-    """||c_i - c_j|| - r_i - r_j - separation for every pair i < j: (T, P)."""
-    i, j = np.triu_indices(c.shape[1], 1)
-    d = np.linalg.norm(c[:, i] - c[:, j], axis=-1)
-    return d - r[:, i] - r[:, j] - separation
 
 
 WARPS = (0.0, 0.5, -0.5, 0.9, -0.9)  # time warps phi(s) = s + w s (1 - s) of a candidate

@@ -68,7 +68,7 @@ def write_fleet_rollouts(
     """Write a :class:`~pinstt_cli.sim.fleet_rollouts.FleetRollouts` as an MCAP log,
     atomically (the arguments as :func:`.mcap_log.write_rollouts`'s; see the module doc)."""
     from .. import geometry
-    from ..sim.fleet_simulation import agent_specs
+    from ..spec import agent_specs
 
     spec = spec if spec is not None else fleet.spec
     subs = agent_specs(spec)

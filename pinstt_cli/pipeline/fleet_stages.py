@@ -41,8 +41,9 @@ def simulate_fleet_stage(
     """Simulate the fleet, write its log at 50 Hz; -> (FleetRollouts, summary, message)."""
     from ..outputs.fleet_log import write_fleet_rollouts
     from ..outputs.mcap_log import DEFAULT_LOG_RATE
-    from ..sim.fleet_simulation import agent_specs, simulate_fleet
+    from ..sim.fleet_simulation import simulate_fleet
     from ..sim.limits import speed_check
+    from ..spec import agent_specs
 
     warned = None
     certs = getattr(cert, "agent_certificates", None) or [None] * len(fleet.tubes)

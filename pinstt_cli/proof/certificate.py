@@ -42,6 +42,7 @@ from .certificate_fields import (  # noqa: F401  (re-exported: the readers' help
     _num_in,
     _num_out,
     _sha,
+    check_payload,
     payload_sha256,
 )
 from .certificate_schema import (
@@ -325,16 +326,7 @@ class Certificate:
                 f"{SCHEMA_VERSION} and {VISITS_SCHEMA_VERSION})"
             )
         _no_extra(d, set(CERTIFICATE_SCHEMA["properties"]), "certificate")
-        if require_payload and "payload_sha256" not in d:
-            raise _Bad(f"missing field 'payload_sha256' (every certificate has one); {REVERIFY}")
-        if "payload_sha256" in d:
-            want = _sha(d, "payload_sha256")
-            try:
-                got = payload_sha256(d)
-            except (TypeError, ValueError) as exc:  # 1e999 parses as inf: not canonical JSON
-                raise _Bad(f"unreadable content ({exc})") from None
-            if got != want:
-                raise _Bad("checksum mismatch (payload_sha256): the content was altered or damaged")
+        check_payload(d, require_payload, f"; {REVERIFY}")
         constraints = _get(d, "constraints", list)
         if not all(isinstance(c, dict) for c in constraints):
             raise _Bad("constraints must be a list of objects")

@@ -79,3 +79,18 @@ def _no_extra(d: dict[str, Any], allowed: set[str], where: str) -> None:
     extra = sorted(set(d) - allowed)
     if extra:
         raise _Bad(f"{where}: unknown field(s) {', '.join(extra)}")
+
+
+def check_payload(d: dict[str, Any], require: bool, hint: str = "") -> None:
+    """Refuse a certificate's data whose ``payload_sha256`` is not a sha256 or not the hash
+    of the rest; with ``require``, also one without it (``hint`` ends that message)."""
+    if require and "payload_sha256" not in d:
+        raise _Bad(f"missing field 'payload_sha256' (every certificate has one){hint}")
+    if "payload_sha256" in d:
+        want = _sha(d, "payload_sha256")
+        try:
+            got = payload_sha256(d)
+        except (TypeError, ValueError) as exc:  # 1e999 parses as inf: not canonical JSON
+            raise _Bad(f"unreadable content ({exc})") from None
+        if got != want:
+            raise _Bad("checksum mismatch (payload_sha256): the content was altered or damaged")

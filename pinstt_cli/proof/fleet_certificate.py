@@ -18,7 +18,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from .certificate_fields import _Bad, _num_in, _num_out, payload_sha256
+from .certificate_fields import _Bad, _num_in, _num_out, check_payload, payload_sha256
 
 FLEET_SCHEMA_VERSION = 4
 PAIR_STATUSES = ("proved", "violated", "unproved")
@@ -164,15 +164,7 @@ class FleetCertificate:
         extra = sorted(set(d) - allowed)
         if extra:
             raise _Bad(f"unknown field(s) in fleet certificate: {', '.join(extra)}")
-        if require_payload and "payload_sha256" not in d:
-            raise _Bad("missing field 'payload_sha256' (every certificate has one)")
-        if "payload_sha256" in d:
-            try:
-                got = payload_sha256(d)
-            except (TypeError, ValueError) as exc:  # 1e999 parses as inf: not canonical JSON
-                raise _Bad(f"unreadable content ({exc})") from None
-            if got != d["payload_sha256"]:
-                raise _Bad("checksum mismatch (payload_sha256): the content was altered or damaged")
+        check_payload(d, require_payload)
         if d.get("status") not in ("certified", "violated", "inconclusive"):
             raise _Bad("status must be certified, violated or inconclusive")
         agents = d.get("agents")
@@ -212,16 +204,6 @@ class FleetCertificate:
             elapsed_s=_num_in(d, "elapsed_s"), spec_name=d.get("spec_name"),
             reason=d.get("reason"), settings=dict(settings),
         )  # fmt: skip
-
-
-def fleet_certificate_mismatch(cert: FleetCertificate, fleet: Any) -> str | None:
-    """Why ``cert`` does not vouch for ``fleet``, or None when it does."""
-    from ..spec import spec_sha256
-
-    if cert.tube_sha256 == fleet.sha256 and cert.spec_sha256 == spec_sha256(fleet.spec):
-        return agent_certificates_mismatch(cert.to_dict(), fleet)
-    return (f"it certifies fleet {cert.tube_sha256[:12]} of spec {cert.spec_sha256[:12]}, not "
-            f"this fleet {fleet.sha256[:12]} of spec {spec_sha256(fleet.spec)[:12]}")  # fmt: skip
 
 
 def agent_certificates_mismatch(data: dict[str, Any], fleet: Any) -> str | None:

@@ -62,13 +62,6 @@ class SeparationProof:
     reason: str | None = None
     settings: dict[str, object] = field(default_factory=dict)
 
-    @property
-    def weakest(self) -> PairResult | None:
-        """The pair with the smallest proved margin bound (ties: the smaller sampled margin)."""
-        if not self.pairs:
-            return None
-        return min(self.pairs, key=lambda p: (p.min_margin, p.sampled_margin))
-
 
 def _bounds(
     params: list[TubeParams], agents: np.ndarray, lo: np.ndarray, hi: np.ndarray
@@ -110,6 +103,14 @@ def _margin_upper_at(
     return up(up(norm_hi(d) - down(r_lo[i, rows] + r_lo[j, rows])) - sep)
 
 
+def pair_gaps(c: np.ndarray, r: np.ndarray, separation: float) -> np.ndarray:
+    """The pair margins ||c_i - c_j|| - r_i - r_j - separation of centers (T, A, n) and radii
+    (T, A), every pair i < j in np.triu_indices order, in float64 (no proof): (T, P)."""
+    i, j = np.triu_indices(c.shape[1], 1)
+    d = np.linalg.norm(c[:, i] - c[:, j], axis=-1)
+    return d - r[:, i] - r[:, j] - separation
+
+
 def sampled_margins(tubes: list, sep: float, samples: int = SAMPLES) -> tuple[np.ndarray, ...]:
     """(i, j, smallest sampled margin, its time) per pair i < j, float64 at ``samples`` times."""
     t = np.linspace(0.0, float(tubes[0].horizon), samples)
@@ -117,7 +118,7 @@ def sampled_margins(tubes: list, sep: float, samples: int = SAMPLES) -> tuple[np
     c = np.stack([o[0] for o in out], axis=1)
     r = np.stack([o[1] for o in out], axis=1)
     i, j = np.triu_indices(len(tubes), 1)
-    m = np.linalg.norm(c[:, i] - c[:, j], axis=-1) - r[:, i] - r[:, j] - sep
+    m = pair_gaps(c, r, sep)
     k = np.argmin(m, axis=0)
     return i, j, m[k, np.arange(len(i))], t[k]
 

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..spec import Spec
+from ..spec import Spec, agent_specs
 from . import simulation as S
 from .fleet_rollouts import FleetRollouts, SeparationAccumulator, finish_separation
 
@@ -27,13 +27,6 @@ def agent_seed(seed: int, agent: int) -> int:
     """Agent ``agent``'s simulation seed, derived from the fleet's ``seed``: the first 32-bit
     word of ``numpy.random.SeedSequence([seed, agent])`` (distinct streams per agent)."""
     return int(np.random.SeedSequence([int(seed), int(agent)]).generate_state(1)[0])
-
-
-def agent_specs(spec: Spec) -> list[Spec]:
-    """Every agent's single-robot spec (the fleet's system, controller and simulation)."""
-    from ..spec.fleet import agent_spec
-
-    return [agent_spec(spec, a) for a in range(len(spec.task.agents))]
 
 
 def simulate_fleet(

@@ -212,13 +212,10 @@ def fleet_animation_gif(
 
 def pair_margin_series(fleet: Any, separation: float, times: np.ndarray) -> np.ndarray:
     """min over pairs of ||c_i - c_j|| - r_i - r_j - separation at ``times``: (T,)."""
+    from ...proof.separation import pair_gaps
+
     cs, rs = fleet.evaluate(times)
-    out = np.full(times.size, np.inf)
-    for a in range(cs.shape[1] - 1):
-        d = np.sqrt(((cs[:, a + 1 :] - cs[:, a : a + 1]) ** 2).sum(axis=-1))
-        m = d - rs[:, a + 1 :] - rs[:, a : a + 1] - separation
-        out = np.minimum(out, m.min(axis=1))
-    return out
+    return pair_gaps(cs, rs, separation).min(axis=1)
 
 
 def separation_plot(spec: Spec, fleet: Any, fr: Any = None, proved: float | None = None) -> Any:
