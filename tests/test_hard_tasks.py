@@ -13,14 +13,13 @@
 from __future__ import annotations
 
 import heapq
-import importlib.util
 import math
-import sys
 from functools import reduce
 from pathlib import Path
 
 import numpy as np
 import pytest
+from bench_helpers import load_benchmark
 
 from pinstt_cli import load_spec
 
@@ -29,14 +28,7 @@ SEEDS = (0, 1, 2)
 
 
 def _load():
-    name = "bench_hard_tasks"
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / "hard_tasks.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    return load_benchmark("hard_tasks")
 
 
 ht = _load()

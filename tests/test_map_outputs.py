@@ -6,14 +6,13 @@ every scene: name a handful of obstacles, never hundreds.
 from __future__ import annotations
 
 import base64
-import importlib.util
 import json
 import shutil
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from bench_helpers import load_benchmark
 from typer.testing import CliRunner
 
 from pinstt_cli.cli import app
@@ -24,15 +23,7 @@ from pinstt_cli.spec import load_spec, spec_sha256
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _load_worlds():
-    spec = importlib.util.spec_from_file_location("map_worlds", ROOT / "benchmarks/map_worlds.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["map_worlds"] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-MW = _load_worlds()
+MW = load_benchmark("map_worlds")
 
 
 # ----------------------------------------------------------------------------------------

@@ -13,14 +13,13 @@
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from bench_helpers import load_benchmark
 from PIL import Image
 
 from pinstt_cli.errors import SpecError
@@ -32,15 +31,7 @@ from pinstt_cli.spec.rectangles import cover, merge_cells
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _load_worlds():
-    spec = importlib.util.spec_from_file_location("map_worlds", ROOT / "benchmarks/map_worlds.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["map_worlds"] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-MW = _load_worlds()
+MW = load_benchmark("map_worlds")
 
 # the example specs' hashes before maps existed: a spec without a map keeps its hash
 HASHES = {

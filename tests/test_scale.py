@@ -14,13 +14,12 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+from bench_helpers import load_benchmark
 
 from pinstt_cli.geometry import Obstacles
 from pinstt_cli.learn import losses, training
@@ -34,11 +33,7 @@ F64 = torch.float64
 
 
 def _load_scale():
-    spec = importlib.util.spec_from_file_location("bench_scale", ROOT / "benchmarks" / "scale.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["bench_scale"] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    return load_benchmark("scale")
 
 
 scale = _load_scale()

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from bench_helpers import load_benchmark
 
 from pinstt_cli import load_spec, train, verify
 from pinstt_cli.errors import SpecError, TaskInfeasible
@@ -211,12 +212,9 @@ def test_rollouts_visit_the_regions(within_tube):
 
 
 def test_generated_family_gives_valid_missions():
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("bench_visits", ROOT / "benchmarks" / "visits.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
     from pinstt_cli.spec import spec_from_dict
+
+    mod = load_benchmark("visits")
 
     missions = mod.family(12, seed=5)
     kinds = set()
