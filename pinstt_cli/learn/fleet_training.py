@@ -83,15 +83,12 @@ class FleetTrainer:
             torch.as_tensor(x, device=device) for x in np.triu_indices(len(subs), 1)
         )
         self.pairs_all = torch.arange(len(self.pi), device=device)
-        base = collocation_times(subs[0])
+        base = collocation_times(subs[0])  # the same grid for every agent (one horizon)
+        self.base_pair_count = len(base)
         self.set_pair_times(base, np.full(base.shape, self.margin))
         self.active = self.pairs_all
         self.since = ACTIVE_EVERY  # recompute the active pairs at the first epoch
         self.invalidate()
-
-    @property
-    def agents(self) -> int:
-        return len(self.trainers)
 
     def set_pair_times(self, times: np.ndarray, margins: np.ndarray) -> None:
         order = np.argsort(times, kind="stable")
@@ -201,8 +198,7 @@ class FleetTrainer:
         meta = {
             "architecture": arch,
             "training": {**stats, "pair_times": self.pair_times.tolist(),
-                         "pair_extra_points": int(len(self.pair_times)
-                                                  - len(collocation_times(self.subs[0])))},
+                         "pair_extra_points": len(self.pair_times) - self.base_pair_count},
         }  # fmt: skip
         return FleetTube(self.spec, tubes, meta)
 
@@ -246,8 +242,6 @@ def train_fleet(
     search_s = float(plan_rec.pop("search_s", 0.0))
     threads = 1 if dev.type == "cpu" else None
     with _torch_threads(threads):
-        from . import losses
-
         ft = FleetTrainer(spec, subs, bases, seed, dev, dtype)
         hist: tuple[list[float], list[float]] = ([], [])
         epoch, rnd, verified, met = 0, 0, None, False
@@ -258,15 +252,9 @@ def train_fleet(
         total: Any = None
 
         def report(loss: float, phase: str) -> None:
-            if progress is None:
-                return
-            counts: dict[str, int] = {}
-            for p in per:
-                for k, v in losses.violated_points(p[2]).items():
-                    counts[k] = counts.get(k, 0) + v
-            counts["separation"] = int((pv > 0).any(dim=1).sum()) if pv is not None and \
-                pv.numel() else 0  # fmt: skip
-            progress(TrainProgress(epoch, budget, loss, counts, rnd, phase))
+            if progress is not None:
+                counts = _violated_counts(per, pv)
+                progress(TrainProgress(epoch, budget, loss, counts, rnd, phase))
 
         stall, stalled = _Stall(STALL_EPOCHS), False
         while True:
@@ -279,7 +267,9 @@ def train_fleet(
                 met = loss == 0.0 and ft.met(per, pv)
                 if met or epoch >= budget:
                     break
-                viol = {f"{k}.{name}": v for k, p in enumerate(per) for name, v in p[2].items()}
+                # the agents that do not move have no violated point: leave them out
+                viol = {f"{k}.{name}": v for k, p in enumerate(per) if ft.moving[k]
+                        for name, v in p[2].items()}  # fmt: skip
                 if stall(epoch, loss, {**viol, "separation": pv}):
                     stalled = True
                     break
@@ -315,15 +305,11 @@ def train_fleet(
         final = float(total.detach().item()) if total is not None else math.nan
         report(final, "done")
         terms: dict[str, float] = {}
-        counts: dict[str, int] = {}
         for p in per:  # summed over the agents, and the pairs' term
             for k, v in p[1].items():
                 terms[k] = terms.get(k, 0.0) + float(v.detach().item())
-            for k, v in losses.violated_points(p[2]).items():
-                counts[k] = counts.get(k, 0) + v
         terms["separation"] = float(pv.detach().sum().item()) if pv is not None else 0.0
-        counts["separation"] = int((pv > 0).any(dim=1).sum()) if pv is not None and pv.numel() \
-            else 0  # fmt: skip
+        counts = _violated_counts(per, pv)
         stats = {
             "converged": bool(met),
             "epochs": epoch,
@@ -347,6 +333,19 @@ def train_fleet(
             "stalled": stalled,
         }
         return ft.fleet(stats)
+
+
+def _violated_counts(per: list[tuple[Any, ...]], pv: Any) -> dict[str, int]:
+    """Violated points per constraint, summed over the agents, and the pair times with a
+    violated pair ("separation")."""
+    from .losses import violated_points
+
+    counts: dict[str, int] = {}
+    for p in per:
+        for k, v in violated_points(p[2]).items():
+            counts[k] = counts.get(k, 0) + v
+    counts["separation"] = int((pv > 0).any(dim=1).sum()) if pv is not None and pv.numel() else 0
+    return counts
 
 
 def _refine_fleet(ft: FleetTrainer, cert: Any) -> bool:
