@@ -225,8 +225,7 @@ def plan_fleet(spec: Spec, subs: list[Spec]) -> tuple[list[BaseCurve | None], di
         return [None] * len(subs), _done(rec, t0)
     tc = np.linspace(0.0, float(task.horizon), CHECK)
     spacing = 2.0 * max(travel_radius(s) for s in subs) + sep + 2 * margin
-    routes = _agent_routes(spec, subs, obs, clear, rec, t0)
-    search_s, cells = routes.pop("search_s"), routes.pop("cells")
+    routes, search_s, cells = _agent_routes(spec, subs, obs, clear, rec, t0)
     chosen, labels, failed, ds, dc = _prioritized(spec, subs, obs, routes, tc, spacing, "default")
     search_s, cells = search_s + ds, cells + dc
     if failed:  # an agent found no clear candidate nor route: try leaving early, then waiting
@@ -240,22 +239,23 @@ def plan_fleet(spec: Spec, subs: list[Spec]) -> tuple[list[BaseCurve | None], di
 
 
 def _agent_routes(spec: Spec, subs: list[Spec], obs: Obstacles, clear: list[bool],
-                  rec: dict[str, Any], t0: float) -> dict[Any, Any]:  # fmt: skip
+                  rec: dict[str, Any], t0: float) -> tuple[list[Any], float, int]:  # fmt: skip
     """Each agent's routes among the obstacles alone: its straight line when clear, else up
     to 3 candidates of the hard-tasks search (raises TaskInfeasible when an agent has none
-    and the prover shows it has none even alone). Also "search_s" and "cells"."""
+    and the prover shows it has none even alone); and the search's seconds and cells."""
     from .route import find_routes
 
     task, cfg = spec.task, spec.tube
     margin = float(cfg.margin)
-    out: dict[Any, Any] = {"search_s": 0.0, "cells": 0}
+    out: list[Any] = []
+    search_s, cells = 0.0, 0
     budget = ROUTE_BUDGET_S / max(1, len(subs)) * 2.0
     for k, sub in enumerate(subs):
         tk = sub.task
         cs, ct = np.asarray(tk.start.center, float), np.asarray(tk.target.center, float)
         straight = (np.array([0.0, float(task.horizon)]), np.vstack([cs, ct]))
         if clear[k]:
-            out[k] = [straight]
+            out.append([straight])
             continue
         search = find_routes(
             obs, task.workspace, cs, ct, float(tk.start.radius), float(tk.target.radius),
@@ -263,16 +263,16 @@ def _agent_routes(spec: Spec, subs: list[Spec], obs: Obstacles, clear: list[bool
             ROUTE_SPEED_SHARE * float(cfg.lipschitz.center),
             margin=margin, candidates=3, time_budget_s=budget,
         )  # fmt: skip
-        out["search_s"] += float(search.elapsed_s)
-        out["cells"] += int(search.cells)
-        out[k] = [(rt.times, rt.points) for rt in search.routes]
-        if not out[k]:  # alone among the obstacles: is this agent's task impossible?
+        search_s += float(search.elapsed_s)
+        cells += int(search.cells)
+        found = [(rt.times, rt.points) for rt in search.routes]
+        if not found:  # alone among the obstacles: is this agent's task impossible?
             _prove_alone(spec, sub, k, obs, rec, t0)
-            out[k] = [straight]
-    return out
+        out.append(found or [straight])
+    return out, search_s, cells
 
 
-def _prioritized(spec: Spec, subs: list[Spec], obs: Obstacles, routes: dict[Any, Any],
+def _prioritized(spec: Spec, subs: list[Spec], obs: Obstacles, routes: list[Any],
                  tc: np.ndarray, spacing: float, policy: str) -> tuple[Any, ...]:  # fmt: skip
     """One prioritized pass: (chosen candidates, labels, agents with nothing clear, search
     seconds, cells)."""
