@@ -29,15 +29,16 @@ def verify_fleet(
     start = time.perf_counter()
     names = fleet.agents
     _check_agents(fleet)
-    certs = []
-    for tube in fleet.tubes:
-        left = None if time_budget is None else max(
-            time_budget - (time.perf_counter() - start), 0.05 * time_budget)  # fmt: skip
-        certs.append(verify(tube, max_depth=max_depth, time_budget=left))
-    left = None if time_budget is None else max(
-        time_budget - (time.perf_counter() - start), 0.1 * time_budget)  # fmt: skip
+
+    def left(floor: float) -> float | None:
+        """What is left of the shared budget, at least ``floor`` of it."""
+        if time_budget is None:
+            return None
+        return max(time_budget - (time.perf_counter() - start), floor * time_budget)
+
+    certs = [verify(tube, max_depth=max_depth, time_budget=left(0.05)) for tube in fleet.tubes]
     sep = prove_separation(list(fleet.tubes), fleet.spec.task.separation_m,
-                           max_depth=max_depth, time_budget=left)  # fmt: skip
+                           max_depth=max_depth, time_budget=left(0.1))  # fmt: skip
     pairs = tuple(
         SeparationResult((names[p.i], names[p.j]), p.min_margin, p.worst_time, p.status,
                          p.sampled_margin)
