@@ -21,11 +21,13 @@ from pinstt_cli.proof.certificate import (
     Counterexample,
     LipschitzCheck,
     LipschitzReport,
+    SpeedResult,
     certificate_json_schema,
     certificate_mismatch,
     payload_sha256,
     save_certificate,
 )
+from pinstt_cli.proof.consistency import contradiction
 from pinstt_cli.spec import spec_sha256
 from pinstt_cli.tube import BaseCurve, tube_sha256
 
@@ -100,8 +102,8 @@ def test_load_refuses_truncated_invalid_and_foreign_files(tmp_path: Path) -> Non
         "list.json": "[1, 2]",
         "nan.json": text.replace('"horizon": 10.0', '"horizon": NaN'),
         "binary.json": "\udcff",
-        "v9.json": text.replace('"schema_version": 2', '"schema_version": 9'),
-        "v1.json": text.replace('"schema_version": 2', '"schema_version": 1'),
+        "v9.json": text.replace('"schema_version": 5', '"schema_version": 9'),
+        "v1.json": text.replace('"schema_version": 5', '"schema_version": 1'),
     }
     for name, body in cases.items():
         p = tmp_path / name
@@ -152,20 +154,34 @@ def test_certificate_fields_of_each_status() -> None:
 NUM = st.floats(-1e6, 1e6, allow_nan=False)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+ROW_STATUS = st.sampled_from(["proved", "violated", "unproved"])
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    margins=st.lists(st.one_of(NUM, st.just(-math.inf)), min_size=1, max_size=5),
+    margins=st.lists(
+        st.tuples(st.one_of(NUM, st.just(-math.inf)), ROW_STATUS), min_size=1, max_size=5
+    ),
     status=st.sampled_from(["certified", "violated", "inconclusive"]),
     pieces=st.lists(st.tuples(NUM, NUM), max_size=4),
     holds=st.booleans(),
-    cex=st.one_of(st.none(), st.tuples(NUM, NUM)),
+    cex=st.one_of(st.none(), st.tuples(NUM, NUM, st.integers(0, 6))),
     name=st.text(max_size=20),
+    speeds=st.tuples(st.floats(0.0, 10.0), ROW_STATUS, st.floats(0.0, 10.0), ROW_STATUS),
+    reason=st.sampled_from([None, "max_depth", "work_budget"]),
 )
-def test_random_certificates_round_trip(margins, status, pieces, holds, cex, name) -> None:
+def test_random_certificates_round_trip_or_are_refused_as_contradictory(
+    margins, status, pieces, holds, cex, name, speeds, reason
+) -> None:
+    """Every certificate whose parts agree with its status round-trips; every other one is
+    refused when read (verify never writes one: "certified" beside a counterexample ...)."""
     cons = [
-        ConstraintResult(f"c{i}", "workspace", None, m, 0.5, "proved", None)
-        for i, m in enumerate(margins)
+        ConstraintResult(f"c{i}", "workspace", None, m, 0.5, st_, None)
+        for i, (m, st_) in enumerate(margins)
     ]
+    names = [c.name for c in cons] + ["speed:center", "speed:radius", "nothing"]
+    spl = [SpeedResult("center", 5.0, speeds[0], 1.0, speeds[1], 1.0),
+           SpeedResult("radius", 2.0, speeds[2], 1.0, speeds[3], 0.5)]  # fmt: skip
     lip = LipschitzReport(
         1.0, 2.0, 0.05, -0.1, {name: 3.0}, holds, 10, "spec", 1024, True,
         [LipschitzCheck("c0", 0.1, 3.0, -0.05, False)],
@@ -177,17 +193,25 @@ def test_random_certificates_round_trip(margins, status, pieces, holds, cex, nam
         pinstt_version="0.1.0",
         horizon=10.0,
         constraints=cons,
-        counterexample=None if cex is None else Counterexample(cex[0], name, cex[1], None),
+        counterexample=None
+        if cex is None
+        else Counterexample(cex[0], names[min(cex[2], len(names) - 1)], cex[1], None),
         unproved_pieces=[tuple(p) for p in pieces],
         pieces_proved=3,
         max_depth_reached=4,
         lipschitz=lip,
         elapsed_s=0.01,
         spec_name=name or None,
+        reason=reason,
+        speed_limits=spl,
     )
     data = json.loads(cert.to_json())
     VALIDATOR.validate(data)
-    assert Certificate.from_dict(data) == cert
+    if contradiction(cert) is None:
+        assert Certificate.from_dict(data) == cert
+    else:
+        with pytest.raises(ArtifactError, match="contradicts itself"):
+            Certificate.from_dict(data)
 
 
 def test_the_certificate_names_the_tube_by_its_content_and_the_schema_checks_it() -> None:

@@ -194,8 +194,9 @@ def test_blocked_verifier_bounds_are_bitwise_the_unblocked_ones(monkeypatch):
             assert np.array_equal(got, ref[key]), (blk, key)
         # pairs: those asked for are computed (the same numbers), others are skipped (-inf)
         # or computed with their block's columns (still the same numbers)
-        got = verification._margin_lower(prob, tb, mask)[:, prob.n_ws + 1 :]
-        want = ref["all"][:, prob.n_ws + 1 :]
+        obstacles = slice(prob.n_ws + 1, prob.count)  # the speed columns follow them
+        got = verification._margin_lower(prob, tb, mask)[:, obstacles]
+        want = ref["all"][:, obstacles]
         assert np.array_equal(got[mask], want[mask]), blk
         assert np.all((got == want) | (got == -np.inf)), blk
         if pieces == 1:

@@ -51,7 +51,20 @@ def dense_margins_at(tube: Tube, t: np.ndarray) -> tuple[np.ndarray, dict[str, n
         sd = obs.signed_distance(c, t) - r[:, None]
         for j, name in enumerate(obs.names):
             out[f"obstacle:{name}"] = sd[:, j]
+    with _single_threaded_blas():
+        dc, dr = tube.derivative(t)  # the forward-mode derivative, not the interval code
+    lip = tube.spec.tube.lipschitz
+    out["speed:center"] = lip.center - np.linalg.norm(dc, axis=1)
+    out["speed:radius"] = lip.radius - np.abs(dr)
     return t, out
+
+
+def proved_bound(cert, name: str) -> float:
+    """The certificate's proved lower bound of a margin (a speed limit's as L - max speed)."""
+    if name.startswith("speed:"):
+        v = cert.speed_limit(name.split(":", 1)[1])
+        return v.limit - v.max_speed
+    return cert.constraint(name).min_margin
 
 
 def dense_margins(tube: Tube, count: int = DENSE) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -301,7 +314,7 @@ def check_case(tube: Tube, cert) -> None:
     _, dense = dense_margins(tube)
     dense_min = {k: float(v.min()) for k, v in dense.items()}
     for name, value in dense_min.items():
-        assert value >= cert.constraint(name).min_margin - 1e-12, (name, value)
+        assert value >= proved_bound(cert, name) - 1e-12, (name, value)
     if cert.status == "certified":
         assert min(dense_min.values()) >= 0.0
     if min(dense_min.values()) < 0.0:

@@ -63,22 +63,28 @@ def _margin(x: float) -> str:
     return "-inf" if x == -math.inf else f"{x:.4g}"
 
 
-def verify_fleet_command(fleet: Any, out: Path, max_depth: int, time_budget: float,
+def verify_fleet_command(fleet: Any, out: Path, budgets: tuple[int, float | None, int],
                          as_json: bool, console: Any, style: dict[str, str]) -> None:  # fmt: skip
-    """Verify, write the fleet certificate, print the agents and the weakest pairs."""
+    """Verify, write the fleet certificate, print the agents and the weakest pairs.
+
+    ``budgets``: (max_depth, time_budget, max_pieces) as ``pinstt verify`` takes them."""
     from ..atomic import atomic_write_text
     from ..proof.fleet_verification import verify_fleet
     from ..spec import spec_sha256
 
-    cert = verify_fleet(fleet, max_depth=max_depth, time_budget=time_budget)
+    max_depth, time_budget, max_pieces = budgets
+    cert = verify_fleet(fleet, max_depth=max_depth, time_budget=time_budget, max_pieces=max_pieces)
     atomic_write_text(out, cert.to_json())
     table = Table(title=f"agents of {escape(fleet.spec.name or out.stem)}")
     table.add_column("agent")
     table.add_column("proved min margin (m)", justify="right")
+    table.add_column("proved max speed (m/s)", justify="right")
     table.add_column("status")
     for name, c in zip(fleet.agents, cert.agent_certificates, strict=True):
         st = style.get(c.status, "")
-        table.add_row(escape(name), _margin(c.min_margin), f"[{st}]{c.status}[/{st}]")
+        v = c.speed_limit("center")
+        top = "—" if v is None else ("inf" if v.max_speed == math.inf else f"{v.max_speed:.4g}")
+        table.add_row(escape(name), _margin(c.min_margin), top, f"[{st}]{c.status}[/{st}]")
     console.print(table)
     pairs = sorted(cert.constraints, key=lambda p: (p.min_margin, p.sampled_margin))
     ptable = Table(title=f"separation: the {min(5, len(pairs))} weakest of {len(pairs)} pairs")
@@ -95,8 +101,9 @@ def verify_fleet_command(fleet: Any, out: Path, max_depth: int, time_budget: flo
     line = f"[{st}]{cert.status}[/{st}]: {len(fleet.agents)} agents, {cert.elapsed_s:.3f} s"
     if cert.counterexample is not None:
         cex = cert.counterexample
+        unit = "m/s" if cex.constraint.startswith("speed:") else "m"
         line += (f"; counterexample: {escape(cex.constraint)} ({escape(', '.join(cex.agents))})"
-                 f" at t={cex.time:.6g} s (margin {cex.margin:.4g})")  # fmt: skip
+                 f" at t={cex.time:.6g} s (margin {cex.margin:.4g} {unit})")  # fmt: skip
     elif cert.status == "inconclusive":
         line += f"; stopped: {escape(str(cert.reason))}"
     console.print(f"{line}; wrote {escape(str(out))}", highlight=False)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import typer
 from rich.markup import escape
@@ -17,7 +18,8 @@ from .common import JSON_OPTION_HELP, err_console, handle_errors, output_console
 
 # the library's defaults (pinstt_cli.verification), repeated here so --help imports nothing
 DEFAULT_MAX_DEPTH = 24
-DEFAULT_TIME_BUDGET = 30.0
+DEFAULT_TIME_BUDGET = None
+DEFAULT_MAX_PIECES = 1 << 22
 STATUS_STYLE = {
     "certified": "green",
     "proved": "green",
@@ -29,6 +31,21 @@ STATUS_STYLE = {
 
 def _margin(x: float) -> str:
     return "-inf" if x == -math.inf else f"{x:.4g}"
+
+
+def speed_table(cert: Any, styles: dict[str, str], title: str = "speed limits") -> Table:
+    """The proved speed limits of one robot's certificate: limit, proved bound, status."""
+    table = Table(title=title)
+    table.add_column("limit")
+    table.add_column("bound (m/s)", justify="right")
+    table.add_column("proved max (m/s)", justify="right")
+    table.add_column("status")
+    label = {"center": "||dc/dt|| <= L_c", "radius": "|dr/dt| <= L_r"}
+    for v in cert.speed_limits:
+        style = styles.get(v.status, "")
+        top = "inf" if v.max_speed == math.inf else f"{v.max_speed:.4g}"
+        table.add_row(label[v.name], f"{v.limit:g}", top, f"[{style}]{v.status}[/{style}]")
+    return table
 
 
 @app.command()
@@ -51,16 +68,26 @@ def verify(
         max=60,
         help="Finest pieces are t_c / 2^N long.",
     ),  # fmt: skip
-    time_budget: float = typer.Option(
-        DEFAULT_TIME_BUDGET, "--time-budget", min=0.001, help="Seconds before giving up."
+    max_pieces: int = typer.Option(
+        DEFAULT_MAX_PIECES,
+        "--max-pieces",
+        min=1,
+        help="Work budget: pieces evaluated before giving up (the same on any machine).",
+    ),
+    time_budget: float | None = typer.Option(
+        DEFAULT_TIME_BUDGET,
+        "--time-budget",
+        min=0.001,
+        help="Also give up after this many seconds (default: no clock).",
     ),
     as_json: bool = typer.Option(False, "--json", help=JSON_OPTION_HELP),
 ) -> None:
     """Prove that the tube in TUBE meets every constraint at every t in [0, t_c].
 
     Interval bounds over pieces of the horizon (bisected where needed)
-    prove the workspace, radius and obstacle constraints and Γ(0) ⊆ S,
-    Γ(t_c) ⊆ T, or find a real counterexample; the paper's Lipschitz
+    prove the workspace, radius and obstacle constraints, Γ(0) ⊆ S,
+    Γ(t_c) ⊆ T and the speed limits ||dc/dt|| ≤ L_c, |dr/dt| ≤ L_r
+    (tube.lipschitz), or find a real counterexample; the paper's Lipschitz
     condition is reported beside the proof. Writes the certificate
     (JSON, see docs/verify.md).
 
@@ -99,7 +126,9 @@ def verify(
             f"{tube.sha256[:12]}",
             highlight=False,
         )
-        verify_fleet_command(tube, out, max_depth, time_budget, as_json, console, STATUS_STYLE)
+        verify_fleet_command(
+            tube, out, (max_depth, time_budget, max_pieces), as_json, console, STATUS_STYLE
+        )
 
     where = (
         "embedded in the checkpoint"
@@ -111,7 +140,7 @@ def verify(
         f"{spec_sha256(tube.spec)[:12]}, {escape(where)}); tube sha256 {tube.sha256[:12]}",
         highlight=False,
     )
-    cert = run_verify(tube, max_depth=max_depth, time_budget=time_budget)
+    cert = run_verify(tube, max_depth=max_depth, time_budget=time_budget, max_pieces=max_pieces)
     save_certificate(cert, out)
 
     table = Table(title=f"constraints of {escape(tube.spec.name or tube_path.stem)}")
@@ -132,6 +161,7 @@ def verify(
             f"[{style}]{c['status']}[/{style}]",
         )
     console.print(table)
+    console.print(speed_table(cert, STATUS_STYLE))
     lip = cert.lipschitz
     console.print(
         f"Lipschitz route (paper): L_c={lip.center_bound:.4g} m/s, L_r={lip.radius_bound:.4g} "
@@ -146,8 +176,9 @@ def verify(
     )
     if cert.counterexample is not None:
         cex = cert.counterexample
+        unit = "m/s" if cex.constraint.startswith("speed:") else "m"
         line += f"; counterexample: {escape(cex.constraint)} at t={cex.time:.6g} s (margin "
-        line += f"{cex.margin:.4g})"
+        line += f"{cex.margin:.4g} {unit})"
     elif cert.status == "inconclusive":
         line += f"; stopped by {cert.reason}, {len(cert.unproved_pieces)} unproved piece(s)"
     console.print(f"{line}; wrote {escape(str(out))}", highlight=False)

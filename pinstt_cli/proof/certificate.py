@@ -1,4 +1,4 @@
-"""The verification certificate (schema_version 2): frozen results, JSON round trip, schema.
+"""The verification certificate (schema_version 5): frozen results, JSON round trip, schema.
 
 A certificate records what ``pinstt verify`` proved about one tube of one spec: the overall
 ``status`` ("certified" only when the interval proof covers all of [0, t_c] and the start and
@@ -50,10 +50,14 @@ from .certificate_schema import (
     CERTIFICATE_SCHEMA,
     CONSTRAINT_STATUSES,
     KINDS,
+    READ_VERSIONS,
     SCHEMA_VERSION,
+    SPEED_LIMIT_NAMES,
+    SPEED_SCHEMA_VERSION,
     STATUSES,
     VISITS_SCHEMA_VERSION,
 )
+from .consistency import contradiction
 
 OLDER_VERSIONS = (1,)  # refused: their tube_sha256 was a file hash, or null
 REVERIFY = "verify the tube again to make a new one: pinstt verify TUBE"
@@ -129,6 +133,48 @@ class ConstraintResult:
             _num_in(d, "worst_time"),
             _choice(d, "status", CONSTRAINT_STATUSES),
             _num_in(d, "sampled_margin", none=None) if "sampled_margin" in d else None,
+        )
+
+
+@dataclass(frozen=True)
+class SpeedResult:
+    """One speed limit of the tube over the whole horizon (m/s; :mod:`.speed`).
+
+    name: "center" (||dc/dt|| <= limit = L_c) or "radius" (|dr/dt| <= limit = L_r);
+    max_speed: a proved upper bound of the speed over [0, t_c] (inf: none found; only as tight
+    as the proof needed), or for a violated limit the speed at the counterexample;
+    worst_time: where the bound is largest (the weakest piece), or the counterexample's time;
+    sampled_max: the largest speed at the collocation points (a lower bound, for reference).
+    """
+
+    name: str
+    limit: float
+    max_speed: float
+    worst_time: float
+    status: str
+    sampled_max: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "limit": float(self.limit),
+            "max_speed": _num_out(self.max_speed),
+            "worst_time": float(self.worst_time),
+            "status": self.status,
+            "sampled_max": _num_out(self.sampled_max),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> SpeedResult:
+        keys = {"name", "limit", "max_speed", "worst_time", "status", "sampled_max"}
+        _no_extra(d, keys, "speed_limits")
+        return cls(
+            _choice(d, "name", SPEED_LIMIT_NAMES),
+            _num_in(d, "limit"),
+            _num_in(d, "max_speed", none=math.inf),
+            _num_in(d, "worst_time"),
+            _choice(d, "status", CONSTRAINT_STATUSES),
+            _num_in(d, "sampled_max", none=None) if "sampled_max" in d else None,
         )
 
 
@@ -254,16 +300,27 @@ class Certificate:
     reason: str | None = None
     pieces_evaluated: int = 0
     settings: dict[str, Any] = field(default_factory=dict)
-    schema_version: int = SCHEMA_VERSION
+    speed_limits: list[SpeedResult] = field(default_factory=list)
+    schema_version: int = SPEED_SCHEMA_VERSION
 
     @property
     def certified(self) -> bool:
         return self.status == "certified"
 
     @property
+    def proves_speed(self) -> bool:
+        """True when this certificate's "certified" includes the speed limits (schema 5);
+        older ones (2, 3) proved the geometric constraints only."""
+        return self.schema_version >= SPEED_SCHEMA_VERSION
+
+    @property
     def min_margin(self) -> float:
-        """The smallest proved margin lower bound over all constraints."""
+        """The smallest proved margin lower bound over all constraints (m; speeds apart)."""
         return min((c.min_margin for c in self.constraints), default=math.inf)
+
+    def speed_limit(self, name: str) -> SpeedResult | None:
+        """The result of one speed limit ("center" or "radius"), None in older certificates."""
+        return next((v for v in self.speed_limits if v.name == name), None)
 
     def constraint(self, name: str) -> ConstraintResult:
         for c in self.constraints:
@@ -272,10 +329,11 @@ class Certificate:
         raise KeyError(name)
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "schema_version": VISITS_SCHEMA_VERSION
-            if any(c.kind == "visit" for c in self.constraints)
-            else int(self.schema_version),
+        v = int(self.schema_version)
+        if v == SCHEMA_VERSION and any(c.kind == "visit" for c in self.constraints):
+            v = VISITS_SCHEMA_VERSION
+        out = {
+            "schema_version": v,
             "status": self.status,
             "spec_name": self.spec_name,
             "spec_sha256": self.spec_sha256,
@@ -295,6 +353,9 @@ class Certificate:
             "settings": dict(self.settings),
             "elapsed_s": float(self.elapsed_s),
         }
+        if v >= SPEED_SCHEMA_VERSION:
+            out["speed_limits"] = [x.to_dict() for x in self.speed_limits]
+        return out
 
     def to_json(self) -> str:
         """The file's text: :meth:`to_dict` and, last, ``payload_sha256`` over all of it."""
@@ -320,12 +381,15 @@ class Certificate:
                 f"schema_version {version} was written by an older pinstt and does not name the "
                 f"tube it proves by its content hash; {REVERIFY}"
             )
-        if version not in (SCHEMA_VERSION, VISITS_SCHEMA_VERSION):
+        if version not in READ_VERSIONS:
             raise _Bad(
                 f"unknown schema_version {version!r} (this pinstt reads versions "
-                f"{SCHEMA_VERSION} and {VISITS_SCHEMA_VERSION})"
+                f"{', '.join(map(str, READ_VERSIONS))})"
             )
-        _no_extra(d, set(CERTIFICATE_SCHEMA["properties"]), "certificate")
+        allowed = set(CERTIFICATE_SCHEMA["properties"])
+        if version < SPEED_SCHEMA_VERSION:
+            allowed.discard("speed_limits")
+        _no_extra(d, allowed, "certificate")
         check_payload(d, require_payload, f"; {REVERIFY}")
         constraints = _get(d, "constraints", list)
         if not all(isinstance(c, dict) for c in constraints):
@@ -339,7 +403,15 @@ class Certificate:
             out_pieces.append((a, b))
         cex = _get(d, "counterexample", dict, nullable=True)
         settings = _get(d, "settings", dict)
-        return cls(
+        speeds = []
+        if version >= SPEED_SCHEMA_VERSION:
+            items = _get(d, "speed_limits", list)
+            if not all(isinstance(x, dict) for x in items):
+                raise _Bad("speed_limits must be a list of objects")
+            speeds = [SpeedResult.from_dict(x) for x in items]
+            if [x.name for x in speeds] != list(SPEED_LIMIT_NAMES):
+                raise _Bad(f"speed_limits must be {', '.join(SPEED_LIMIT_NAMES)}, in this order")
+        cert = cls(
             status=_choice(d, "status", STATUSES),
             spec_sha256=_sha(d, "spec_sha256"),
             tube_sha256=_sha(d, "tube_sha256"),
@@ -356,12 +428,17 @@ class Certificate:
             reason=_get(d, "reason", str, nullable=True),
             pieces_evaluated=_get(d, "pieces_evaluated", int),
             settings=settings,
-            schema_version=SCHEMA_VERSION,
+            speed_limits=speeds,
+            schema_version=SCHEMA_VERSION if version < SPEED_SCHEMA_VERSION else version,
         )
+        why = contradiction(cert)
+        if why is not None:
+            raise _Bad(f"it contradicts itself: {why}")
+        return cert
 
 
 def _constraints(data: list[dict[str, Any]], version: int) -> list[ConstraintResult]:
-    """The constraint results; visits (kind "visit") only in schema_version 3."""
+    """The constraint results; visits (kind "visit") not in schema_version 2."""
     out = [ConstraintResult.from_dict(c) for c in data]
     if version == SCHEMA_VERSION and any(c.kind == "visit" for c in out):
         raise _Bad(f"constraints of kind 'visit' need schema_version {VISITS_SCHEMA_VERSION}")

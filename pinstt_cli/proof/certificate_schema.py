@@ -10,6 +10,11 @@ from typing import Any
 
 SCHEMA_VERSION = 2  # 2: tube_sha256 is the tube's content hash, never null; payload_sha256 required
 VISITS_SCHEMA_VERSION = 3  # 3: constraints of kind "visit" (task.visits); written only with visits
+# 5 (4 is a fleet's): speed_limits, the proved ||dc/dt|| <= L_c and |dr/dt| <= L_r that
+# "certified" now includes; reason "work_budget"; visits allowed. Every certificate written.
+SPEED_SCHEMA_VERSION = 5
+READ_VERSIONS = (SCHEMA_VERSION, VISITS_SCHEMA_VERSION, SPEED_SCHEMA_VERSION)
+SPEED_LIMIT_NAMES = ("center", "radius")
 STATUSES = ("certified", "violated", "inconclusive")
 KINDS = ("workspace", "radius", "obstacle", "start", "target", "visit")
 CONSTRAINT_STATUSES = ("proved", "violated", "unproved")
@@ -68,7 +73,7 @@ _LIPSCHITZ_SCHEMA: dict[str, Any] = {
 
 CERTIFICATE_SCHEMA: dict[str, Any] = {
     "$schema": "https://json-schema.org/draft/2020-12/schema",
-    "title": f"pinstt verification certificate (schema_version {SCHEMA_VERSION})",
+    "title": f"pinstt verification certificate (schema_version {SPEED_SCHEMA_VERSION})",
     "type": "object",
     "additionalProperties": False,
     "required": [
@@ -92,7 +97,7 @@ CERTIFICATE_SCHEMA: dict[str, Any] = {
         "payload_sha256",
     ],
     "properties": {
-        "schema_version": {"enum": [SCHEMA_VERSION, VISITS_SCHEMA_VERSION]},
+        "schema_version": {"enum": list(READ_VERSIONS)},
         "status": {"enum": list(STATUSES)},
         "spec_name": _STR_OR_NULL,
         "spec_sha256": {"type": "string", "pattern": "^[0-9a-f]{64}$"},
@@ -139,7 +144,33 @@ CERTIFICATE_SCHEMA: dict[str, Any] = {
         "pieces_proved": {"type": "integer", "minimum": 0},
         "pieces_evaluated": {"type": "integer", "minimum": 0},
         "max_depth_reached": {"type": "integer", "minimum": 0},
-        "reason": {"enum": [None, "max_depth", "time_budget", "max_pieces", "boundary", "visit"]},
+        "reason": {
+            "enum": [
+                None,
+                "max_depth",
+                "time_budget",
+                "max_pieces",
+                "work_budget",
+                "boundary",
+                "visit",
+            ]
+        },
+        "speed_limits": {  # schema_version 5 (required there)
+            "type": "array",
+            "items": {
+                "type": "object",
+                "additionalProperties": False,
+                "required": ["name", "limit", "max_speed", "worst_time", "status"],
+                "properties": {
+                    "name": {"enum": list(SPEED_LIMIT_NAMES)},
+                    "limit": {"type": "number", "exclusiveMinimum": 0},
+                    "max_speed": _NUM_OR_NULL,
+                    "worst_time": _NUM,
+                    "status": {"enum": list(CONSTRAINT_STATUSES)},
+                    "sampled_max": _NUM_OR_NULL,
+                },
+            },
+        },
         "lipschitz": _LIPSCHITZ_SCHEMA,
         "settings": {"type": "object"},
         "elapsed_s": {"type": "number", "minimum": 0},

@@ -7,8 +7,9 @@ when an agent's constraint or a pair is violated (proved); else "inconclusive".
 ``constraints`` lists one entry of kind ``separation`` per pair (``agents`` names the two), with
 a proved lower bound of its margin ||c_i - c_j|| - r_i - r_j - separation; ``weakest_pair`` is
 the pair with the smallest bound; ``counterexample`` names the agent(s), the time and the margin.
-``agent_certificates`` holds each agent's full certificate (schema_version 2 or 3, as
-``pinstt verify`` writes for one robot). ``payload_sha256`` covers the rest, as for one robot.
+``agent_certificates`` holds each agent's full certificate (schema_version 5, as
+``pinstt verify`` writes for one robot; 2 or 3 in older files). ``payload_sha256`` covers
+the rest, as for one robot.
 """
 
 from __future__ import annotations
@@ -111,6 +112,11 @@ class FleetCertificate:
     @property
     def certified(self) -> bool:
         return self.status == "certified"
+
+    @property
+    def proves_speed(self) -> bool:
+        """True when every agent's certificate includes the speed limits (schema 5)."""
+        return all(getattr(c, "proves_speed", False) for c in self.agent_certificates)
 
     @property
     def weakest_pair(self) -> SeparationResult | None:

@@ -2,8 +2,10 @@
 over the whole horizon; a :class:`~.fleet_certificate.FleetCertificate`.
 
 Each agent's tube is verified as one robot's (:func:`~.verification.verify`, for its agent
-spec); the pairs by :func:`~.separation.prove_separation`. The time budget is shared: the
-agents' proofs first, the pairs with what is left (at least a tenth of it).
+spec); the pairs by :func:`~.separation.prove_separation`. Budgets are counted in work: each
+agent's proof has ``max_pieces`` pieces, the pairs their own budget of (piece, pair) bounds.
+An optional time budget is shared: the agents' proofs first, the pairs with what is left (at
+least a tenth of it).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from ..errors import ArtifactError
 from ..spec import agent_spec, spec_sha256
 from .fleet_certificate import FleetCertificate, FleetCounterexample, SeparationResult
 from .separation import prove_separation
-from .verification import DEFAULT_MAX_DEPTH, DEFAULT_TIME_BUDGET, verify
+from .verification import DEFAULT_MAX_DEPTH, DEFAULT_MAX_PIECES, DEFAULT_TIME_BUDGET, verify
 
 
 def verify_fleet(
@@ -24,6 +26,7 @@ def verify_fleet(
     *,
     max_depth: int = DEFAULT_MAX_DEPTH,
     time_budget: float | None = DEFAULT_TIME_BUDGET,
+    max_pieces: int | None = DEFAULT_MAX_PIECES,
 ) -> FleetCertificate:
     """Prove (or refute) a :class:`~pinstt_cli.tube.FleetTube`; see the module docstring."""
     start = time.perf_counter()
@@ -36,7 +39,8 @@ def verify_fleet(
             return None
         return max(time_budget - (time.perf_counter() - start), floor * time_budget)
 
-    certs = [verify(tube, max_depth=max_depth, time_budget=left(0.05)) for tube in fleet.tubes]
+    certs = [verify(tube, max_depth=max_depth, time_budget=left(0.05), max_pieces=max_pieces)
+             for tube in fleet.tubes]  # fmt: skip
     sep = prove_separation(list(fleet.tubes), fleet.spec.task.separation_m,
                            max_depth=max_depth, time_budget=left(0.1))  # fmt: skip
     pairs = tuple(
@@ -74,7 +78,7 @@ def verify_fleet(
         agent_certificates=tuple(certs), constraints=pairs, counterexample=cex,
         unproved_pieces=list(sep.unproved_pieces), elapsed_s=time.perf_counter() - start,
         separation=sep, spec_name=fleet.spec.name, reason=reason,
-        settings={"max_depth": max_depth, "time_budget": time_budget},
+        settings={"max_depth": max_depth, "time_budget": time_budget, "max_pieces": max_pieces},
     )  # fmt: skip
 
 

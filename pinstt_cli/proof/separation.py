@@ -31,6 +31,7 @@ from .intervals import down, iv_sub, norm_hi, norm_lo, up
 DEFAULT_MAX_DEPTH = 24
 DEFAULT_INITIAL_DEPTH = 6
 MAX_FRONTIER = 1 << 20  # (piece, pair) rows at one level beyond this: stop, inconclusive
+DEFAULT_MAX_WORK = 1 << 24  # the work budget: (piece, pair) rows evaluated in all
 SAMPLES = 513  # the sampled margin (an upper bound of the true minimum, for reference)
 
 
@@ -129,10 +130,15 @@ def prove_separation(
     *,
     max_depth: int = DEFAULT_MAX_DEPTH,
     initial_depth: int = DEFAULT_INITIAL_DEPTH,
-    time_budget: float | None = 30.0,
+    time_budget: float | None = None,
+    max_work: int | None = DEFAULT_MAX_WORK,
 ) -> SeparationProof:
     """Prove (or refute) m_ij(t) >= 0 for every pair of ``tubes`` (single Tubes of one horizon)
-    and every t in [0, t_c]; see the module docstring."""
+    and every t in [0, t_c]; see the module docstring.
+
+    max_work: the work budget, (pair, piece) bounds evaluated in all (None: no limit); a level
+    that would pass it is not started (reason "work_budget"), so the result does not depend on
+    the machine's load. time_budget: seconds (None: no clock), an optional second stop."""
     start = time.perf_counter()
     deadline = math.inf if time_budget is None else start + float(time_budget)
     sep = float(separation)
@@ -155,7 +161,16 @@ def prove_separation(
         rows_piece = np.zeros(npairs, int)
         rows_pair = np.arange(npairs)
         depth = 0
+        work = 0
+        budget = math.inf if max_work is None else max_work
         while len(rows_pair):
+            if work + len(rows_pair) > budget:  # counted in work: the same under any load
+                reason = "work_budget"
+                for p in np.unique(rows_piece):
+                    unproved.append((float(lo[p]) * horizon, float(hi[p]) * horizon))
+                pending[rows_pair] = True
+                break
+            work += len(rows_pair)
             need = np.unique(np.concatenate([pi[rows_pair], pj[rows_pair]]))
             c_lo, c_hi, r_hi = _bounds(params, need, lo, hi)
             evaluated += len(lo)
@@ -222,7 +237,8 @@ def prove_separation(
     return SeparationProof(
         status, results, bad, _merge(unproved), evaluated, depth_reached,
         time.perf_counter() - start, reason if status == "inconclusive" else None,
-        {"max_depth": max_depth, "initial_depth": initial_depth, "time_budget": time_budget},
+        {"max_depth": max_depth, "initial_depth": initial_depth, "time_budget": time_budget,
+         "max_work": max_work},
     )  # fmt: skip
 
 

@@ -44,9 +44,11 @@ from ..errors import ArtifactError
 from ..spec import spec_sha256
 from ..tube import tube_sha256
 from .certificate import (
+    SPEED_LIMIT_NAMES,
     Certificate,
     ConstraintResult,
     Counterexample,
+    SpeedResult,
 )
 from .enclosures import TubeBounds, ansatz_bounds, tube_bounds
 from .intervals import (
@@ -74,10 +76,12 @@ from .lipschitz import (  # noqa: F401  (re-exported)
     lipschitz_report,
 )
 from .problem import Problem, point_bounds, point_margins
+from .speed import SPEED_NAMES, speed_limits, speed_lower, speed_margins, speed_upper
 from .visits import prove_visits
 
 DEFAULT_MAX_DEPTH = 24  # pieces down to t_c / 2^24
-DEFAULT_TIME_BUDGET = 30.0  # seconds
+DEFAULT_MAX_PIECES = 1 << 22  # the work budget: pieces evaluated in all (deterministic)
+DEFAULT_TIME_BUDGET = None  # seconds; None: no clock (budgets are counted in pieces)
 DEFAULT_INITIAL_DEPTH = 6  # 64 pieces at the first level
 CHUNK = 1 << 14  # pieces per vectorized batch
 MAX_FRONTIER = 1 << 20  # more unproved pieces than this at one level: stop (inconclusive)
@@ -88,7 +92,7 @@ BLOCK_PIECES = 64  # consecutive pieces per block when only some obstacle column
 PRUNE_MIN_PAIRS = 20_000  # route 2: points x obstacles from which the bounding test is used
 
 _Problem = Problem  # the private names tests and benchmarks reach for
-_point_bounds, _point_margins = point_bounds, point_margins
+_point_bounds = point_bounds
 
 
 def _collocation_minima(prob: Problem, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -149,7 +153,8 @@ def _check_tube(tube: Any) -> None:
 # ----------------------------------------------------------------------------------------
 # Margins: proved lower bounds over pieces, and true values at points
 def _margin_lower(prob: Problem, tb: TubeBounds, obstacle_rows: np.ndarray | None) -> np.ndarray:
-    """Proved lower bounds of every margin over each piece: (P, C).
+    """Proved lower bounds of every margin over each piece: (P, C + 2), the last two the speed
+    margins L_c - ||dc/dt|| and L_r - |dr/dt| (:mod:`.speed`).
 
     Obstacle columns are computed only for ``obstacle_rows`` (bool (P,): those rows, or
     (P, K): those (piece, obstacle) pairs, in blocks of BLOCK_PIECES consecutive pieces with
@@ -198,7 +203,8 @@ def _margin_lower(prob: Problem, tb: TubeBounds, obstacle_rows: np.ndarray | Non
                 ocols[blk] = val
             else:
                 ocols[blk[:, None], cols] = val
-    return lower_finite(np.concatenate([wcols, rcol, ocols], axis=1))
+    speed = speed_lower(tb, speed_limits(prob.tube.spec), prob.horizon)
+    return lower_finite(np.concatenate([wcols, rcol, ocols, speed], axis=1))
 
 
 def _anchors(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -256,8 +262,16 @@ def _boundary_checks(prob: Problem) -> list[tuple[str, float, float, float, bool
 
 
 def _margin_upper_points(prob: Problem, t: np.ndarray) -> np.ndarray:
-    """Proved upper bounds of every margin at the exact times t: (T, C)."""
-    return point_bounds(prob, t)[1]
+    """Proved upper bounds of every margin at the exact times t: (T, C + 2), speeds last."""
+    s = np.clip(np.asarray(t, float) / prob.horizon, 0.0, 1.0)
+    speed = speed_upper(prob.params, s, speed_limits(prob.tube.spec))
+    return np.concatenate([point_bounds(prob, t)[1], speed], axis=1)
+
+
+def _point_margins(prob: Problem, t: np.ndarray) -> np.ndarray:
+    """True margins at the times t: (T, C + 2), the geometric ones then the speeds."""
+    speed = speed_margins(prob.tube, t, speed_limits(prob.tube.spec))
+    return np.concatenate([point_margins(prob, t), speed], axis=1)
 
 
 def _confirmed_violations(prob: Problem, t: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -266,7 +280,7 @@ def _confirmed_violations(prob: Problem, t: np.ndarray) -> tuple[np.ndarray, np.
     Returns (indices into t, their true margins with +inf where not a proved violation), or
     None when no sample is a proved violation.
     """
-    m = point_margins(prob, t)
+    m = _point_margins(prob, t)
     idx = np.flatnonzero((m < 0).any(axis=1))
     if not len(idx):
         return None
@@ -313,14 +327,19 @@ def verify(
     time_budget: float | None = DEFAULT_TIME_BUDGET,
     prune: bool = True,
     initial_depth: int = DEFAULT_INITIAL_DEPTH,
+    max_pieces: int | None = DEFAULT_MAX_PIECES,
 ) -> Certificate:
     """Prove (or refute) every constraint of ``tube`` over [0, t_c]; returns a Certificate.
 
-    max_depth: the finest pieces are t_c / 2^max_depth long; time_budget: seconds (None: no
-    limit) after which the run stops "inconclusive"; prune: skip recomputing obstacles already
-    proved clear of a parent piece (never changes the status); initial_depth: the first level
-    has 2^initial_depth pieces. "certified" means: proved for every t in [0, t_c] in real
-    arithmetic for the float64 weights (rounding-safe), and Γ(0) ⊆ S, Γ(t_c) ⊆ T.
+    max_depth: the finest pieces are t_c / 2^max_depth long; max_pieces: the work budget, the
+    pieces evaluated in all (None: no limit): a level that would pass it is not started and
+    the run stops "inconclusive" (reason "work_budget"), the same on a loaded machine as on
+    an idle one; time_budget: seconds (default None: no clock), an optional second stop that
+    depends on the machine; prune: skip recomputing obstacles already proved clear of a parent
+    piece (never changes the status); initial_depth: the first level has 2^initial_depth
+    pieces. "certified" means: proved for every t in [0, t_c] in real arithmetic for the
+    float64 weights (rounding-safe): every geometric constraint, Γ(0) ⊆ S, Γ(t_c) ⊆ T, and
+    the speed limits ||dc/dt|| <= L_c and |dr/dt| <= L_r (``tube.lipschitz``, :mod:`.speed`).
     The certificate names the tube by its content hash (:func:`pinstt_cli.tube.tube_sha256`:
     the same for the tube in memory and for its checkpoint) and the spec by its sha256.
     (A fleet: :func:`.fleet_verification.verify_fleet`; the library's ``pinstt_cli.verify``
@@ -332,16 +351,23 @@ def verify(
         raise ValueError(f"max_depth must be <= 60 (got {max_depth})")
     if time_budget is not None and not time_budget > 0:
         raise ValueError(f"time_budget must be > 0 seconds (got {time_budget!r})")
+    if max_pieces is not None and (
+        isinstance(max_pieces, bool) or not isinstance(max_pieces, int) or max_pieces < 1
+    ):
+        raise ValueError(f"max_pieces must be an integer >= 1 or None (got {max_pieces!r})")
     start = time.perf_counter()
     deadline = math.inf if time_budget is None else start + float(time_budget)
     _check_tube(tube)
     prob = Problem.from_tube(tube)
     with np.errstate(all="ignore"), _single_threaded_blas():
-        return _verify(prob, max_depth, deadline, prune, initial_depth, tube_sha256(tube), start, {
+        work = math.inf if max_pieces is None else max_pieces
+        return _verify(prob, max_depth, deadline, work, prune, initial_depth, tube_sha256(tube),
+                       start, {
             "max_depth": max_depth,
             "time_budget": time_budget,
             "prune": prune,
             "initial_depth": initial_depth,
+            "max_pieces": max_pieces,
         })  # fmt: skip
 
 
@@ -349,13 +375,16 @@ def _verify(
     prob: Problem,
     max_depth: int,
     deadline: float,
+    work: float,
     prune: bool,
     initial_depth: int,
     tube_sha: str,
     start: float,
     settings: dict[str, Any],
 ) -> Certificate:
-    ncon = prob.count
+    ncon = prob.count + len(SPEED_NAMES)  # the geometric margins, then the two speeds
+    names = (*prob.names, *SPEED_NAMES)
+    obstacle_of = (*prob.obstacle_of, *(None for _ in SPEED_NAMES))
     t_c = prob.horizon
     min_lb = np.full(ncon, np.inf)
     worst_s = np.zeros(ncon)
@@ -392,6 +421,9 @@ def _verify(
         lo, hi = np.arange(k) / k, np.arange(1, k + 1) / k
         lb = np.repeat(lb, k, axis=0)
         while True:
+            if evaluated + len(lo) > work:  # counted in pieces: the same under any load
+                reason = "work_budget"
+                break
             if time.perf_counter() > deadline:
                 reason = "time_budget"
                 break
@@ -426,9 +458,10 @@ def _verify(
                 best = (float(ts[idx[i]]), int(j), float(mconf[i, j]))
                 piece = int(idx[i]) % len(lo)
                 t, j, margin = _refine_counterexample(prob, lo[piece] * t_c, hi[piece] * t_c, best)
+                violated[j] = True  # the refined sample may name another (proved) column
                 if margin < bad_margin[j]:
                     bad_margin[j], bad_time[j] = margin, t
-                cex = Counterexample(t, prob.names[j], margin, prob.obstacle_of[j])
+                cex = Counterexample(t, names[j], margin, obstacle_of[j])
                 break
             if depth >= max_depth:
                 reason = "max_depth"
@@ -460,13 +493,23 @@ def _verify(
         prune_min_pairs=PRUNE_MIN_PAIRS,
         block_elements=BLOCK_ELEMENTS,
     )
-    results = []
+    results, speeds = [], []
+    limits = speed_limits(prob.tube.spec)
+    sampled_speed = limits - speed_margins(prob.tube, times, limits).min(axis=0)
     for j in range(ncon):
         if violated[j]:
             st, wt = "violated", float(bad_time[j])
         else:
             st = "proved" if min_lb[j] >= 0 else "unproved"
             wt = float(worst_s[j] * t_c)
+        if j >= prob.count:  # a speed limit: its bound as a speed (m/s), rounded up
+            k = j - prob.count
+            top = limits[k] - bad_margin[j] if violated[j] else sub_hi(limits[k], min_lb[j])
+            speeds.append(
+                SpeedResult(SPEED_LIMIT_NAMES[k], float(limits[k]), float(top), wt, st,
+                            float(sampled_speed[k]))
+            )  # fmt: skip
+            continue
         results.append(
             ConstraintResult(
                 prob.names[j],
@@ -517,4 +560,5 @@ def _verify(
         reason=reason if status == "inconclusive" else None,
         pieces_evaluated=evaluated,
         settings=settings,
+        speed_limits=speeds,
     )
