@@ -82,6 +82,9 @@ class Plant:
     INPUT_UNIT: ClassVar[str] = "m/s"
     # The controller adds the tube's velocity dc/dt to its stage-1 command (first-order plants).
     FEEDFORWARD: ClassVar[bool] = False
+    # a condition of the controller's guarantee that simulate does not check (None: none);
+    # while one is named, the guarantee is never claimed for a rollout (sim/limits.py)
+    UNCHECKED_CONDITION: ClassVar[str | None] = None
     DEFAULT_GAINS: ClassVar[tuple[float, ...] | None] = None  # None: the controller's defaults
 
     def __init__(self, n: int, parameters: Mapping[str, Any] | None = None):
@@ -325,6 +328,7 @@ class Unicycle(Plant):
     """
 
     name = "unicycle"
+    UNCHECKED_CONDITION = "the heading condition (docs/simulate.md, Unicycle)"
     OUTPUT_DIM = 2
     INTERNAL = 1
     INPUT_NAMES = ("v", "omega")

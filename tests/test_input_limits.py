@@ -108,7 +108,7 @@ def test_limits_saturate_the_inputs_and_are_reported() -> None:
     assert s["saturated_rollouts"] == 3 and s["saturated_satisfied"] == 0
     text = saturation_text(s)
     assert text.startswith("saturated in 3 of 3 rollouts")
-    assert "claimed only for the 0 unsaturated rollout(s)" in text
+    assert "claimed only for the 0 unsaturated rollout(s) that stayed in the tube" in text
     # generous limits: the same run as without any
     roomy = simulate(tube, limited([50.0, 50.0]), rollouts=3)
     plain = simulate(tube, free, rollouts=3)
@@ -188,7 +188,7 @@ def test_simulate_warns_before_simulating_and_logs_the_saturation(tmp_path: Path
     assert res.exit_code == 1, res.output  # some rollout violates the task
     assert "warning: the tube moves at up to 5 m/s (demanded by tube.lipschitz.center" in text
     assert "saturated in 3 of 3 rollouts" in text
-    assert "claimed only for the 0 unsaturated rollout(s)" in text
+    assert "claimed only for the 0 unsaturated rollout(s) that stayed in the tube" in text
     log = read_rollouts(out)
     assert json.loads(log.metadata["input_limits"]) == [0.6, 0.6]
     assert log.metadata["saturated_rollouts"] == "3" and "speed_check" in log.metadata

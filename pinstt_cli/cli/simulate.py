@@ -63,9 +63,11 @@ def _certificate_status(tube_path: Path, cert_path: Path | None, tube: Any) -> t
     """The tube's certificate status (certified / violated / inconclusive / absent / ...) and
     the certificate when it is this tube's (None otherwise).
 
-    Only a certificate that names this tube and its spec (content hashes) counts. One given
-    with --certificate that does not is bad input (exit 2, both hashes named); the one found
-    next to TUBE is advisory: a warning, and the status "for-another-tube".
+    Only a certificate that names this tube and its spec (content hashes) counts, and only
+    when the proof, run again, gives what it says (:func:`~pinstt_cli.proof.recheck.recheck`;
+    the status written is that proof's). One given with --certificate that does not is bad
+    input (exit 2); the one found next to TUBE is advisory: a warning, and the status
+    "for-another-tube" or "not-reproduced".
     """
     explicit = cert_path is not None
     path = cert_path if explicit else tube_path.parent / "certificate.json"
@@ -94,6 +96,27 @@ def _certificate_status(tube_path: Path, cert_path: Path | None, tube: Any) -> t
             highlight=False,
         )
         return "for-another-tube", None
+    return str(cert.status), cert
+
+
+def _reproduced(status: str, cert: Any, cert_path: Path | None, tube_path: Path, tube: Any
+                ) -> tuple[str, Any]:  # fmt: skip
+    """The matched certificate's claim proved again (after the output path is checked: it
+    is long work). A claim the proof does not give again is bad input when the certificate
+    was given (--certificate), else a warning and the status "not-reproduced"."""
+    if cert is None:
+        return status, cert
+    from ..proof.recheck import recheck
+
+    path = cert_path if cert_path is not None else tube_path.parent / "certificate.json"
+    try:
+        cert = recheck(cert, tube)
+    except ArtifactError as exc:
+        if cert_path is not None:
+            raise ArtifactError(f"{path}: {exc}") from None
+        err_console.print(f"warning: ignoring {escape(str(path))}: {escape(str(exc))}",
+                          highlight=False)  # fmt: skip
+        return "not-reproduced", None
     return str(cert.status), cert
 
 
@@ -214,6 +237,7 @@ def simulate(
     start_ns = _log_start_ns(log_start)
     status, cert = _certificate_status(tube_path, certificate, tube)
     out = prepare_output(output if output is not None else tube_path.parent / "rollout.mcap")
+    status, cert = _reproduced(status, cert, certificate, tube_path, tube)
     if status != "certified":
         err_console.print(
             f"[yellow]warning:[/yellow] the tube is not certified (certificate {status}); "
@@ -331,7 +355,7 @@ def simulate(
     if limited:
         from ..sim.limits import saturation_text
 
-        console.print(saturation_text(summary), highlight=False)
+        console.print(saturation_text(summary, ro.plant), highlight=False)
     code = EXIT_OK if ro.all_satisfied else EXIT_TASK_FAILED
     if as_json:
         print_json(

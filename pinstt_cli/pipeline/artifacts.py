@@ -39,6 +39,7 @@ class Artifacts:
     rollouts: Any = None  # RolloutData
     run: dict[str, Any] | None = None
     certificate_problem: str | None = None  # why the certificate is not this tube's
+    to_recheck: Any = None  # the certificate, matched to the tube: proved again before use
     missing: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     sources: dict[str, str] = field(default_factory=dict)
@@ -111,11 +112,14 @@ def load_artifacts(
         why = None
         if art.tube is not None:
             why = certificate_mismatch(cert, art.tube)
+            art.to_recheck = cert if why is None else None
         elif art.spec is not None and cert.spec_sha256 != spec_sha256(art.spec):
             why = (
                 f"it certifies spec {cert.spec_sha256[:12]}, not this spec "
                 f"{spec_sha256(art.spec)[:12]}"
             )
+        else:
+            why = "not re-checked: there is no tube to run its proof on"
         if why is not None:
             art.certificate_problem = f"the certificate {cert_path}: {why}"
             art.warnings.append(f"not certified for this tube: {art.certificate_problem}")
@@ -141,6 +145,22 @@ def load_artifacts(
             + (f" ({'; '.join(art.missing)})" if art.missing else "")
         )
     return art
+
+
+def recheck_certificate(art: Artifacts) -> None:
+    """Replace a certificate that matches the tube by its proof run again (what the report
+    says is that proof's, :mod:`pinstt_cli.proof.recheck`); one whose claim the proof does not
+    give again is flagged, never shown as this tube's."""
+    cert, art.to_recheck = art.to_recheck, None
+    if cert is None:
+        return
+    from ..proof.recheck import recheck
+
+    try:
+        art.certificate = recheck(cert, art.tube).to_dict()
+    except ArtifactError as exc:
+        art.certificate_problem = f"the certificate: {exc}"
+        art.warnings.append(f"not certified for this tube: {art.certificate_problem}")
 
 
 def read_rollouts(path: str | os.PathLike[str]) -> tuple[Any, dict[str, Any]]:
@@ -212,6 +232,7 @@ def generate_report(
     # before the figures (the slow part)
     art = load_artifacts(run_dir, tube=tube, certificate=certificate, rollout=rollout, spec=spec)
     check_outputs(out, (HTML, MARKDOWN), figures)
+    recheck_certificate(art)
     rep = build_report(
         art.spec,
         tube=art.tube,

@@ -49,6 +49,7 @@ class _Run:
         self.records: dict[str, StageRecord] = {}
         self._tube: Any = None
         self._rollouts: Any = None
+        self._cert: Any = None  # the certificate proved in this process (fresh or re-checked)
 
     def path(self, name: str) -> Path:
         return self.out / name
@@ -73,22 +74,36 @@ class _Run:
         return self._tube
 
     def certificate(self) -> Any:
-        """The folder's certificate.json (read each time: the verify stage may rewrite it)."""
-        from ..proof.certificate import load_certificate
+        """This tube's certificate as proved in this process: the verify stage's, or the
+        folder's certificate.json proved again (:meth:`certificate_problem`)."""
+        if self._cert is None:
+            why = self.certificate_problem()
+            if why is not None:
+                from ..errors import ArtifactError
 
-        return load_certificate(self.path(CERTIFICATE))
+                raise ArtifactError(why)
+        return self._cert
 
     def certificate_problem(self) -> str | None:
         """Why the folder's certificate does not vouch for this tube and the given spec file
-        (unreadable, older, another tube or spec), or None when it does."""
+        (unreadable, older, another tube or spec, or a claim the proof run again does not
+        give: proof/recheck.py), or None when it does (and it is then kept, re-proved)."""
         from ..errors import ArtifactError
-        from ..proof.certificate import certificate_mismatch
+        from ..proof.certificate import certificate_mismatch, load_certificate
+        from ..proof.recheck import recheck
 
+        if self._cert is not None:
+            return None
         try:
-            cert = self.certificate()
+            cert = load_certificate(self.path(CERTIFICATE))
         except ArtifactError as exc:
             return str(exc)
         why = certificate_mismatch(cert, self.tube())
+        if why is None:
+            try:
+                self._cert = recheck(cert, self.tube())
+            except ArtifactError as exc:
+                why = str(exc)
         return None if why is None else f"{self.path(CERTIFICATE)}: {why}"
 
     def rollouts(self) -> Any:
@@ -295,6 +310,7 @@ def _verify_stage(run: _Run, _progress: Any, _sim: Any) -> StageRecord:
     started, t0 = now(), time.perf_counter()
     cert = verify(run.tube())
     save_certificate(cert, run.path(CERTIFICATE))
+    run._cert = cert
     if getattr(cert, "agent_certificates", None) is not None:  # a fleet's
         summary, msg = fleet_verify_summary(cert)
         outputs = {CERTIFICATE: file_sha256(run.path(CERTIFICATE))}
@@ -422,6 +438,12 @@ def _report_stage(run: _Run, animate: bool, figures: bool) -> StageRecord:
         cert_problem = certificate_mismatch(cert, tube) if tube is not None else None
         if cert_problem is None and cert["spec_sha256"] != run.sha:
             cert_problem = f"it certifies spec {cert['spec_sha256'][:12]}, not {run.sha[:12]}"
+        if cert_problem is None and tube is None:
+            cert_problem = "not re-checked: there is no tube to run its proof on"
+        if cert_problem is None:  # what the report says is the proof's, run again
+            cert_problem = run.certificate_problem()
+            if cert_problem is None:
+                cert = run.certificate().to_dict()
     ro = run.rollouts() if ROLLOUT in have else None
     partial = {
         "status": "running",

@@ -88,9 +88,12 @@ def speed_check(
     return SpeedCheck("ok", f"tube speed {lc:.4g} m/s <= top speed {top:.4g} m/s", lc, top, proved)
 
 
-def saturation_text(summary: dict) -> str:
+def saturation_text(summary: dict, plant: str | None = None) -> str:
     """'saturated in k of N rollouts ...' from ``Rollouts.summary()``, with what it means for
-    the guarantee (claimed only for the rollouts that never saturated)."""
+    the guarantee: claimed only for the rollouts where every condition of the controller's
+    theorem was checked and held (never saturated, stayed in the tube numerically), and for no
+    rollout of a plant whose theorem has a condition simulate does not check
+    (``Plant.UNCHECKED_CONDITION``: the unicycle's and the car's heading condition)."""
     k, n = int(summary.get("saturated_rollouts") or 0), int(summary.get("rollouts") or 0)
     limits = summary.get("input_limits")
     if limits is None:
@@ -102,8 +105,32 @@ def saturation_text(summary: dict) -> str:
             f"; {summary.get('saturated_satisfied', 0)} of those still satisfied the task, "
             f"at most {100 * share:.3g}% of a rollout's steps saturated"
         )
+    unchecked = _unchecked_condition(plant)
+    if unchecked is not None:
+        return text + (
+            f". The controller's formal guarantee also needs {unchecked}, which simulate does "
+            "not check: it is claimed for none of these rollouts"
+        )
+    left = int(summary.get("unsaturated_left_tube") or 0)
     text += (
-        f". The controller's formal guarantee is claimed only for the {n - k} unsaturated "
-        "rollout(s)"
+        f". The controller's formal guarantee (unsaturated inputs) is claimed only for the "
+        f"{n - k - left} unsaturated rollout(s) that stayed in the tube"
     )
+    if left:
+        text += (
+            f"; {left} unsaturated rollout(s) left the tube: the theorem's conditions did not "
+            "hold numerically there (a step too coarse for the disturbance?)"
+        )
     return text
+
+
+def _unchecked_condition(plant: str | None) -> str | None:
+    """The plant's condition of the guarantee that simulate does not check, or None."""
+    if plant is None:
+        return None
+    from ..plants import plant_class
+
+    try:
+        return plant_class(plant).UNCHECKED_CONDITION
+    except KeyError:  # an unknown plant (an old log's): nothing to claim for it either
+        return "a plant pinstt does not know"

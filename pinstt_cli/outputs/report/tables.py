@@ -371,7 +371,7 @@ def rollout_tables(ro: RolloutData, most: int = 20) -> tuple[Table, ...]:
         ("mean ∫||u||² dt", f"{fmt(s.get('mean_effort'))} {sq_unit}"),
         ("max |u_i| per input", _per_input(s.get("u_max_inputs"), labels)),
         ("input limits", _bounds_text(labels, limits) if limits else "none (unbounded inputs)"),
-        ("saturation", saturation_text(s) if limits else "—"),
+        ("saturation", saturation_text(s, ro.plant) if limits else "—"),
         ("controller time per step", "—" if us is None else f"{fmt(us * 1e6)} µs"),
         (
             "plant / disturbance / dt",

@@ -1,0 +1,77 @@
+"""A certificate file's claim, proved again before anyone writes it down.
+
+A certificate file is a record, not evidence: ``payload_sha256`` catches damage, not edits
+(anyone can change "violated" to "certified" and hash the file again), and a file that agrees
+with itself (:mod:`.consistency`) may still not be what the proof gives. The proof is cheap and
+deterministic (its default budgets are counted in pieces, not seconds), so ``simulate``,
+``report`` and ``run`` run it again (:func:`recheck`) and write only what it gives now.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..errors import ArtifactError
+
+REVERIFY = "verify the tube again: pinstt verify TUBE"
+
+
+def _budgets(cert: Any) -> dict[str, Any]:
+    """The work budgets the file was made with (``settings``), never its clock."""
+    settings = getattr(cert, "settings", None) or {}
+    out: dict[str, Any] = {}
+    depth = settings.get("max_depth")
+    if isinstance(depth, int) and not isinstance(depth, bool) and 0 <= depth <= 60:
+        out["max_depth"] = depth
+    pieces = settings.get("max_pieces", 0)
+    if pieces is None or (isinstance(pieces, int) and not isinstance(pieces, bool) and pieces > 0):
+        out["max_pieces"] = pieces
+    return out
+
+
+def recheck(cert: Any, tube: Any) -> Any:
+    """``tube``'s certificate proved again with the budgets ``cert`` records (its depth and
+    pieces; no time budget), for a ``cert`` already matched to ``tube``
+    (:func:`~.certificate.certificate_mismatch`). Returns the fresh certificate; raises
+    ArtifactError when its status, or the status of any constraint, speed limit or pair, is
+    not the file's: the file was edited, or made by a pinstt that proved something else.
+    """
+    from .verify_any import verify
+
+    fresh = verify(tube, **_budgets(cert))
+    why = _disagreement(cert, fresh)
+    if why is not None:
+        raise ArtifactError(
+            f"the certificate says {why}, but the proof run again gives otherwise (it was "
+            f"edited, or made by another pinstt); {REVERIFY}"
+        )
+    return fresh
+
+
+def _rows(cert: Any) -> dict[str, str]:
+    """Every row's status by name: constraints, speed limits, pairs, agents' rows."""
+    out = {f"constraint {c.name}": c.status for c in cert.constraints if hasattr(c, "name")}
+    out.update({f"pair {' / '.join(c.agents)}": c.status for c in cert.constraints
+                if hasattr(c, "agents")})  # fmt: skip
+    out.update({f"speed limit {v.name}": v.status for v in getattr(cert, "speed_limits", [])})
+    agents = getattr(cert, "agents", None) or ()
+    subs = getattr(cert, "agent_certificates", None) or ()
+    for name, sub in zip(agents, subs, strict=False):
+        out[f"agent {name}"] = sub.status
+        out.update({f"agent {name}: {k}": v for k, v in _rows(sub).items()})
+    return out
+
+
+def _disagreement(old: Any, new: Any) -> str | None:
+    """What ``old`` claims that ``new`` does not (statuses only: the numbers of a proof may
+    differ in the last bits between machines), or None."""
+    if old.status != new.status:
+        return f"{old.status!r} ({new.status!r} now)"
+    mine, theirs = _rows(old), _rows(new)
+    for name, st in mine.items():
+        if name in theirs and theirs[name] != st:
+            return f"{name} is {st!r} ({theirs[name]!r} now)"
+    if set(mine) != set(theirs) and getattr(old, "proves_speed", True):
+        extra = sorted(set(mine) ^ set(theirs))
+        return f"other rows than the proof has ({extra[0]})"
+    return None
