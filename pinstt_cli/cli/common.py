@@ -146,14 +146,9 @@ def fmt_cell(v: Any) -> str:
 def lipschitz_speed_check(spec: Any, cert: Any, who: str = "") -> Any:
     """:func:`~pinstt_cli.sim.limits.speed_check` of ``spec`` with the Lipschitz bounds of
     ``cert`` (None: none); a warning or a note is printed on stderr, after ``who``."""
-    from ..sim.limits import speed_check
+    from ..sim.limits import certificate_speeds, speed_check
 
-    lip = cert.lipschitz if cert is not None else None
-    check = speed_check(
-        spec,
-        None if lip is None else lip.center_bound,
-        None if lip is None else lip.radius_bound,
-    )
+    check = speed_check(spec, *certificate_speeds(cert))
     if check is not None and check.level != "ok":
         tag = "[yellow]warning:[/yellow]" if check.level == "warning" else "note:"
         err_console.print(f"{tag} {who}{escape(check.message)}", highlight=False)

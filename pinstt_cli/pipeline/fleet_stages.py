@@ -42,18 +42,13 @@ def simulate_fleet_stage(
     from ..outputs.fleet_log import write_fleet_rollouts
     from ..outputs.mcap_log import DEFAULT_LOG_RATE
     from ..sim.fleet_simulation import simulate_fleet
-    from ..sim.limits import speed_check
+    from ..sim.limits import certificate_speeds, speed_check
     from ..spec import agent_specs
 
     warned = None
     certs = getattr(cert, "agent_certificates", None) or [None] * len(fleet.tubes)
     for name, sub, c in zip(fleet.agents, agent_specs(spec), certs, strict=True):
-        lip = None if c is None else c.lipschitz
-        check = speed_check(
-            sub,
-            None if lip is None else lip.center_bound,
-            None if lip is None else lip.radius_bound,
-        )
+        check = speed_check(sub, *certificate_speeds(c))
         if check is not None and check.level != "ok":
             log(f"simulate: {check.level}: agent {name}: {check.message}")
             warned = warned or f"agent {name}: {check.message}"

@@ -355,7 +355,7 @@ def _simulate_stage(run: _Run, _progress: Any, sim_progress: Any) -> StageRecord
         return prev
     from ..outputs.mcap_log import DEFAULT_LOG_RATE, write_rollouts
     from ..outputs.report import RolloutData
-    from ..sim.limits import speed_check
+    from ..sim.limits import certificate_speeds, speed_check
     from ..sim.simulation import simulate
 
     started, t0 = now(), time.perf_counter()
@@ -366,13 +366,8 @@ def _simulate_stage(run: _Run, _progress: Any, sim_progress: Any) -> StageRecord
         status = cert.status
     if run.spec.task.is_fleet:
         return _simulate_fleet(run, tube, cert, status, inputs, sim_progress, started, t0)
-    lip = None if cert is None else cert.lipschitz
     # before simulating: can the plant keep up with the tube under its input limits?
-    check = speed_check(
-        run.spec,
-        None if lip is None else lip.center_bound,
-        None if lip is None else lip.radius_bound,
-    )
+    check = speed_check(run.spec, *certificate_speeds(cert))
     if check is not None and check.level != "ok":
         run.log(f"simulate: {check.level}: {check.message}")
     ro = simulate(tube, run.spec, progress=sim_progress)

@@ -38,6 +38,21 @@ class SpeedCheck:
         }
 
 
+def certificate_speeds(cert: object) -> tuple[float | None, float | None]:
+    """The tightest proved bounds of sup ||dc/dt|| and sup |dr/dt| (m/s) a one-robot
+    certificate holds: the smaller of the Lipschitz route's (over 2^8 fixed pieces) and the
+    proof's own speed limits (schema 5, where proved); (None, None) without a certificate."""
+    if cert is None:
+        return None, None
+    lip = cert.lipschitz  # type: ignore[attr-defined]
+    out = [float(lip.center_bound), float(lip.radius_bound)]
+    for k, name in enumerate(("center", "radius")):
+        v = next((x for x in getattr(cert, "speed_limits", []) if x.name == name), None)
+        if v is not None and v.status == "proved":
+            out[k] = min(out[k], float(v.max_speed))
+    return out[0], out[1]
+
+
 def speed_check(
     spec: Spec, center_bound: float | None = None, radius_bound: float | None = None
 ) -> SpeedCheck | None:
