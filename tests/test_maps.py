@@ -1,7 +1,8 @@
 """task.map: occupancy-grid maps (ROS map_server YAML + PGM/PNG) as the world (docs/spec.md).
 
 * the image rules: every mode (trinary, scale, raw), negate, the thresholds, alpha, PGM 8 and 16
-  bits, PNG grey, RGB and palette, against an independent per-pixel reading of nav2's rules;
+  bits, PNG grey, RGB and palette, against an independent per-pixel reading of nav2's rules
+  (every colour type, bit depth, tRNS and the exact arithmetic: test_map_decoding.py);
 * the exact cover: merged boxes cover exactly the occupied cells (random grids and generated
   maps), disjoint; inflation against a brute force over cell pairs;
 * the hash: specs without a map keep their hashes; a map's bytes, policy and inflation are part
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -92,23 +94,33 @@ def grid_of(tmp_path: Path, pixels: np.ndarray, image: str = "map.pgm", **kw):
 
 # ----------------------------------------------------------------------------------------
 # Image rules: an independent reading of nav2 map_server's loadMapFromFile, pixel by pixel
-def reference_state(channels: list[float], has_alpha: bool, mode: str, negate: bool,
+def reference_state(channels: list[int], has_alpha: bool, mode: str, negate: bool,
                     occ_th: float, free_th: float) -> int:  # fmt: skip
-    """channels: the pixel's values in [0, 1] (grey: one; RGB(A): three (four))."""
-    rgb = channels[:3] if len(channels) >= 3 else [channels[0]] * 3
-    alpha = channels[-1] if has_alpha else 1.0
+    """channels: the pixel's 8-bit values (grey: one; RGB(A): three (four)), which map_server
+    reads as 16-bit quanta v * 257; shade = (sum / count) / 65535 in double, in that order."""
+    q = [int(v) * 257 for v in channels]
+    rgb = q[:3] if len(q) >= 3 else [q[0]] * 3
+    alpha = q[-1] if has_alpha else 65535
     vals = [*rgb, alpha] if (mode == "trinary" and has_alpha) else rgb
-    shade = sum(vals) / len(vals)
+    shade = (float(sum(vals)) / len(vals)) / 65535.0
     if mode == "raw":
-        v = round(shade * 255)
+        x = shade * 255
+        v = math.trunc(x) + (1 if x - math.trunc(x) >= 0.5 else 0)  # std::round
         if 0 <= v <= 100:
             p = v / 100
             return OCCUPIED if p > occ_th else FREE if p < free_th else UNKNOWN
         return UNKNOWN
     occ = shade if negate else 1.0 - shade
-    if mode == "scale" and alpha < 1.0:
+    if mode == "scale" and alpha != 65535:
         return UNKNOWN
-    return OCCUPIED if occ > occ_th else FREE if occ < free_th else UNKNOWN
+    if occ > occ_th:
+        return OCCUPIED
+    if occ < free_th:
+        return FREE
+    if mode == "scale":  # map_server's rint((occ - free) / (occupied - free) * 100): 0 is free,
+        v = round((occ - free_th) / (occ_th - free_th) * 100.0)  # 100 occupied
+        return OCCUPIED if v == 100 else FREE if v == 0 else UNKNOWN
+    return UNKNOWN
 
 
 def state_of(grid) -> np.ndarray:
@@ -120,7 +132,7 @@ def state_of(grid) -> np.ndarray:
 @pytest.mark.parametrize("negate", [0, 1])
 @pytest.mark.parametrize("kind", ["L", "RGB", "LA", "RGBA"])
 def test_image_rules_match_map_server(tmp_path: Path, mode: str, negate: int, kind: str) -> None:
-    rng = np.random.default_rng(hash((mode, negate, kind)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(f"{mode} {negate} {kind}".encode()))  # not hash()
     depth = {"L": 1, "RGB": 3, "LA": 2, "RGBA": 4}[kind]
     shape = (9, 13) if depth == 1 else (9, 13, depth)
     px = rng.integers(0, 256, size=shape).astype(np.uint8)
@@ -129,7 +141,7 @@ def test_image_rules_match_map_server(tmp_path: Path, mode: str, negate: int, ki
         px[..., -1] = np.where(rng.random(shape[:2]) < 0.6, 255, px[..., -1])
     grid = grid_of(tmp_path, px, "map.png", mode=mode, negate=negate)
     want = np.zeros(shape[:2], int)
-    flat = px.reshape(shape[0], shape[1], -1) / 255.0
+    flat = px.reshape(shape[0], shape[1], -1)
     for r, c in itertools.product(range(shape[0]), range(shape[1])):
         st = reference_state(list(flat[r, c]), kind in ("LA", "RGBA"), mode, bool(negate),
                              0.65, 0.25)  # fmt: skip

@@ -2,8 +2,9 @@
 
 A map is what ROS ``map_server`` / nav2 ``map_saver`` write: a YAML file naming an image, a
 resolution, an origin, ``negate``, ``occupied_thresh``, ``free_thresh`` and optionally
-``mode``. :func:`load_grid_map` reads both files, classifies every pixel the way nav2's
-``map_server`` does (:func:`classify`), applies the spec's ``unknown`` policy and ``inflate``,
+``mode``. :func:`load_grid_map` reads both files (the image to map_server's 16-bit quanta:
+:mod:`.map_image`), classifies every pixel the way nav2's ``map_server`` does
+(:func:`classify`), applies the spec's ``unknown`` policy and ``inflate``,
 and merges the occupied cells into disjoint cell-aligned boxes whose union is exactly those
 cells (:func:`~pinstt_cli.spec.rectangles.merge_cells`). The result, a :class:`GridMap`, holds
 the boxes (not the image), so it travels inside every artifact's spec and no later stage needs
@@ -30,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SpecError
+from .map_image import Q, decode_image
 from .rectangles import cover, merge_cells
 from .yaml_reader import parse_yaml
 
@@ -37,7 +39,6 @@ FREE, OCCUPIED, UNKNOWN = 0, 1, 2
 MAP_MODES = ("trinary", "scale", "raw")
 MAX_MAP_YAML_BYTES = 100_000
 MAX_IMAGE_BYTES = 256_000_000
-MAX_CELLS = 25_000_000  # 5000 x 5000
 _REQUIRED = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
 _KNOWN = (*_REQUIRED, "mode")
 
@@ -172,89 +173,65 @@ def parse_map_yaml(raw: bytes, src: str) -> MapYaml:
 
 # ----------------------------------------------------------------------------------------
 # The image: pixels -> free / occupied / unknown (nav2 map_server's rules)
-def decode_image(raw: bytes, src: str, at: Problem) -> tuple[np.ndarray, np.ndarray | None]:
-    """The image as (rgb, alpha): rgb (H, W, 3) in [0, 1], alpha (H, W) in [0, 1] or None.
+def _round_half_away(x: np.ndarray) -> np.ndarray:
+    """C's std::round: halves away from zero (np.rint rounds them to even)."""
+    t = np.trunc(x)
+    return t + np.where(np.abs(x - t) >= 0.5, np.sign(x), 0.0)
 
-    Grey images give three equal channels. 8-bit channels are divided by 255, 16-bit by
-    65535 (Pillow rescales a PGM's maxval to the full range).
-    """
-    import io
 
-    from PIL import Image, UnidentifiedImageError
-
-    f, line, fld, _ = at
-    try:
-        with Image.open(io.BytesIO(raw)) as im:
-            if im.width * im.height > MAX_CELLS:
-                raise SpecError(
-                    [(f, line, fld, f"{src}: {im.width} x {im.height} pixels is too large a map "
-                      f"(at most {MAX_CELLS} cells)")]
-                )  # fmt: skip
-            im.load()
-            mode = im.mode
-            if mode in ("P", "PA"):
-                im = im.convert("RGBA" if mode == "PA" or "transparency" in im.info else "RGB")
-                mode = im.mode
-            elif mode == "1":
-                im = im.convert("L")
-                mode = "L"
-            arr = np.asarray(im)
-    except SpecError:
-        raise
-    except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as exc:
-        raise SpecError([(f, line, fld, f"{src}: cannot decode the image ({exc})")]) from None
-    except Image.DecompressionBombError as exc:  # pragma: no cover - caught by MAX_CELLS first
-        raise SpecError([(f, line, fld, f"{src}: {exc}")]) from None
-    if mode in ("L", "LA", "RGB", "RGBA"):
-        a = arr.astype(np.float64) / 255.0
-    elif mode == "I" or mode.startswith("I;16"):
-        a = arr.astype(np.float64)
-        if a.size and (a.min() < 0 or a.max() > 65535):
-            raise SpecError([(f, line, fld, f"{src}: pixel values outside 0..65535")])
-        a = a / 65535.0
+def shade_of(rgb: np.ndarray, alpha: np.ndarray | None, mode: str) -> np.ndarray:
+    """map_server's shade per pixel: (sum of the channels / their count) / 65535, in double and
+    in that order; the channels are R, G, B and, in trinary mode with an alpha channel, A."""
+    s = rgb[:, :, 0].astype(np.float64)
+    s += rgb[:, :, 1]
+    s += rgb[:, :, 2]
+    if mode == "trinary" and alpha is not None:
+        s += alpha
+        s /= 4.0
     else:
-        raise SpecError(
-            [(f, line, fld, f"{src}: image mode {mode} is not supported (grey, grey + alpha, "
-              "RGB, RGBA, palette; 8 or 16 bits)")]
-        )  # fmt: skip
-    if a.ndim != 2 and a.ndim != 3 or a.shape[0] == 0 or a.shape[1] == 0:
-        raise SpecError([(f, line, fld, f"{src}: the image has no pixels")])
-    if a.ndim == 2:
-        return np.repeat(a[:, :, None], 3, axis=2), None
-    if a.shape[2] == 2:  # grey + alpha
-        return np.repeat(a[:, :, :1], 3, axis=2), a[:, :, 1]
-    if a.shape[2] == 4:
-        return a[:, :, :3], a[:, :, 3]
-    return a[:, :, :3], None
+        s /= 3.0
+    s /= float(Q)
+    return s
 
 
 def classify(rgb: np.ndarray, alpha: np.ndarray | None, my: MapYaml) -> np.ndarray:
     """FREE / OCCUPIED / UNKNOWN per pixel (H, W) uint8, following nav2's map_server.
 
-    shade = the mean of R, G, B (in trinary mode with an alpha channel, of R, G, B and alpha),
-    occ = shade if negate else 1 - shade.
+    ``rgb``, ``alpha``: the 16-bit quanta of :func:`decode_image` (alpha None: no alpha
+    channel). shade as :func:`shade_of`, occ = shade if negate else 1 - shade.
     trinary: occupied if occ > occupied_thresh, free if occ < free_thresh, else unknown.
-    scale: unknown where the pixel is not opaque; otherwise as trinary, and the graded cells
-    in between (map_server's values 1..99) count as unknown.
-    raw: v = round(255 shade) is the value itself (negate is ignored, as in map_server):
+    scale: unknown where alpha != 65535; otherwise as trinary, and between the thresholds
+    map_server writes rint((occ - free) / (occupied - free) * 100): 0 is free, 100 occupied,
+    1 ... 99 count as unknown.
+    raw: v = std::round(255 shade) is the value itself (negate is ignored, as in map_server):
     0..100 is an occupancy in percent, classified by v / 100 as above; other values unknown.
     """
-    if my.mode == "trinary" and alpha is not None:
-        shade = (rgb.sum(axis=2) + alpha) / 4.0
-    else:
-        shade = rgb.mean(axis=2)
+    shade = shade_of(rgb, alpha, my.mode)
     out = np.full(shade.shape, UNKNOWN, np.uint8)
+    ot, ft = my.occupied_thresh, my.free_thresh
     if my.mode == "raw":
-        v = np.rint(shade * 255.0)
-        known = v <= 100.0
+        v = _round_half_away(shade * 255.0)
+        known = (v >= 0.0) & (v <= 100.0)
         occ = v / 100.0
-        out[known & (occ > my.occupied_thresh)] = OCCUPIED
-        out[known & (occ < my.free_thresh)] = FREE
+        out[known & (occ > ot)] = OCCUPIED
+        out[known & (occ < ft)] = FREE
         return out
     occ = shade if my.negate else 1.0 - shade
-    ok = np.ones(shade.shape, bool) if my.mode == "trinary" or alpha is None else alpha >= 1.0
-    out[ok & (occ > my.occupied_thresh)] = OCCUPIED
-    out[ok & (occ < my.free_thresh)] = FREE
+    del shade
+    occupied, free = occ > ot, occ < ft
+    if my.mode == "scale":
+        if alpha is not None:
+            opaque = alpha == Q
+            occupied &= opaque
+            free &= opaque
+        else:
+            opaque = True
+        mid = opaque & ~occupied & ~free
+        v = np.rint((occ[mid] - ft) / (ot - ft) * 100.0)
+        occupied[mid] = v == 100.0
+        free[mid] = v == 0.0
+    out[occupied] = OCCUPIED
+    out[free] = FREE
     return out
 
 
