@@ -363,17 +363,17 @@ FIELDS: dict[str, tuple[str, str, str]] = {
     "tube.lipschitz": (
         "mapping",
         "—",
-        "Speed bounds demanded of the tube (they make the continuous-time proof possible).",
+        'Speed limits of the tube: constraints of the task, proved by verify for "certified" and assumed by "infeasible (proved)".',
     ),
     "tube.lipschitz.center": (
         "real > 0 (m/s)",
         "5.0",
-        "L_c: bound on ‖dc/dt‖. For a robot with a top speed (system.input_limits), keep it below that speed, about 0.9 of it: see Choosing tube.lipschitz.center.",
+        "L_c: bound on ‖dc/dt‖, proved over all of [0, t_c] by verify (speed_limits in the certificate). For a robot with a top speed (system.input_limits), keep it below that speed, about 0.9 of it: see Choosing tube.lipschitz.center.",
     ),
     "tube.lipschitz.radius": (
         "real > 0 (m/s)",
         "2.0",
-        "L_r: bound on |dr/dt|.",
+        "L_r: bound on |dr/dt|, proved by verify too.",
     ),
     "tube.epochs": (
         "integer > 0",
@@ -463,7 +463,7 @@ FIELDS: dict[str, tuple[str, str, str]] = {
     "system.input_limits": (
         "one real > 0 per plant input, in the input's unit",
         "null (unbounded inputs)",
-        "|u_i| <= input_limits[i]: simulate saturates the commanded inputs and reports, per rollout, the share of saturated steps and max |u_i| per input. Inputs and units: single_integrator u_x, u_y, ... (m/s); omnidirectional_robot v_1, v_2 (m/s), ω (rad/s); double_integrator (m/s²); chain_integrator (m/s^N); nonlinear_pure_feedback (m/s²); unicycle v (m/s), ω (rad/s); kinematic_bicycle v (m/s), δ (rad). Symmetric: [1.0, 3.0] for a unicycle is |v| <= 1 m/s, |ω| <= 3 rad/s. The controller's guarantee assumes unsaturated inputs: it is claimed only for rollouts that never saturated. An addition to spec v1: a spec without it keeps its hash. See simulate.md.",
+        "|u_i| <= input_limits[i]: simulate saturates the commanded inputs and reports, per rollout, the share of saturated steps and max |u_i| per input. Inputs and units: single_integrator u_x, u_y, ... (m/s); omnidirectional_robot v_1, v_2 (m/s), ω (rad/s); double_integrator (m/s²); chain_integrator (m/s^N); nonlinear_pure_feedback (m/s²); unicycle v (m/s), ω (rad/s); kinematic_bicycle v (m/s), δ (rad). Symmetric: [1.0, 3.0] for a unicycle is |v| <= 1 m/s, |ω| <= 3 rad/s. The controller's guarantee assumes unsaturated inputs: it is claimed only for rollouts that never saturated and stayed in the tube (for unicycle and kinematic_bicycle, whose heading condition is not checked, for none). An addition to spec v1: a spec without it keeps its hash. See simulate.md.",
     ),
     "system.disturbance": (
         "mapping",
