@@ -2,7 +2,8 @@
 
 :func:`plan` decides what training starts from (docs/train.md, "Hard tasks"):
 
-1. the deadline test: ||c_T - c_S|| > L_c t_c means no tube can arrive in time (proved);
+1. the deadline test: ||c_T - c_S|| > L_c t_c means no tube can arrive in time (proved, with
+   rounding in favour of "undecided");
 2. the straight tube (the paper's ansatz, radius interpolated) densely checked: when it is
    clear there is no search, and training starts from the straight line as before;
 3. otherwise a global route search (:mod:`.route`), whose candidates become base curves
@@ -110,21 +111,45 @@ def plan(spec: Spec, *, candidates: int = 3) -> Plan:
 
 
 def deadline_check(spec: Spec) -> None:
-    """Raise TaskInfeasible when ||c_T - c_S|| > L_c t_c: no tube can arrive in time."""
+    """Raise TaskInfeasible when ||c_T - c_S|| > L_c t_c: no tube can arrive in time.
+
+    With ``tube.boundary: exact`` the ansatz pins c(0) = c_S and c(t_c) = c_T; with
+    ``penalty`` only Γ(0) ⊆ S and Γ(t_c) ⊆ T are asked (what the verifier checks), so a centre
+    may start r_S - r_d from c_S and end r_T - r_d from c_T, and the test allows for that.
+    Decided in favour of "undecided": the distance rounded down and the least speed it needs
+    rounded down (:func:`~pinstt_cli.spec.visits.speed_lo`) must be above L_c; a speed within
+    L_c in exact arithmetic is never refused. Then the visits' windows (the same rounding).
+    """
+    from ..spec.visits import (
+        add_hi,
+        distance_lo,
+        speed_conflicts,
+        speed_lo,
+        strict_digits,
+        sub_hi,
+        sub_lo,
+    )
+
     t0 = time.perf_counter()
     task, speed = spec.task, float(spec.tube.lipschitz.center)
-    dist = float(np.linalg.norm(np.subtract(task.target.center, task.start.center)))
-    need = dist / float(task.horizon)
+    horizon = float(task.horizon)
+    dist = distance_lo(task.start.center, task.target.center)
+    between = "the straight distance"
+    if spec.tube.boundary != "exact":
+        r_d = float(task.min_radius)
+        room = add_hi(sub_hi(float(task.start.radius), r_d), sub_hi(float(task.target.radius), r_d))
+        dist = max(0.0, sub_lo(dist, max(room, 0.0)))
+        between = "the least distance between centres that Γ(0) ⊆ S and Γ(t_c) ⊆ T allow:"
+    need = speed_lo(dist, horizon)
     if need > speed:
+        d = strict_digits(speed, need)
         reason = (
-            f"reaching T by t_c needs a speed of at least {need:.4g} m/s, above "
-            f"L_c = tube.lipschitz.center = {speed:g} m/s (the straight distance "
-            f"{dist:.4g} m in {task.horizon:g} s)"
+            f"reaching T by t_c needs a speed of at least {need:.{d}g} m/s, above "
+            f"L_c = tube.lipschitz.center = {speed:.{d}g} m/s ({between} "
+            f"{dist:.{d}g} m in {horizon:.{d}g} s)"
         )
         rec = {"method": "deadline test", "feasibility": "infeasible", "reason": reason}
         raise TaskInfeasible(reason, blocking=(), record=_done(rec, t0))
-    from ..spec.visits import speed_conflicts
-
     reason = speed_conflicts(spec)  # the visits' windows against L_c (spec/visits.py)
     if reason is not None:
         rec = {"method": "visit windows test", "feasibility": "infeasible", "reason": reason}

@@ -12,12 +12,19 @@ start ball inside the region of a window that includes t = 0 (the target's for t
 ``during`` visits whose windows overlap while their eroded regions are disjoint (no centre can
 be in both at once). Distances between eroded regions (:func:`region_gap`) also give the
 speed test of :func:`speed_conflicts` (the planner's proof of infeasibility).
+
+Every test that can refuse a task rounds in favour of "undecided": an eroded region is rounded
+outward (it contains the exact one), distances are rounded down, time gaps up
+(:func:`distance_lo`, :func:`speed_lo`); the spec's floats are the exact inputs. A reason that
+states an inequality prints its numbers with :func:`strict_pair`, enough digits that it reads
+true.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from decimal import Decimal
 from typing import Any
 
 import numpy as np
@@ -25,6 +32,90 @@ import numpy as np
 from .model import Spec, VisitSpec
 
 
+# ----------------------------------------------------------------------------------------
+# Rounding in favour of "undecided" (scalars; the exact result of each operation is bracketed)
+def _down(x: float) -> float:
+    """A float <= v for every real v whose round-to-nearest result is x (one ulp down)."""
+    return math.nextafter(x, -math.inf)
+
+
+def _up(x: float) -> float:
+    return math.nextafter(x, math.inf)
+
+
+def _sum_error(a: float, b: float) -> tuple[float, float]:
+    """fl(a + b) and the sign of its rounding error (a + b - fl(a + b)): Knuth's TwoSum."""
+    s = a + b
+    if not math.isfinite(s):
+        return s, -1.0 if s > 0 else 1.0
+    bb = s - a
+    return s, (a - (s - bb)) + (b - bb)
+
+
+def add_lo(a: float, b: float) -> float:
+    """A float <= a + b (exact when the sum is)."""
+    s, e = _sum_error(a, b)
+    return _down(s) if e < 0 else s
+
+
+def add_hi(a: float, b: float) -> float:
+    """A float >= a + b (exact when the sum is)."""
+    s, e = _sum_error(a, b)
+    return _up(s) if e > 0 else s
+
+
+def sub_lo(a: float, b: float) -> float:
+    return add_lo(a, -b)
+
+
+def sub_hi(a: float, b: float) -> float:
+    return add_hi(a, -b)
+
+
+def _norm_lo(parts: Any) -> float:
+    """A float <= ||x|| for a vector x whose entries are >= the given non-negative floats."""
+    total = 0.0
+    for x in parts:
+        sq = 0.0 if x <= 0.0 else max(_down(x * x), 0.0)
+        total = add_lo(total, sq)
+    return 0.0 if total <= 0.0 else max(_down(math.sqrt(total)), 0.0)
+
+
+def distance_lo(a: Any, b: Any) -> float:
+    """A float <= ||a - b|| (the exact distance of the two float points)."""
+    return _norm_lo(
+        max(sub_lo(x, y), sub_lo(y, x), 0.0)
+        for x, y in zip(map(float, a), map(float, b), strict=True)
+    )
+
+
+def speed_lo(dist_lo: float, dt_hi: float) -> float:
+    """A float <= dist / dt for dist >= dist_lo >= 0 and 0 <= dt <= dt_hi: the least speed
+    that covers the distance in the time (inf when dt_hi = 0 and dist_lo > 0)."""
+    if dist_lo <= 0.0:
+        return 0.0
+    if dt_hi <= 0.0:
+        return math.inf
+    return max(_down(dist_lo / dt_hi), 0.0)
+
+
+def strict_digits(lo: float, hi: float, least: int = 4) -> int:
+    """The fewest significant digits (at least ``least``) with which ``lo`` and ``hi`` (lo <
+    hi), printed alike, keep lo < hi (17 always does for two floats)."""
+    for digits in range(least, 17):
+        if Decimal(f"{lo:.{digits}g}") < Decimal(f"{hi:.{digits}g}"):
+            return digits
+    return 17
+
+
+def strict_pair(lo: float, hi: float, least: int = 4) -> tuple[str, str]:
+    """``lo`` and ``hi`` (lo < hi) printed with :func:`strict_digits`: ``("0.2499999",
+    "0.25")``, not ``("0.25", "0.25")``. For the reasons that state an inequality."""
+    d = strict_digits(lo, hi, least)
+    return f"{lo:.{d}g}", f"{hi:.{d}g}"
+
+
+# ----------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Region:
     """A visit's region as arrays: kind "ball" (center, radius) or "box" (lower, upper)."""
@@ -59,49 +150,61 @@ class Region:
 
 
 def eroded(reg: Region, r_min: float) -> Region | None:
-    """The region's centres of balls of radius >= r_min inside it; None when there is none."""
+    """The region's centres of balls of radius >= r_min inside it, rounded outward (the result
+    contains the exact set); None when there is none (proved: not even the rounded set)."""
     if reg.kind == "ball":
-        rho = reg.radius - r_min
+        rho = sub_hi(reg.radius, r_min)
         return (
             None if rho < 0 else Region("ball", reg.center, rho, reg.center - rho, reg.center + rho)
         )
-    lo, hi = reg.lower + r_min, reg.upper - r_min
+    lo = np.array([add_lo(float(x), r_min) for x in reg.lower])
+    hi = np.array([sub_hi(float(x), r_min) for x in reg.upper])
     if np.any(lo > hi):
         return None
     return Region("box", (lo + hi) / 2, float(np.min(hi - lo) / 2), lo, hi)
 
 
 def point_gap(reg: Region, x: np.ndarray) -> float:
-    """Distance from point x to the (eroded) region (0 inside)."""
-    x = np.asarray(x, float)
+    """A lower bound (rounded down) of the distance from point x to the region (0 inside)."""
+    x = [float(v) for v in np.asarray(x, float).reshape(-1)]
     if reg.kind == "ball":
-        return max(0.0, float(np.linalg.norm(x - reg.center)) - reg.radius)
-    return float(np.linalg.norm(np.maximum(0.0, np.maximum(reg.lower - x, x - reg.upper))))
+        return max(0.0, sub_lo(distance_lo(x, reg.center), reg.radius))
+    lower, upper = (float(v) for v in reg.lower), (float(v) for v in reg.upper)
+    return _norm_lo(
+        max(sub_lo(lo, v), sub_lo(v, hi), 0.0) for v, lo, hi in zip(x, lower, upper, strict=True)
+    )
 
 
 def region_gap(a: Region, b: Region) -> float:
-    """Distance between two convex regions (balls or boxes; 0 when they meet), float."""
+    """A lower bound (rounded down) of the distance between two convex regions (balls or
+    boxes; 0 when they meet)."""
     if a.kind == "ball" and b.kind == "ball":
-        return max(0.0, float(np.linalg.norm(a.center - b.center)) - a.radius - b.radius)
+        d = distance_lo(a.center, b.center)
+        return max(0.0, sub_lo(sub_lo(d, a.radius), b.radius))
     if a.kind == "box" and b.kind == "box":
-        d = np.maximum(0.0, np.maximum(a.lower - b.upper, b.lower - a.upper))
-        return float(np.linalg.norm(d))
+        return _norm_lo(
+            max(sub_lo(float(al), float(bh)), sub_lo(float(bl), float(ah)), 0.0)
+            for al, ah, bl, bh in zip(a.lower, a.upper, b.lower, b.upper, strict=True)
+        )
     ball, box = (a, b) if a.kind == "ball" else (b, a)
-    return max(0.0, point_gap(box, ball.center) - ball.radius)
+    return max(0.0, sub_lo(point_gap(box, ball.center), ball.radius))
 
 
 def time_gap(w1: tuple[float, float], w2: tuple[float, float]) -> float:
-    """The least |t1 - t2| over t1 in w1, t2 in w2 (0 when the windows overlap)."""
-    return max(0.0, w2[0] - w1[1], w1[0] - w2[1])
+    """An upper bound (rounded up; exact when 0) of the least |t1 - t2| over t1 in w1, t2 in
+    w2: 0 exactly when the windows overlap."""
+    return max(0.0, sub_hi(w2[0], w1[1]), sub_hi(w1[0], w2[1]))
 
 
 def best_time_gap(w1: tuple[float, float], m1: str, w2: tuple[float, float], m2: str) -> float:
-    """The largest least time between the two visits that their modes allow: ``during`` holds
-    for every t of its window (the adversary picks), ``within`` for some (we pick)."""
+    """The largest least time between the two visits that their modes allow, rounded up:
+    ``during`` holds for every t of its window (the adversary picks), ``within`` for some
+    (we pick)."""
     if m1 == "during" and m2 == "during":
         return time_gap(w1, w2)
     if m1 == "within" and m2 == "within":
-        return max(abs(w2[1] - w1[0]), abs(w1[1] - w2[0]))
+        return max(abs(sub_hi(w2[1], w1[0])), abs(sub_lo(w2[1], w1[0])),
+                   abs(sub_hi(w1[1], w2[0])), abs(sub_lo(w1[1], w2[0])))  # fmt: skip
     wi, wd = (w1, w2) if m1 == "within" else (w2, w1)
     return max(time_gap((wi[0], wi[0]), wd), time_gap((wi[1], wi[1]), wd))
 
@@ -132,8 +235,10 @@ def visit_problems(spec: Spec) -> list[tuple[tuple[Any, ...], str]]:
         reg = Region.of(v)
         er = eroded(reg, r_d)
         if er is None:
-            out.append(((*loc, reg.kind), f"the region holds no ball of radius r_d = {r_d:g} "
-                        f"(its largest ball has radius {reg.inner:g})"))  # fmt: skip
+            # proved: even the outward-rounded region is empty, so the exact inner < r_d
+            inner, rd = strict_pair(min(reg.inner, math.nextafter(r_d, -math.inf)), r_d)
+            out.append(((*loc, reg.kind), f"the region holds no ball of radius r_d = {rd} "
+                        f"(its largest ball has radius {inner})"))  # fmt: skip
         if a <= 0.0 and (v.mode == "during" or a == b):
             _inside(out, loc, reg, task.start, "the start ball S", "includes t = 0")
         if b >= t_c and (v.mode == "during" or a == b):
@@ -155,7 +260,13 @@ def visit_problems(spec: Spec) -> list[tuple[tuple[Any, ...], str]]:
 
 
 def _inside(out: list, loc: tuple, reg: Region, ball: Any, what: str, why: str) -> None:
-    m = float(reg.margin(np.asarray(ball.center, float)[None], np.array([ball.radius]))[0])
+    """Refuse when the ball is proved not inside the region (its margin's upper bound < 0)."""
+    c, r = [float(x) for x in ball.center], float(ball.radius)
+    if reg.kind == "ball":
+        m = sub_hi(sub_hi(reg.radius, distance_lo(c, reg.center)), r)
+    else:
+        m = min(min(sub_hi(sub_hi(x, r), float(lo)), sub_hi(sub_hi(float(hi), x), r))
+                for x, lo, hi in zip(c, reg.lower, reg.upper, strict=True))  # fmt: skip
     if m < 0:
         out.append(((*loc, reg.kind), f"{what} is not inside the region (margin {m:.4g} m), "
                     f"but the window {why}"))  # fmt: skip
@@ -165,18 +276,21 @@ def speed_conflicts(spec: Spec) -> str | None:
     """Why no tube can meet the visits at speed L_c, or None: a proof by distances.
 
     The centre is in the eroded region E_i at some time of window W_i (every time, for
-    ``during``), at c_S at t = 0 and at c_T at t_c, and moves at most L_c: so for every two of
+    ``during``), at c_S at t = 0 and at c_T at t_c (with ``tube.boundary: penalty``, within
+    r_S - r_d and r_T - r_d of them), and moves at most L_c: so for every two of
     these, dist(E_i, E_j) <= L_c * |t_i - t_j| at the best times the modes allow
     (:func:`best_time_gap`: the least gap for two ``during`` windows, the largest for two
-    ``within``). A pair that breaks this (by more than a
-    relative 1e-9, far above float error) proves the task infeasible.
+    ``within``). A pair whose proved least speed (the regions rounded outward, their distance
+    rounded down, the time gap up: :func:`speed_lo`) is above L_c proves the task infeasible.
     """
     task = spec.task
     t_c, r_d, speed = float(task.horizon), float(task.min_radius), float(spec.tube.lipschitz.center)
     items: list[tuple[str, Region, tuple[float, float], str]] = []
     for ball, name, t in ((task.start, "the start S", 0.0), (task.target, "the target T", t_c)):
         c = np.asarray(ball.center, float)
-        items.append((name, Region("ball", c, 0.0, c, c), (t, t), "during"))
+        # the exact ansatz pins the centre there; with a penalty only Γ ⊆ the ball is asked
+        room = 0.0 if spec.tube.boundary == "exact" else max(sub_hi(ball.radius, r_d), 0.0)
+        items.append((name, Region("ball", c, room, c - room, c + room), (t, t), "during"))
     for i, v in enumerate(task.visit_list):
         er = eroded(Region.of(v), r_d)
         if er is not None:
@@ -185,12 +299,14 @@ def speed_conflicts(spec: Spec) -> str | None:
         for j in range(i + 1, len(items)):
             (ni, ri, wi, mi), (nj, rj, wj, mj) = items[i], items[j]
             dist, dt = region_gap(ri, rj), best_time_gap(wi, mi, wj, mj)
-            if dist > speed * dt * (1.0 + 1e-9) + 1e-12:
-                need = math.inf if dt == 0 else dist / dt
+            need = speed_lo(dist, dt)
+            if need > speed:
+                digits = strict_digits(speed, need)
+                lc, at_least = f"{speed:.{digits}g}", f"{need:.{digits}g}"
                 return (
                     f"{ni} (t in [{wi[0]:g}, {wi[1]:g}]) and {nj} (t in [{wj[0]:g}, {wj[1]:g}]) "
-                    f"are {dist:.4g} m apart (centres of balls of radius r_d = {r_d:g} inside), "
-                    f"{dt:.4g} s apart at best: a speed of at least {need:.4g} m/s, above "
-                    f"L_c = tube.lipschitz.center = {speed:g} m/s"
+                    f"are {dist:.{digits}g} m apart (centres of balls of radius r_d = {r_d:g} "
+                    f"inside), {dt:.{digits}g} s apart at best: a speed of at least {at_least} "
+                    f"m/s, above L_c = tube.lipschitz.center = {lc} m/s"
                 )
     return None

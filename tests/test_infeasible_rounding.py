@@ -1,0 +1,200 @@
+"""A false "infeasible" must be impossible, and a stated reason must be true (issue 22).
+
+* the deadline test never refuses a start/target/horizon/L_c whose exact (rational) speed is
+  <= L_c, and still refuses one clearly above it;
+* the visits' speed test at UTM-sized coordinates: a mission with an exact witness (a straight
+  path meeting every region at <= L_c, checked in rational arithmetic) is never called
+  infeasible, and a translated copy of a clearly infeasible mission still is;
+* a stated inequality prints enough digits that it reads true.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+import re
+from decimal import Decimal
+from fractions import Fraction as Q
+
+import pytest
+
+from pinstt_cli.errors import TaskInfeasible
+from pinstt_cli.learn.planning import deadline_check
+from pinstt_cli.spec import spec_from_dict
+from pinstt_cli.spec.visits import speed_conflicts, strict_pair
+
+
+def _spec(cs, ct, horizon, speed, visits=None, r_d=0.1, radius=0.4, boundary="exact") -> object:
+    lo = [min(a, b) - 50.0 for a, b in zip(cs, ct, strict=True)]
+    hi = [max(a, b) + 50.0 for a, b in zip(cs, ct, strict=True)]
+    task = {
+        "horizon": horizon,
+        "workspace": {"box": {"lower": lo, "upper": hi}},
+        "start": {"center": list(cs), "radius": radius},
+        "target": {"center": list(ct), "radius": radius},
+        "min_radius": r_d,
+    }
+    if visits:
+        task["visits"] = visits
+    return spec_from_dict({
+        "task": task,
+        "system": {"plant": "single_integrator"},
+        "tube": {"lipschitz": {"center": speed}, "boundary": boundary},
+    })  # fmt: skip
+
+
+def _dist2(a, b) -> Q:
+    return sum(((Q(x) - Q(y)) ** 2 for x, y in zip(a, b, strict=True)), Q(0))
+
+
+# ----------------------------------------------------------------------------------------
+# (a) the deadline test
+def test_deadline_check_never_refuses_an_exact_speed_within_l_c() -> None:
+    rng = random.Random(22)
+    refused, tried = [], 0
+    for _ in range(500):
+        n = rng.choice([2, 3])
+        scale = 10.0 ** rng.uniform(0, 7)
+        cs = [rng.uniform(-1, 1) * scale for _ in range(n)]
+        spread = scale * rng.choice([1.0, 1e-3])
+        ct = [c + rng.uniform(-1, 1) * spread for c in cs]
+        horizon = 10.0 ** rng.uniform(-1, 3)
+        d2 = _dist2(ct, cs)
+        v = math.sqrt(float(d2)) / horizon
+        for speed in (v, math.nextafter(v, math.inf), math.nextafter(v, 0.0)):
+            if d2 > (Q(speed) * Q(horizon)) ** 2:
+                continue  # exactly above L_c: either answer is right
+            tried += 1
+            try:
+                deadline_check(_spec(cs, ct, horizon, speed))
+            except TaskInfeasible as exc:
+                refused.append((cs, ct, horizon, speed, exc.reason))
+        slow = v * (1.0 - 1e-6)  # clearly too slow: must be refused
+        with pytest.raises(TaskInfeasible, match="needs a speed of at least") as err:
+            deadline_check(_spec(cs, ct, horizon, slow))
+        m = re.search(r"at least (\S+) m/s, above L_c = [^=]*= (\S+) m/s", err.value.reason)
+        assert m and Decimal(m.group(1)) > Decimal(m.group(2)), err.value.reason
+    assert tried > 400
+    assert not refused, refused[:3]
+
+
+def test_a_penalty_boundary_lets_the_centres_start_and_end_inside_s_and_t() -> None:
+    """With tube.boundary: penalty only Γ(0) ⊆ S and Γ(t_c) ⊆ T are asked (the verifier's
+    test): centres 10 m apart, r_S = r_T = 3, r_d = 0.1 leave 4.2 m to cover, 5 m at L_c = 5
+    in 1 s. The exact ansatz pins c(0) = c_S and c(t_c) = c_T: 10 m is too far."""
+    deadline_check(_spec([0.0, 0.0], [10.0, 0.0], 1.0, 5.0, radius=3.0, boundary="penalty"))
+    with pytest.raises(TaskInfeasible, match="needs a speed of at least 10 m/s"):
+        deadline_check(_spec([0.0, 0.0], [10.0, 0.0], 1.0, 5.0, radius=3.0))
+    with pytest.raises(TaskInfeasible, match="needs a speed of at least 6.2 m"):
+        deadline_check(_spec([0.0, 0.0], [10.0, 0.0], 1.0, 5.7, radius=2.0, boundary="penalty"))
+
+
+# ----------------------------------------------------------------------------------------
+# (b) the visits' speed test at UTM-sized coordinates
+def _float_below(x: Q) -> float:
+    """The largest float <= x."""
+    f = float(x)
+    while Q(f) > x:
+        f = math.nextafter(f, -math.inf)
+    return f
+
+
+def _float_above(x: Q) -> float:
+    f = float(x)
+    while Q(f) < x:
+        f = math.nextafter(f, math.inf)
+    return f
+
+
+def _tight_mission(rng: random.Random, offset: float):
+    """A mission with an exact witness c(t) = c_S + v t, |v| <= L_c, whose regions hug it.
+
+    Each region, eroded by r_d, just contains the witness over its window (``during``) or at a
+    time of it (``within``): floats rounded outward from the exact positions, so every
+    distance between regions is within rounding of what the witness covers at L_c.
+    """
+    n = rng.choice([2, 3])
+    r_d, t_c = 0.1, float(rng.choice([10, 20, 7.3]))
+    cs = [offset * rng.uniform(1, 10) + rng.uniform(0, 1) for _ in range(n)]
+    ct = [c + rng.uniform(-40, 40) for c in cs]
+    v = [(Q(b) - Q(a)) / Q(t_c) for a, b in zip(cs, ct, strict=True)]
+    v2 = sum((x * x for x in v), Q(0))
+    speed = float(math.sqrt(float(v2)))
+    while Q(speed) ** 2 < v2:
+        speed = math.nextafter(speed, math.inf)
+
+    def at(t: Q) -> list[Q]:
+        return [Q(a) + x * t for a, x in zip(cs, v, strict=True)]
+
+    visits, cuts = [], sorted(rng.uniform(0.5, t_c - 0.5) for _ in range(6))
+    for k in range(3):
+        a, b = cuts[2 * k], cuts[2 * k + 1]
+        mode = rng.choice(["during", "within"])
+        if mode == "during":  # a box around the witness over [a, b]
+            pa, pb = at(Q(a)), at(Q(b))
+            lower = [_float_below(min(x, y) - Q(r_d)) for x, y in zip(pa, pb, strict=True)]
+            upper = [_float_above(max(x, y) + Q(r_d)) for x, y in zip(pa, pb, strict=True)]
+            visits.append({"name": f"v{k}", "box": {"lower": lower, "upper": upper},
+                           "during": [a, b]})  # fmt: skip
+        else:  # a ball whose eroded ball holds the witness at some tau in [a, b]
+            p = at(Q(rng.uniform(a, b)))
+            center = [float(x) for x in p]
+            rho = math.sqrt(float(_dist2(center, p)))
+            while Q(rho) ** 2 < _dist2(center, p):
+                rho = math.nextafter(rho, math.inf)
+            radius = _float_above(Q(rho) + Q(r_d))
+            visits.append({"name": f"v{k}", "ball": {"center": center, "radius": radius},
+                           "within": [a, b]})  # fmt: skip
+    return cs, ct, t_c, speed, visits, r_d
+
+
+@pytest.mark.parametrize("offset", [1e6, 1e7, 1e8])
+def test_a_feasible_mission_at_utm_coordinates_is_not_called_infeasible(offset: float) -> None:
+    rng = random.Random(int(math.log10(offset)))
+    called = []
+    for _ in range(40):
+        cs, ct, t_c, speed, visits, r_d = _tight_mission(rng, offset)
+        spec = _spec(cs, ct, t_c, speed, visits, r_d)
+        reason = speed_conflicts(spec)
+        if reason is not None:
+            called.append(reason)
+        deadline_check(spec)  # the deadline and the visits: neither may refuse it
+    assert not called, called[:2]
+
+
+WINDOWS = [  # during windows 8.5 m apart (eroded) 0.2 s apart, at L_c = 5: infeasible
+    {"name": "check", "ball": {"center": [2.0, 8.0], "radius": 0.6}, "during": [5.5, 6.0]},
+    {"name": "pick", "box": {"lower": [7.0, 1.0], "upper": [8.0, 2.0]}, "during": [6.2, 6.5]},
+]
+
+
+@pytest.mark.parametrize("offset", [0.0, 1e6, 1e7, 1e8])
+def test_a_translated_infeasible_mission_stays_infeasible(offset: float) -> None:
+    def moved(x):
+        return [c + offset for c in x]
+
+    visits = []
+    for v in WINDOWS:
+        v = {**v}
+        if "ball" in v:
+            v["ball"] = {**v["ball"], "center": moved(v["ball"]["center"])}
+        else:
+            v["box"] = {"lower": moved(v["box"]["lower"]), "upper": moved(v["box"]["upper"])}
+        visits.append(v)
+    spec = _spec(moved([1.0, 1.0]), moved([9.0, 9.0]), 10.0, 5.0, visits)
+    reason = speed_conflicts(spec)
+    assert reason is not None and "visit check" in reason and "visit pick" in reason
+    need, lc = re.search(r"at least (\S+) m/s, above L_c = [^=]*= (\S+) m/s", reason).groups()
+    assert Decimal(need) > Decimal(lc)
+    with pytest.raises(TaskInfeasible, match="speed of at least"):
+        deadline_check(spec)
+
+
+# ----------------------------------------------------------------------------------------
+# the printed inequalities
+def test_strict_pair_prints_the_fewest_digits_that_keep_the_inequality() -> None:
+    assert strict_pair(0.19, 0.2) == ("0.19", "0.2")
+    assert strict_pair(0.25 - 1e-7, 0.25) == ("0.2499999", "0.25")
+    a, b = strict_pair(0.3, math.nextafter(0.3, 1.0))
+    assert Decimal(a) < Decimal(b)
+    assert strict_pair(1.0, math.inf) == ("1", "inf")
