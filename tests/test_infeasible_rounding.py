@@ -5,7 +5,9 @@
 * the visits' speed test at UTM-sized coordinates: a mission with an exact witness (a straight
   path meeting every region at <= L_c, checked in rational arithmetic) is never called
   infeasible, and a translated copy of a clearly infeasible mission still is;
-* a stated inequality prints enough digits that it reads true.
+* the prover names the opening between two obstacles only when gap < 2 r_d is proved (a slot
+  2 r_d + 2.8e-16 wide, closed by a plug, is infeasible for another reason), and prints
+  enough digits that the inequality reads true.
 """
 
 from __future__ import annotations
@@ -15,11 +17,14 @@ import random
 import re
 from decimal import Decimal
 from fractions import Fraction as Q
+from types import SimpleNamespace
 
 import pytest
+from obstacle_helpers import make_obstacles
 
 from pinstt_cli.errors import TaskInfeasible
 from pinstt_cli.learn.planning import deadline_check
+from pinstt_cli.proof.infeasibility import prove_infeasible
 from pinstt_cli.spec import spec_from_dict
 from pinstt_cli.spec.visits import speed_conflicts, strict_pair
 
@@ -191,7 +196,43 @@ def test_a_translated_infeasible_mission_stays_infeasible(offset: float) -> None
 
 
 # ----------------------------------------------------------------------------------------
-# the printed inequalities
+# (c), (d) the prover's opening reason
+def _slot(gap_above: float, r: float):
+    """A wall across [0, 3]^2 at x in [1.4, 1.6] with a slot around y = 1.5 of width
+    2 r + gap_above (exactly, in real arithmetic), and a plug that closes the slot's far end."""
+    a = 1.5 - r
+    b = _float_above(Q(a) + 2 * Q(r) + Q(gap_above))  # width >= 2 r + gap_above
+    width = Q(b) - Q(a)
+    items = [
+        {"name": "wall-lo", "box": ([1.4, 0.0], [1.6, a])},
+        {"name": "wall-hi", "box": ([1.4, b], [1.6, 3.0])},
+        {"name": "plug", "box": ([1.6, a - 0.2], [1.8, b + 0.2])},
+    ]
+    ws = SimpleNamespace(box=SimpleNamespace(lower=[0.0, 0.0], upper=[3.0, 3.0]), ball=None)
+    return make_obstacles(items, 2), ws, width
+
+
+def test_a_slot_just_wider_than_2_rd_is_not_named_the_reason() -> None:
+    r = 0.15
+    obs, ws, width = _slot(2.8e-16, r)
+    assert Q(2) * Q(r) < width < Q(2) * Q(r) + Q(1e-15)  # the slot: 2 r_d + ~2.8e-16
+    res = prove_infeasible(obs, ws, [0.5, 1.5], [2.5, 1.5], 20.0, r, 2.0)
+    assert res.status == "infeasible", res.reason  # the plug closes it
+    assert "opening between wall-lo and wall-hi" not in res.reason, res.reason
+    assert "plug" in res.reason
+
+
+def test_an_opening_just_below_2_rd_prints_digits_that_show_it() -> None:
+    r = 0.125  # 2 r_d = 0.25 exactly
+    obs, ws, width = _slot(-1e-7, r)
+    res = prove_infeasible(obs, ws, [0.5, 1.5], [2.5, 1.5], 20.0, r, 2.0)
+    assert res.status == "infeasible", res.reason
+    m = re.search(r"opening between wall-lo and wall-hi is (\S+) m < 2 r_d = (\S+) m", res.reason)
+    assert m, res.reason
+    gap, two_rd = (Decimal(s) for s in m.groups())
+    assert gap < two_rd and two_rd == Decimal("0.25"), res.reason
+
+
 def test_strict_pair_prints_the_fewest_digits_that_keep_the_inequality() -> None:
     assert strict_pair(0.19, 0.2) == ("0.19", "0.2")
     assert strict_pair(0.25 - 1e-7, 0.25) == ("0.2499999", "0.25")

@@ -11,8 +11,21 @@ from typing import Any
 import numpy as np
 
 from ...geometry import Obstacles
+from ...spec.visits import strict_pair
+from ..intervals import (
+    REL_SAFE,
+    abs_hi,
+    add_hi,
+    add_lo,
+    down,
+    iv_sub,
+    mul_hi,
+    norm_hi,
+    norm_lo,
+    sub_hi,
+    sub_lo,
+)
 from .cells import (
-    EPS_REL,
     MAX_BOXES,
     WORK_PER_S,
     InfeasibilityResult,
@@ -29,20 +42,55 @@ from .reach import (
 
 # ----------------------------------------------------------------------------------------
 # Explanations
-def _pair_gaps(p: _Problem, i: int, j: int) -> list[float]:
-    """Exact distances between static obstacles i and j (-1: each face of a box workspace)."""
+def _pair_gaps(p: _Problem, i: int, j: int) -> list[tuple[float, float]]:
+    """Distances between static obstacles i and j (-1: each face of a box workspace, or a ball
+    workspace's sphere) as pairs (value, upper bound): the bound rounded outward, every
+    obstacle's position allowed the prover's rounding allowance ``eps``."""
     if i >= 0 and j >= 0:
         if i in p.m_set or j in p.m_set:
             return []
-        d = np.maximum(np.abs(p.all_c[i] - p.all_c[j]) - p.ob.half[i] - p.ob.half[j], 0.0)
-        return [float(np.linalg.norm(d)) - p.ob.radius[i] - p.ob.radius[j]]
+        ci, cj, hi, hj = p.all_c[i], p.all_c[j], p.ob.half[i], p.ob.half[j]
+        ri, rj = p.ob.radius[i], p.ob.radius[j]
+        gap = float(np.linalg.norm(np.maximum(np.abs(ci - cj) - hi - hj, 0.0))) - ri - rj
+        dc = add_hi(abs_hi(iv_sub((ci, ci), (cj, cj))), 2.0 * p.eps)  # >= |c_i - c_j|
+        q = np.maximum(sub_hi(sub_hi(dc, hi), hj), 0.0)
+        return [(gap, float(sub_hi(sub_hi(norm_hi((q, q)), ri), rj)))]
     k = j if i < 0 else i
     if k < 0 or k in p.m_set:
         return []
     c, h, r = p.all_c[k], p.ob.half[k], p.ob.radius[k]
     if p.ws_ball:
-        return [p.wr - float(np.linalg.norm(np.abs(c - p.wc) + h)) - r]
-    return [float(v) for v in np.concatenate([(c - h - r) - p.wlo, p.whi - (c + h + r)])]
+        # the obstacle's farthest point from the workspace's center: ||(|c - c_W| + h)|| + r
+        gap = p.wr - float(np.linalg.norm(np.abs(c - p.wc) + h)) - r
+        d = iv_sub((c, c), (p.wc, p.wc))
+        a = np.where((d[0] <= 0) & (d[1] >= 0), 0.0, np.minimum(np.abs(d[0]), np.abs(d[1])))
+        far = add_lo(np.maximum(sub_lo(a, p.eps), 0.0), h)  # <= |c - c_W| + h
+        return [(gap, float(sub_hi(sub_hi(p.wr, norm_lo((far, far))), r)))]
+    c_lo, c_hi = sub_lo(c, p.eps), add_hi(c, p.eps)
+    gaps = np.concatenate([(c - h - r) - p.wlo, p.whi - (c + h + r)])
+    his = np.concatenate([sub_hi(sub_hi(sub_hi(c_hi, h), r), p.wlo),
+                          sub_hi(p.whi, add_lo(add_lo(c_lo, h), r))])  # fmt: skip
+    return [(float(g), float(u)) for g, u in zip(gaps, his, strict=True)]
+
+
+def _opening(p: _Problem, barrier: list[int]) -> str | None:
+    """The widest opening between two barrier obstacles that is proved narrower than 2 r_d
+    (its upper bound below 2 r_d), as a reason; None when no pair's is."""
+    best = None
+    tiny = 1e3 * p.eps
+    two_r = 2.0 * p.r  # exact
+    for i, j in itertools.combinations(barrier, 2):
+        for gap, hi in _pair_gaps(p, i, j):
+            if tiny < gap and hi < two_r and (best is None or hi > best[0]):
+                best = (hi, i, j)
+    if best is None:
+        return None
+    hi, i, j = best
+    g, w = strict_pair(hi, two_r)
+    return (
+        f"the opening between {p.name(i)} and {p.name(j)} is {g} m < 2 r_d = {w} m: "
+        "no center can pass"
+    )
 
 
 def _frontier(tree: _Tree, reach: np.ndarray, slab: int = 0):
@@ -170,13 +218,15 @@ def prove_infeasible(
         return done("undecided", "invalid inputs (need finite t_c > 0, r_d > 0, L_c >= 0)")
     if ct.size != n or obstacles.count and obstacles.dim != n:
         return done("undecided", "dimensions of the inputs disagree")
-    dist = float(np.linalg.norm(ct - cs))
-    reach_len = speed * horizon
-    if dist > reach_len * (1 + 1e-12) + EPS_REL * max(1.0, float(np.abs(cs).max())):
+    # rounded in favour of "undecided": the distance from below, the reach L_c t_c from above
+    dist = float(norm_lo(iv_sub((ct, ct), (cs, cs))))
+    reach_len = float(mul_hi(float(speed), float(horizon)))
+    if dist > reach_len:
+        far, near = strict_pair(reach_len, dist)
         return done(
             "infeasible",
             f"reaching T by t_c needs a speed above L_c = {speed:g} m/s: T's center is "
-            f"{_fmt(dist)} m from S's, at most {_fmt(reach_len)} m in t_c = {horizon:g} s",
+            f"{near} m from S's, at most {far} m in t_c = {horizon:g} s",
         )
     if n > 3:
         return done("undecided", f"n = {n}: the infeasibility prover handles n = 1, 2 and 3 only")
@@ -285,30 +335,25 @@ def prove_infeasible(
         _, who_t, wall_t = _frontier(tree, out.t_comp, out.slab)
         t_side = set(_ranked(who_t, wall_t))
         barrier = [j for j in blocking if j in t_side][:40]
-        best = None
-        tiny = 1e3 * p.eps
-        for i, j in itertools.combinations(barrier, 2):
-            for gap in _pair_gaps(p, i, j):
-                if tiny < gap < 2 * p.r * (1 + 1e-9) and (best is None or gap > best[0]):
-                    best = (gap, i, j)
-        if best is not None:
-            gap, i, j = best
-            reason = (
-                f"the opening between {p.name(i)} and {p.name(j)} is {_fmt(gap)} m < 2 r_d = "
-                f"{_fmt(2 * p.r)} m: no center can pass"
-            )
-        else:
-            reason = (
-                f"no path of centers at distance >= r_d = {rd} m from every obstacle joins S to "
-                f"T; blocked by: {listed}"
-            )
-    elif out.proven == "speed":
-        lb = out.length_lb
-        reason = (
-            f"reaching T by t_c needs a speed above L_c = {p.L:g} m/s: every path of centers "
-            f"from S to T around {listed} is at least {_fmt(lb)} m long, but at most "
-            f"{_fmt(p.L * p.tc)} m can be covered in t_c = {p.tc:g} s"
+        reason = _opening(p, barrier) or (
+            f"no path of centers at distance >= r_d = {rd} m from every obstacle joins S to "
+            f"T; blocked by: {listed}"
         )
+    elif out.proven == "speed":
+        # every path of centers from S to T is longer than length_lb (up to the few roundings
+        # of its product: REL_SAFE) and than L_c t_c, which is what the proof shows
+        lb = float(down(float(out.length_lb) * (1.0 - REL_SAFE)))
+        cover = float(mul_hi(p.L, p.tc))
+        head = (
+            f"reaching T by t_c needs a speed above L_c = {p.L:g} m/s: every path of centers "
+            f"from S to T around {listed} is "
+        )
+        if lb > cover:
+            b, a = strict_pair(cover, lb)
+            tail = f"at least {a} m long, but at most {b} m can be covered"
+        else:
+            tail = f"longer than the {cover:.4g} m that can be covered"
+        reason = f"{head}{tail} in t_c = {p.tc:g} s"
     else:
         moving = set(p.m_idx.tolist())
         movers = [p.name(j) for j in blocking if j in moving]
