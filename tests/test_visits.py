@@ -101,7 +101,7 @@ def test_stl_five_stage_is_certified(stl):
     visits = [c for c in cert.constraints if c.kind == "visit"]
     assert len(visits) == 6 and all(c.status == "proved" and c.min_margin >= 0 for c in visits)
     data = cert.to_dict()
-    assert data["schema_version"] == 3
+    assert data["schema_version"] == 5  # every certificate now: visits and speed limits
     assert Certificate.from_dict(data).to_dict() == data
 
 
@@ -188,6 +188,7 @@ def test_visit_kinds_need_schema_3(stl):
     data = copy.deepcopy(verify(stl[1]).to_dict())
     data["schema_version"] = 2
     data.pop("payload_sha256", None)
+    data.pop("speed_limits")  # not a field of version 2
     with pytest.raises(Exception, match="schema_version 3"):
         Certificate.from_dict(data)
 
