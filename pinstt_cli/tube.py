@@ -360,6 +360,11 @@ class Tube(_TubeBasics):
         """None: one robot's tube (a :class:`FleetTube` lists its agents' names)."""
         return None
 
+    @property
+    def agent_tubes(self) -> tuple[Tube, ...]:
+        """The tubes of the task's agents: ``(self,)`` (a robot is a fleet of one)."""
+        return (self,)
+
     def _all(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         t = np.asarray(t, dtype=np.float64).reshape(-1)
         return forward(list(self.weights), list(self.biases), self.activation, self.boundary, t)
@@ -433,6 +438,11 @@ class FleetTube(_TubeBasics):
     def agents(self) -> tuple[str, ...]:
         return tuple(self.spec.task.agent_names or ())
 
+    @property
+    def agent_tubes(self) -> tuple[Tube, ...]:
+        """The tubes of the task's agents, in the spec's order."""
+        return self.tubes
+
     def evaluate(self, t: Any) -> tuple[np.ndarray, np.ndarray]:
         out = [tb.evaluate(t) for tb in self.tubes]
         return np.stack([c for c, _ in out], axis=1), np.stack([r for _, r in out], axis=1)
@@ -444,6 +454,18 @@ class FleetTube(_TubeBasics):
     @property
     def sha256(self) -> str:
         return fleet_sha256(self)
+
+
+def task_tube(spec: Spec, tubes: tuple[Tube, ...], metadata: dict[str, Any] | None = None
+              ) -> Tube | FleetTube:  # fmt: skip
+    """The tube of a task with A >= 1 agents from its agents' tubes: the one :class:`Tube`
+    for a one-robot spec (its own metadata kept), a :class:`FleetTube` for ``task.agents``.
+    The one place that picks the type; every stage works on ``tube.agent_tubes``."""
+    if spec.task.agents is None:
+        if len(tubes) != 1:
+            raise ValueError(f"a one-robot spec has one tube (got {len(tubes)})")
+        return tubes[0]
+    return FleetTube(spec, tuple(tubes), dict(metadata or {}))
 
 
 def fleet_sha256(fleet: FleetTube) -> str:

@@ -145,8 +145,11 @@ def test_agent_spec_is_the_agents_own_single_robot_spec() -> None:
         assert sub.system.plant == spec.system.plant and sub.controller == spec.controller
         assert sub.simulation == spec.simulation
     assert [s.task.start for s in agent_specs(spec)] == [a.start for a in spec.task.agents]
-    with pytest.raises(AssertionError):
-        agent_spec(load_spec(ROOT / "specs" / "omnibot-dynamic.yaml"), 0)
+    one = load_spec(ROOT / "specs" / "omnibot-dynamic.yaml")  # a robot is a fleet of one
+    assert agent_spec(one, 0) is one and agent_specs(one) == [one]
+    assert one.task.agent_count == 1 and spec.task.agent_count == len(spec.task.agents)
+    with pytest.raises(IndexError):
+        agent_spec(one, 1)
 
 
 def test_agent_spec_keeps_the_map(tmp_path: Path) -> None:

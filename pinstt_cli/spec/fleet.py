@@ -22,9 +22,13 @@ Problem = tuple[tuple[Any, ...], str]
 
 
 def agent_spec(spec: Spec, i: int) -> Spec:
-    """The single-robot spec of agent ``i`` of a fleet spec (its name: ``<fleet>/<agent>``)."""
+    """The single-robot spec of agent ``i`` of a spec with A >= 1 agents: a one-robot spec is
+    its own agent 0; agent ``i`` of ``task.agents`` is named ``<fleet>/<agent>``."""
     task = spec.task
-    assert task.agents is not None, "agent_spec needs a fleet spec"
+    if task.agents is None:  # one robot: a fleet of one
+        if i != 0:
+            raise IndexError(f"a one-robot spec has agent 0 only (got {i})")
+        return spec
     a = task.agents[i]
     sub = task.model_copy(
         update={
@@ -42,9 +46,9 @@ def agent_spec(spec: Spec, i: int) -> Spec:
 
 
 def agent_specs(spec: Spec) -> list[Spec]:
-    """Every agent's single-robot spec, in the fleet's order."""
-    assert spec.task.agents is not None
-    return [agent_spec(spec, i) for i in range(len(spec.task.agents))]
+    """Every agent's single-robot spec, in the spec's order: ``[spec]`` for one robot (a
+    robot is a fleet of one), one per entry of ``task.agents`` otherwise."""
+    return [agent_spec(spec, i) for i in range(spec.task.agent_count)]
 
 
 def _moved(loc: tuple[Any, ...], i: int, agent: Any) -> tuple[Any, ...]:

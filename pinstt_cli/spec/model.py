@@ -297,6 +297,11 @@ class TaskSpec(_Model):
         return None if self.agents is None else tuple(a.name for a in self.agents)
 
     @property
+    def agent_count(self) -> int:
+        """A >= 1: the number of robots (1 for a spec with ``start`` and ``target``)."""
+        return 1 if self.agents is None else len(self.agents)
+
+    @property
     def separation_m(self) -> float:
         """The separation between tubes in metres (0 when null)."""
         return 0.0 if self.separation is None else float(self.separation)
