@@ -239,3 +239,29 @@ def test_strict_pair_prints_the_fewest_digits_that_keep_the_inequality() -> None
     a, b = strict_pair(0.3, math.nextafter(0.3, 1.0))
     assert Decimal(a) < Decimal(b)
     assert strict_pair(1.0, math.inf) == ("1", "inf")
+
+
+def _utm_door(offset: float, door: float):
+    """A wall with one door of width ``door`` across a 4 m square at ``offset`` (r_d 0.125 m)."""
+    a = offset + 2.523266125
+    x0, x1 = offset + 1.555250974, offset + 1.753214875
+    items = [{"name": "lo", "box": ([x0, offset], [x1, a])},
+             {"name": "hi", "box": ([x0, a + door], [x1, offset + 4.0])}]  # fmt: skip
+    ws = SimpleNamespace(
+        box=SimpleNamespace(lower=[offset, offset], upper=[offset + 4.0, offset + 4.0]), ball=None
+    )
+    return prove_infeasible(make_obstacles(items, 2), ws, [offset + 0.5, offset + 0.884885747],
+                            [offset + 3.5, offset + 1.489104489], 20.0, 0.125, 5.0)  # fmt: skip
+
+
+@pytest.mark.parametrize("offset", [3e6, 1e7])
+def test_a_door_at_utm_coordinates_is_not_called_infeasible(offset: float) -> None:
+    """At offsets of 3e6 m and more the lattice is at its finest level D at once; leaves there
+    were still split (children of size 0, no longer tiling the square: 87 % of it was left),
+    and doors of 0.26-0.45 m (2 r_d = 0.25 m) were "infeasible (proved)" while a tube through
+    them is certified (review of issue 22). Feasible doors are never infeasible; one narrower
+    than 2 r_d still is (or undecided), never with a false reason."""
+    for door in (0.26, 0.3, 0.45):
+        assert _utm_door(offset, door).status != "infeasible", door
+    sealed = _utm_door(offset, 0.2)
+    assert sealed.status in ("infeasible", "undecided")

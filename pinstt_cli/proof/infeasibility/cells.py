@@ -396,6 +396,8 @@ class _Tree:
     # -- refinement --------------------------------------------------------------------
     def refine(self, sel: np.ndarray) -> None:
         """Split the leaves ``sel`` into 2**n children each and classify the children."""
+        if len(sel) and int(self.lvl[sel].max()) >= self.D:  # children of size 0: no tiling
+            raise ValueError("refine: a leaf at the finest level D cannot be split")
         n, nsel = self.n, len(sel)
         nch = 1 << n
         is_sel = np.zeros(self.N, bool)

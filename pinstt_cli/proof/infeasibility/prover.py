@@ -274,7 +274,9 @@ def prove_infeasible(
         rel = out.relevant
         tree.pruned |= kept & ~rel  # sound: no admissible S -> T trajectory visits them
         cnt = tree.act[None] + tree.dact
-        coarse = _coarse_single(tree) & rel.any(axis=0)
+        # leaves at the finest lattice level D cannot split (their children would have size
+        # 0 and no longer tile the space: a false disconnection), whatever else asks for it
+        coarse = _coarse_single(tree) & rel.any(axis=0) & (tree.lvl < D)
         if first:
             multi = rel[0] & tree.pinch & (tree.lvl < D)
             single = coarse
