@@ -893,3 +893,77 @@ def test_a_refused_map_exits_2(tmp_path: Path) -> None:
     assert res.exit_code == 2
     out = res.output.replace("\n", "")
     assert "m.jpg" in out and "JPEG" in out
+
+
+def bmp_file(idx: np.ndarray, palette: list[tuple[int, int, int]], bits: int = 8,
+             top_down: bool = False) -> bytes:  # fmt: skip
+    """An uncompressed palette BMP written from the format (BITMAPINFOHEADER, BGRx entries,
+    rows bottom-up unless ``top_down``, each padded to 4 bytes)."""
+    h, w = idx.shape
+    stride = ((bits * w + 31) // 32) * 4
+    rows = []
+    for r in range(h):
+        row = idx[r]
+        if bits == 8:
+            data = bytes(int(v) for v in row)
+        elif bits == 4:
+            vals = list(row) + [0] * (len(row) % 2)
+            data = bytes((vals[i] << 4) | vals[i + 1] for i in range(0, len(vals), 2))
+        else:
+            data = np.packbits(np.asarray(row, np.uint8), bitorder="big").tobytes()
+        rows.append(data.ljust(stride, b"\0"))
+    pixels = b"".join(rows if top_down else rows[::-1])
+    pal = b"".join(bytes((b, g, r, 0)) for r, g, b in palette)
+    offset = 14 + 40 + len(pal)
+    info = struct.pack("<IiiHHIIiiII", 40, w, -h if top_down else h, 1, bits, 0, len(pixels),
+                       2835, 2835, len(palette), 0)  # fmt: skip
+    head = b"BM" + struct.pack("<IHHI", offset + len(pixels), 0, 0, offset)
+    return head + info + pal + pixels
+
+
+@pytest.mark.parametrize("case", ["bw-8bit", "grey16-8bit", "4bit", "1bit", "top-down"])
+def test_palette_bmps_are_read_as_their_palette_says(case: str) -> None:
+    """A BMP's pixels are its palette's colours at its indices. Before, Pillow read a 2-entry
+    black/white 8-bit BMP as mode "1" (its 8-bit indices unpacked as bits: a wall read as free
+    corridors, and a tube certified through it) and a grey palette as mode "L" without
+    checking the indices (review of issue 22)."""
+    rng = np.random.default_rng(len(case))
+    bits = {"4bit": 4, "1bit": 1}.get(case, 8)
+    colours = {"bw-8bit": 2, "grey16-8bit": 16, "4bit": 16, "1bit": 2, "top-down": 5}[case]
+    if case in ("bw-8bit", "1bit"):
+        palette = [(0, 0, 0), (255, 255, 255)]
+    elif case == "grey16-8bit":
+        palette = [(17 * i, 17 * i, 17 * i) for i in range(16)]
+    else:
+        palette = [tuple(int(v) for v in rng.integers(0, 256, 3)) for _ in range(colours)]
+    idx = rng.integers(0, colours, size=(7, 13))
+    raw = bmp_file(idx, palette, bits, top_down=case == "top-down")
+    rgb, alpha = decode_image(raw, "m.bmp", AT)
+    want = np.array(palette, np.int64)[idx] * 257
+    assert alpha is None and np.array_equal(rgb.astype(np.int64), want)
+
+
+def test_a_bmp_index_past_its_palette_is_refused() -> None:
+    idx = np.zeros((3, 4), np.int64)
+    idx[1, 2] = 250
+    raw = bmp_file(idx, [(17 * i,) * 3 for i in range(16)])
+    with pytest.raises(SpecError, match="palette index 250 is beyond"):
+        decode_image(raw, "m.bmp", AT)
+
+
+def test_damaged_or_huge_images_are_bad_input_not_a_crash() -> None:
+    """A BMP header claiming 20000 x 20000 pixels, a TIFF whose strip offsets are of the wrong
+    type: a SpecError (exit 2), never an internal error (exit 70)."""
+    big = bytearray(bmp_file(np.zeros((2, 2), np.int64), [(0, 0, 0), (255, 255, 255)]))
+    struct.pack_into("<ii", big, 18, 20000, 20000)
+    with pytest.raises(SpecError):
+        decode_image(bytes(big), "m.bmp", AT)
+    tif = bytearray(_saved(Image.fromarray(np.zeros((4, 4), np.uint8)), "TIFF"))
+    off = struct.unpack_from("<I", tif, 4)[0]
+    count = struct.unpack_from("<H", tif, off)[0]
+    for k in range(count):  # StripOffsets (273) given the type RATIONAL (5)
+        e = off + 2 + 12 * k
+        if struct.unpack_from("<H", tif, e)[0] == 273:
+            struct.pack_into("<H", tif, e + 2, 5)
+    with pytest.raises(SpecError):
+        decode_image(bytes(tif), "m.tif", AT)

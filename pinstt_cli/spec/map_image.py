@@ -345,11 +345,12 @@ _LOSSLESS_TIFF = (1, 5, 8, 32773, 32946)  # none, LZW, deflate, PackBits, old de
 def _pillow(raw: bytes) -> tuple[np.ndarray, np.ndarray | None]:
     from PIL import Image, UnidentifiedImageError
 
-    if raw[:2] == b"BM":  # before Pillow, which reads 16 and 32-bit BMPs its own way
-        _check_bmp(raw)
-    try:
+    if raw[:2] == b"BM":  # read here: Pillow turns grey or black/white palettes into modes
+        return _bmp(raw)  # "L" and "1" (unpacking 8-bit indices as bits) and skips the check
+    try:  # that every index is in the palette
         im = Image.open(io.BytesIO(raw))
-    except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as exc:
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError, TypeError,
+            Image.DecompressionBombError) as exc:  # fmt: skip
         raise _Bad(f"cannot decode the image ({exc})") from None
     try:
         with im:
@@ -373,8 +374,8 @@ def _pillow(raw: bytes) -> tuple[np.ndarray, np.ndarray | None]:
             key = im.info.get("transparency") if fmt == "GIF" else None
     except _Bad:
         raise
-    except (OSError, ValueError, SyntaxError, Image.DecompressionBombError) as exc:
-        raise _Bad(f"cannot decode the image ({exc})") from None
+    except Exception as exc:  # noqa: BLE001 - a damaged file can fail anywhere in a decoder
+        raise _Bad(f"cannot decode the image ({type(exc).__name__}: {exc})") from None
     if mode == "1":
         return _grey(np.where(a, Q, 0).astype(np.uint16)), None
     if mode == "L":
@@ -394,14 +395,60 @@ def _pillow(raw: bytes) -> tuple[np.ndarray, np.ndarray | None]:
     raise _Bad(f"{fmt} image mode {mode} is not supported")
 
 
-def _check_bmp(raw: bytes) -> None:
-    hs = struct.unpack_from("<I", raw, 14)[0] if len(raw) >= 18 else 0
+def _bmp(raw: bytes) -> tuple[np.ndarray, None]:
+    """An uncompressed 1, 4, 8-bit palette or 24-bit BMP as quanta (no alpha): rows bottom-up
+    (top-down for a negative height), each padded to 4 bytes; palette entries BGR(x) x 257. An
+    index past the palette is refused (GraphicsMagick refuses it: InvalidColormapIndex)."""
+    bits, comp, hs = _check_bmp(raw)
     if hs == 12:
+        w, h = struct.unpack_from("<HH", raw, 18)
+        entry, colours = 3, 0
+    else:
+        w, h = struct.unpack_from("<ii", raw, 18)
+        colours = struct.unpack_from("<I", raw, 46)[0] if len(raw) >= 50 else 0
+        entry = 4
+    top_down = h < 0
+    h = abs(h)
+    if w <= 0 or h == 0:
+        raise _Bad("the BMP has no pixels")
+    _check_size(w, h)
+    offset = struct.unpack_from("<I", raw, 10)[0]
+    stride = ((bits * w + 31) // 32) * 4
+    if offset + stride * h > len(raw):
+        raise _Bad("the BMP's pixel data are truncated")
+    rows = np.frombuffer(raw, np.uint8, stride * h, offset).reshape(h, stride)
+    if not top_down:
+        rows = rows[::-1]
+    if bits == 24:
+        bgr = rows[:, : 3 * w].reshape(h, w, 3).astype(np.uint16) * 257
+        return np.ascontiguousarray(bgr[:, :, ::-1]), None
+    count = colours or (1 << bits)
+    if count > (1 << bits):
+        raise _Bad(f"the BMP's palette has {count} colours, more than {bits} bits can index")
+    start = 14 + hs
+    if start + entry * count > offset:
+        raise _Bad("the BMP's palette is truncated (it overlaps the pixel data)")
+    pal = np.frombuffer(raw, np.uint8, entry * count, start).reshape(count, entry)
+    pal = pal[:, 2::-1].astype(np.uint16) * 257  # BGR -> RGB
+    idx = np.unpackbits(rows, axis=1, bitorder="big") if bits < 8 else rows
+    if bits == 4:
+        idx = (rows[:, :, None] >> np.array([4, 0], np.uint8)) & 15
+        idx = idx.reshape(h, -1)
+    idx = idx[:, :w]
+    if int(idx.max()) >= count:
+        raise _Bad(f"palette index {int(idx.max())} is beyond the BMP's {count} colours")
+    return pal[idx], None
+
+
+def _check_bmp(raw: bytes) -> tuple[int, int, int]:
+    """(bits, compression, header size) of a BMP pinstt reads, or _Bad saying why not."""
+    hs = struct.unpack_from("<I", raw, 14)[0] if len(raw) >= 18 else 0
+    if hs == 12 and len(raw) >= 26:
         bits, comp = struct.unpack_from("<H", raw, 24)[0], 0
-    elif len(raw) >= 34:
+    elif hs in (40, 52, 56, 108, 124) and len(raw) >= 34:
         bits, comp = struct.unpack_from("<HI", raw, 28)
     else:
-        raise _Bad("the BMP header is truncated")
+        raise _Bad("the BMP header is truncated or of an unknown kind")
     if bits not in (1, 4, 8, 24):
         raise _Bad(f"{bits}-bit BMPs are not supported (readers scale 5 and 6-bit channels "
                    "differently and disagree on whether a 32-bit BMP's fourth byte is alpha); "
@@ -411,6 +458,7 @@ def _check_bmp(raw: bytes) -> None:
             f"compressed BMPs (compression {comp}) are not supported (readers fill "
             "the pixels a run-length BMP skips differently); save it uncompressed"
         )
+    return int(bits), int(comp), int(hs)
 
 
 def _check_gif(im) -> None:
