@@ -286,3 +286,81 @@ def test_no_guarantee_is_claimed_for_a_unicycle() -> None:
     omni = saturation_text(s, "omnidirectional_robot")
     assert "claimed only for the 47 unsaturated rollout(s) that stayed in the tube" in omni
     assert "3 unsaturated rollout(s) left the tube" in omni
+
+
+def test_rollouts_stopped_by_an_inner_funnel_get_no_guarantee() -> None:
+    """A double integrator whose stage-2 funnel is left with e_1 < 1 is not in the tube: it was
+    counted among the unsaturated rollouts the guarantee is claimed for (review of issue 22)."""
+    from pinstt_cli.sim.simulation import simulate
+
+    base = make_spec()
+    data = json.loads(base.model_dump_json(exclude_none=True))
+    data["system"] = {"plant": "double_integrator", "input_limits": [1e9, 1e9],
+                      "disturbance": {"kind": "sinusoid", "bound": 0.05}}  # fmt: skip
+    spec = spec_from_dict(data)
+    z = straight_tube(base)
+    ro = simulate(Tube(spec, z.weights, z.biases, z.activation, {}), spec, rollouts=16, seed=1,
+                  dt=0.2)  # fmt: skip
+    s = ro.summary()
+    out = int((~ro.saturated & ~ro.in_tube).sum())
+    assert out > 0 and s["unsaturated_left_tube"] == out
+    kept = s["rollouts"] - s["saturated_rollouts"] - out
+    assert f"claimed only for the {kept} unsaturated rollout(s) that stayed in the tube" in (
+        saturation_text(s, ro.plant)
+    )
+
+
+def test_a_weaker_genuine_certificate_is_taken_and_the_proof_written() -> None:
+    """A certificate stopped by --time-budget ("inconclusive") claims nothing the proof does
+    not give: recheck takes it and returns the proof's "certified" (it was refused as edited);
+    a run folder's certificate is written again instead (exact)."""
+    tube = straight_tube(make_spec())
+    full = verify(tube)
+    data = json.loads(full.to_json())
+    data["constraints"][0]["status"] = "unproved"
+    data.update(status="inconclusive", reason="time_budget")
+    data.pop("payload_sha256")
+    weak = Certificate.from_dict(data)
+    assert recheck(weak, tube).status == "certified"
+    with pytest.raises(ArtifactError, match="the proof run again gives otherwise"):
+        recheck(weak, tube, exact=True)
+
+
+def _spec_file(path: Path, horizon: float) -> Path:
+    from pinstt_cli.spec import spec_to_yaml
+
+    data = json.loads(make_spec(hidden=(4,), horizon=horizon).model_dump_json(exclude_none=True))
+    data["simulation"] = {"rollouts": 1, "dt": 0.05}
+    path.write_text(spec_to_yaml(spec_from_dict(data)))
+    return path
+
+
+def test_report_shows_infeasible_only_when_the_proof_gives_it(tmp_path: Path) -> None:
+    """A run.json's "infeasible (proved)" is a claim: ``pinstt report DIR`` runs the proof
+    again. Before, it showed the Feasibility section of a run.json of another spec beside a
+    certified tube of this one, and of an edited run.json (review of issue 22)."""
+    sealed = _spec_file(tmp_path / "sealed.yaml", 1.0)  # 10 m in 1 s at L_c = 5 m/s
+    out = tmp_path / "run"
+    assert run_pipeline(sealed, out, figures=False).status == "infeasible"
+    generate_report(out, figures=False)
+    md = (out / "report.md").read_text()
+    assert "Feasibility" in md and "needs a speed of at least" in md
+    # the same folder, its spec file now feasible and run.json edited to match its hash
+    _spec_file(sealed, 10.0)
+    from pinstt_cli.spec import load_spec, spec_sha256
+
+    run = json.loads((out / "run.json").read_text())
+    run["spec_sha256"] = spec_sha256(load_spec(sealed))
+    (out / "run.json").write_text(json.dumps(run))
+    rep, _ = generate_report(out, spec=sealed, figures=False)
+    md = (out / "report.md").read_text()
+    assert "Feasibility" not in md and "needs a speed of at least" not in md
+    assert any("the proof run again does not give it" in w for w in rep.warnings)
+    # a certified tube of the feasible spec beside the infeasible spec's run.json: not used
+    run["spec_sha256"] = "0" * 64
+    (out / "run.json").write_text(json.dumps(run))
+    tube = save_tube(straight_tube(make_spec(hidden=(4,))), tmp_path / "t" / "tube.pt")
+    rep, _ = generate_report(out, tube=tube, figures=False)
+    md = (out / "report.md").read_text()
+    assert "Feasibility" not in md and "needs a speed of at least" not in md
+    assert any("is the record of another spec" in w for w in rep.warnings)

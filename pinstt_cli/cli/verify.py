@@ -12,7 +12,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from ..atomic import prepare_output
-from ..errors import EXIT_OK, EXIT_TASK_FAILED
+from ..errors import EXIT_OK, EXIT_TASK_FAILED, InputError
 from . import app
 from .common import JSON_OPTION_HELP, err_console, handle_errors, output_console, print_json
 
@@ -103,6 +103,8 @@ def verify(
     from ..spec import load_spec, spec_sha256
 
     console = output_console(as_json)
+    if time_budget is not None and not math.isfinite(time_budget):
+        raise InputError(f"--time-budget must be a finite number of seconds (got {time_budget})")
 
     spec = load_spec(spec_path) if spec_path is not None else None
     tube = load_tube(tube_path, spec=spec)  # first: a missing TUBE must not create folders

@@ -84,6 +84,30 @@ EASY_WORK = 6_000_000  # ... but at most this many (point x obstacle) pair-epoch
 _AUTO: Any = object()
 
 
+def prove_no_tube(spec: Spec) -> Any:
+    """Run again the decision that makes :func:`train` say "infeasible (proved)": the
+    deadline and visit-window tests and the plan (route search, then the sound prover), for
+    one robot or, per agent, for a fleet (:func:`.fleet_plan.plan_fleet`). All of it is
+    deterministic (budgets in work), so a claim in a file can be checked before it is shown.
+    Returns the TaskInfeasible (its reason and boxes) when the task is proved infeasible now,
+    else None."""
+    from ..errors import TaskInfeasible
+
+    try:
+        if spec.task.is_fleet:
+            from ..spec import agent_specs
+            from .fleet_plan import plan_fleet
+
+            plan_fleet(spec, agent_specs(spec))
+        else:
+            deadline_check(spec)
+            if not spec.task.visits:
+                plan(spec)
+    except TaskInfeasible as exc:
+        return exc
+    return None
+
+
 def _default_verifier() -> Callable[[Any], Any]:
     """The verifier in the loop: :func:`pinstt_cli.proof.verification.verify`."""
     from ..proof.verification import verify

@@ -139,12 +139,67 @@ def load_artifacts(
         if art.spec is None and isinstance(meta.get("spec"), dict):
             with contextlib.suppress(PinsttError):
                 art.spec = spec_from_dict(meta["spec"], str(roll_path))
+    run_sha = None if art.run is None else art.run.get("spec_sha256")
+    if art.spec is not None and art.run is not None and run_sha != spec_sha256(art.spec):
+        art.warnings.append(  # another spec's run: none of its claims are this spec's
+            f"{run_path} is the record of another spec (sha256 {str(run_sha)[:12]}, not "
+            f"{spec_sha256(art.spec)[:12]}): not used"
+        )
+        art.run = None
     if art.spec is None:
         raise InputError(
             "no spec to report on: give a tube (it carries its spec) or --spec SPEC"
             + (f" ({'; '.join(art.missing)})" if art.missing else "")
         )
     return art
+
+
+MAX_FIGURE_BOXES = 600  # boxes of the infeasibility figure kept in run.json
+
+
+def _box_list(boxes: Any) -> list:
+    """At most MAX_FIGURE_BOXES (B, 2, n) boxes as plain lists (evenly strided)."""
+    import numpy as np
+
+    arr = np.asarray(boxes if boxes is not None else [], dtype=float)
+    if arr.ndim != 3 or arr.shape[0] == 0:
+        return []
+    step = max(1, -(-arr.shape[0] // MAX_FIGURE_BOXES))
+    return arr[::step].tolist()
+
+
+def infeasible_summary(exc: Any) -> dict[str, Any]:
+    """The train stage's run.json summary of a TaskInfeasible: the claim, its reason, the
+    blocking obstacles and the boxes of the infeasibility figure."""
+    return {
+        "infeasible": True,
+        "reason": exc.reason,
+        "blocking": list(exc.blocking),
+        "blocked_boxes": _box_list(exc.blocked_boxes),
+        "reachable_boxes": _box_list(exc.reachable_boxes),
+    }
+
+
+def reprove_infeasibility(art: Artifacts) -> None:
+    """A run.json whose train stage says "infeasible (proved)" is a claim like "certified":
+    the proof is run again (:func:`pinstt_cli.learn.training.prove_no_tube`) and what the
+    report shows is what it gives now; a claim it does not give is dropped, with a warning."""
+    stages = (art.run or {}).get("stages") or []
+    train = next((s for s in stages if s.get("name") == "train"), None)
+    if art.spec is None or train is None or not (train.get("summary") or {}).get("infeasible"):
+        return
+    from ..learn.training import prove_no_tube
+
+    exc = prove_no_tube(art.spec)
+    if exc is not None:
+        train["summary"] = {**train["summary"], **infeasible_summary(exc)}
+        return
+    train["summary"] = {k: v for k, v in train["summary"].items() if k != "infeasible"}
+    train["message"] = "infeasibility not reproduced"
+    art.warnings.append(
+        "run.json says the task is infeasible (proved), but the proof run again does not "
+        "give it (an edited file, or another pinstt's): not shown; train the spec again"
+    )
 
 
 def recheck_certificate(art: Artifacts) -> None:
@@ -233,6 +288,7 @@ def generate_report(
     art = load_artifacts(run_dir, tube=tube, certificate=certificate, rollout=rollout, spec=spec)
     check_outputs(out, (HTML, MARKDOWN), figures)
     recheck_certificate(art)
+    reprove_infeasibility(art)
     rep = build_report(
         art.spec,
         tube=art.tube,

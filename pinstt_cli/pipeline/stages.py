@@ -16,7 +16,7 @@ from ..atomic import atomic_write_text
 from ..errors import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, EXIT_TASK_FAILED, PinsttError
 from ..learn.checkpoint import file_sha256
 from ..spec import Spec, load_spec, spec_sha256
-from .artifacts import check_outputs, read_rollouts, write_report
+from .artifacts import check_outputs, infeasible_summary, read_rollouts, write_report
 from .fleet_stages import fleet_verify_summary, simulate_fleet_stage
 from .lock import folder_lock
 from .record import (
@@ -101,7 +101,7 @@ class _Run:
         why = certificate_mismatch(cert, self.tube())
         if why is None:
             try:
-                self._cert = recheck(cert, self.tube())
+                self._cert = recheck(cert, self.tube(), exact=True)  # else: written anew
             except ArtifactError as exc:
                 why = str(exc)
         return None if why is None else f"{self.path(CERTIFICATE)}: {why}"
@@ -236,20 +236,6 @@ def _finished(
     return StageRecord(name, status, False, inputs, outputs, started, elapsed, summary, msg)
 
 
-MAX_FIGURE_BOXES = 600  # boxes of the infeasibility figure kept in run.json
-
-
-def _box_list(boxes: Any) -> list:
-    """At most MAX_FIGURE_BOXES (B, 2, n) boxes as plain lists (evenly strided)."""
-    import numpy as np
-
-    arr = np.asarray(boxes if boxes is not None else [], dtype=float)
-    if arr.ndim != 3 or arr.shape[0] == 0:
-        return []
-    step = max(1, -(-arr.shape[0] // MAX_FIGURE_BOXES))
-    return arr[::step].tolist()
-
-
 def _train_stage(run: _Run, progress: Any, _sim: Any) -> StageRecord:
     inputs = run.base_inputs()
     prev = _skip(run, "train", inputs)
@@ -265,13 +251,7 @@ def _train_stage(run: _Run, progress: Any, _sim: Any) -> StageRecord:
     try:
         result = train(run.spec, progress=progress, route=run.options.get("route", True))
     except TaskInfeasible as exc:  # proved: no tube; nothing written, the report still is
-        summary = {
-            "infeasible": True,
-            "reason": exc.reason,
-            "blocking": list(exc.blocking),
-            "blocked_boxes": _box_list(exc.blocked_boxes),
-            "reachable_boxes": _box_list(exc.reachable_boxes),
-        }
+        summary = infeasible_summary(exc)
         return _finished(run, "train", False, inputs, {}, started, t0, summary, str(exc))
     save_tube(result.tube, run.path(TUBE))
     run._tube = result.tube

@@ -29,17 +29,19 @@ def _budgets(cert: Any) -> dict[str, Any]:
     return out
 
 
-def recheck(cert: Any, tube: Any) -> Any:
+def recheck(cert: Any, tube: Any, *, exact: bool = False) -> Any:
     """``tube``'s certificate proved again with the budgets ``cert`` records (its depth and
     pieces; no time budget), for a ``cert`` already matched to ``tube``
     (:func:`~.certificate.certificate_mismatch`). Returns the fresh certificate; raises
-    ArtifactError when its status, or the status of any constraint, speed limit or pair, is
-    not the file's: the file was edited, or made by a pinstt that proved something else.
+    ArtifactError when the file claims a status (of the whole, or of any constraint, speed
+    limit or pair) the proof does not give: the file was edited, or made by a pinstt that
+    proved something else. ``exact``: refuse any other status too, also a weaker one (a run
+    folder's certificate is then simply written again).
     """
     from .verify_any import verify
 
     fresh = verify(tube, **_budgets(cert))
-    why = _disagreement(cert, fresh)
+    why = _disagreement(cert, fresh, exact)
     if why is not None:
         raise ArtifactError(
             f"the certificate says {why}, but the proof run again gives otherwise (it was "
@@ -62,14 +64,20 @@ def _rows(cert: Any) -> dict[str, str]:
     return out
 
 
-def _disagreement(old: Any, new: Any) -> str | None:
+CLAIMS = ("certified", "violated", "proved")  # what a file asserts; "inconclusive" and
+# "unproved" assert nothing (a run cut short by a clock may be proved in full now)
+
+
+def _disagreement(old: Any, new: Any, exact: bool = False) -> str | None:
     """What ``old`` claims that ``new`` does not (statuses only: the numbers of a proof may
-    differ in the last bits between machines), or None."""
-    if old.status != new.status:
+    differ in the last bits between machines), or None. Only claims count: a certificate
+    "inconclusive" (say, stopped by --time-budget) that the proof now certifies is taken, and
+    what is written is the proof's "certified"."""
+    if (exact or old.status in CLAIMS) and old.status != new.status:
         return f"{old.status!r} ({new.status!r} now)"
     mine, theirs = _rows(old), _rows(new)
     for name, st in mine.items():
-        if name in theirs and theirs[name] != st:
+        if (exact or st in CLAIMS) and name in theirs and theirs[name] != st:
             return f"{name} is {st!r} ({theirs[name]!r} now)"
     if set(mine) != set(theirs) and getattr(old, "proves_speed", True):
         extra = sorted(set(mine) ^ set(theirs))

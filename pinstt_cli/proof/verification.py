@@ -349,8 +349,10 @@ def verify(
         raise ValueError(f"max_depth must be an integer >= 0 (got {max_depth!r})")
     if max_depth > 60:
         raise ValueError(f"max_depth must be <= 60 (got {max_depth})")
-    if time_budget is not None and not time_budget > 0:
-        raise ValueError(f"time_budget must be > 0 seconds (got {time_budget!r})")
+    if time_budget is not None and not 0 < time_budget < math.inf:
+        raise ValueError(
+            f"time_budget must be finite and > 0 seconds, or None (got {time_budget!r})"
+        )
     if max_pieces is not None and (
         isinstance(max_pieces, bool) or not isinstance(max_pieces, int) or max_pieces < 1
     ):

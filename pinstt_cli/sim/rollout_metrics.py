@@ -159,7 +159,8 @@ class Rollouts:
             "input_limits": self.input_limits,
             "saturated_rollouts": int(self.saturated.sum()),
             "saturated_satisfied": int((self.saturated & self.satisfied).sum()),
-            "unsaturated_left_tube": int((~self.saturated & (self.worst_e1 >= 1.0)).sum()),
+            # left the tube or a funnel, or stopped on a non-finite state: not only e_1 >= 1
+            "unsaturated_left_tube": int((~self.saturated & ~self.in_tube).sum()),
             "max_saturated_share": _scalar(self.saturated_share.max()),
             "controller_time_per_step": _scalar(self.controller_time.mean()),
             "visits": self.visit_counts(),
