@@ -64,15 +64,17 @@ bench: $(STAMP)
 	@echo "== benchmarks/scale.py $(BENCH_ARGS)"
 	$(PY) benchmarks/scale.py $(BENCH_ARGS)
 
-# ruff, then the layer rule of docs/architecture.md (import-linter contracts in pyproject.toml).
+# ruff, then the layer rule of docs/architecture.md (import-linter contracts in pyproject.toml),
+# then: no test asserts a wall-clock time (tools/check_timing_asserts.py).
 lint: $(STAMP)
-	$(VENV)/bin/ruff check pinstt_cli tests benchmarks
-	$(VENV)/bin/ruff format --check pinstt_cli tests benchmarks
+	$(VENV)/bin/ruff check pinstt_cli tests benchmarks tools
+	$(VENV)/bin/ruff format --check pinstt_cli tests benchmarks tools
 	$(VENV)/bin/lint-imports --no-cache
+	$(PY) tools/check_timing_asserts.py tests
 
 format: $(STAMP)
-	$(VENV)/bin/ruff format pinstt_cli tests benchmarks
-	$(VENV)/bin/ruff check --fix pinstt_cli tests benchmarks
+	$(VENV)/bin/ruff format pinstt_cli tests benchmarks tools
+	$(VENV)/bin/ruff check --fix pinstt_cli tests benchmarks tools
 
 specs-check: $(STAMP)
 	$(PINSTT) validate $(SPECS)

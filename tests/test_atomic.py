@@ -58,7 +58,8 @@ def test_sigkill_while_writing_leaves_the_previous_file_intact(tmp_path: Path) -
             tmps = temporaries(tmp_path, final.name)
             if tmps and tmps[0].stat().st_size >= 4 << 20:
                 break
-            assert time.monotonic() < deadline, "the writer never produced its temporary file"
+            if time.monotonic() > deadline:  # a watchdog against a hang, not a speed check
+                pytest.fail("the writer never produced its temporary file")
             time.sleep(0.01)
     finally:
         proc.send_signal(signal.SIGKILL)

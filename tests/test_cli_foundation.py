@@ -4,10 +4,8 @@ from __future__ import annotations
 
 import json
 import os
-import resource
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import jsonschema
@@ -156,32 +154,6 @@ def test_import_pinstt_cli_is_light() -> None:
     )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]"
-
-
-def test_help_is_fast() -> None:
-    """``pinstt --help`` in a fresh interpreter answers well under a second.
-
-    The bound is on the child's CPU time (best of 3), which a busy machine does not inflate the
-    way it inflates wall time; 1.5 s is generous (about 0.5 s here). Wall time gets a loose
-    sanity bound only.
-    """
-    best_cpu = best_wall = float("inf")
-    for _ in range(3):
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        t0 = time.perf_counter()
-        proc = subprocess.run(
-            [sys.executable, "-m", "pinstt_cli", "--help"],
-            capture_output=True,
-            cwd=ROOT,
-            timeout=60,
-        )
-        best_wall = min(best_wall, time.perf_counter() - t0)
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-        best_cpu = min(best_cpu, cpu)
-        assert proc.returncode == 0
-    assert best_cpu < 1.5, f"pinstt --help used {best_cpu:.2f} s of CPU (best of 3)"
-    assert best_wall < 10, f"pinstt --help took {best_wall:.2f} s of wall time (best of 3)"
 
 
 def test_python_m_pinstt_cli_help() -> None:

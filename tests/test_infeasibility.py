@@ -24,8 +24,6 @@ from obstacle_helpers import make_obstacles
 from pinstt_cli.geometry import Obstacles
 from pinstt_cli.proof.infeasibility import InfeasibilityResult, prove_infeasible
 
-SEALED_LIMIT_S = 3.0
-
 
 # ----------------------------------------------------------------------------------------
 # Building tasks
@@ -93,8 +91,7 @@ def check_feasible(obs, ws, w: Witness, r: float, speed: float, **kw) -> Infeasi
 
 def check_sealed(obs, ws, cs, ct, horizon, r, speed, **kw) -> InfeasibilityResult:
     res = prove_infeasible(obs, ws, cs, ct, horizon, r, speed, **kw)
-    assert res.status == "infeasible", res.reason
-    assert res.elapsed_s <= SEALED_LIMIT_S, f"{res.elapsed_s:.2f} s"
+    assert res.status == "infeasible", res.reason  # within the default budget, counted in work
     assert res.reason
     return res
 
@@ -494,7 +491,6 @@ def test_grid_worlds_agree_with_brute_force(n: int, cells: int, step: float) -> 
             assert res.status == "undecided", res.reason  # soundness
         else:
             assert res.status == "infeasible"  # decisiveness on a clear-cut case
-            assert res.elapsed_s <= SEALED_LIMIT_S
         decided[strict] += 1
     assert decided == want, decided
 

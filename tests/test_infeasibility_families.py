@@ -1,9 +1,10 @@
 """The infeasibility prover on the generated task families (benchmarks/hard_tasks.py).
 
 * Every sealed task (narrow openings: maze, tunnel, window3d, ring; a short deadline: detour;
-  doors that open too late, close too early or open too briefly: door) is proved infeasible,
-  each within SEALED_LIMIT_S of the prover's default budget (the 3-D windows once leaked
-  through walls straddled by coarse leaves; a brief door through uniform time slabs).
+  doors that open too late, close too early or open too briefly: door) is proved infeasible
+  within the prover's default budget, counted in work (the 3-D windows once leaked through
+  walls straddled by coarse leaves; a brief door through uniform time slabs). The time it
+  takes is benchmarks/hard.py's (sealed wall worst), never asserted here.
 * Every feasible task carries a witness tube checked by the generator: the prover must never
   call it infeasible (soundness), whatever the family.
 """
@@ -17,7 +18,6 @@ from pinstt_cli.geometry import Obstacles
 from pinstt_cli.proof.infeasibility import prove_infeasible
 from pinstt_cli.spec import spec_from_dict
 
-SEALED_LIMIT_S = 3.0
 SEEDS = range(5)
 
 hard = load_benchmark("hard_tasks")
@@ -39,7 +39,6 @@ def test_every_sealed_generated_task_is_proved(family: str, seed: int) -> None:
     assert not task.feasible and task.reason
     res = _prove(task)
     assert res.status == "infeasible", (task.name, task.reason, res.reason)
-    assert res.elapsed_s <= SEALED_LIMIT_S, (task.name, f"{res.elapsed_s:.2f} s")
     assert res.reason
 
 

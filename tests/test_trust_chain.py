@@ -360,7 +360,6 @@ def test_a_second_run_on_the_same_folder_is_refused_at_once(tmp_path: Path) -> N
             time.sleep(0.05)
         else:
             pytest.fail("the first run never took the folder's lock")
-        t0 = time.monotonic()
         second = subprocess.run(
             [sys.executable, "-m", "pinstt_cli", *args],
             capture_output=True,
@@ -368,11 +367,11 @@ def test_a_second_run_on_the_same_folder_is_refused_at_once(tmp_path: Path) -> N
             timeout=120,
             env=env,
         )
-        waited = time.monotonic() - t0
         assert second.returncode == 2, second.stdout + second.stderr
         assert f"error: run folder {run} is in use (pid {first.pid})" in second.stderr
         assert "Traceback" not in second.stderr
-        assert waited < 60  # at once: it did not wait for the first run (which is held)
+        # at once: the first run holds the lock until released, so a second run that waited
+        # for it would never return (subprocess.run's timeout above would fail the test)
         assert first.poll() is None  # the first run is still going, untouched
     finally:
         release.write_text("go")

@@ -429,7 +429,7 @@ def test_every_example_spec_trains_to_a_certified_tube(name: str) -> None:
     spec = load_spec(SPECS / f"{name}.yaml")
     cert = verify_any(train(spec).tube)
     assert cert.status == "certified", (cert.counterexample, cert.reason)
-    assert cert.elapsed_s < 2.0  # the benchmark's target is 0.2 s on an idle machine
+    assert cert.reason is None and cert.pieces_evaluated < 1 << 16  # the benchmark times it
 
 
 # ----------------------------------------------------------------------------------------
