@@ -429,7 +429,8 @@ def test_every_example_spec_trains_to_a_certified_tube(name: str) -> None:
     spec = load_spec(SPECS / f"{name}.yaml")
     cert = verify_any(train(spec).tube)
     assert cert.status == "certified", (cert.counterexample, cert.reason)
-    assert cert.reason is None and cert.pieces_evaluated < 1 << 16  # the benchmark times it
+    for c in getattr(cert, "agent_certificates", None) or (cert,):  # the benchmark times it
+        assert c.reason is None and c.pieces_evaluated < 1 << 16
 
 
 # ----------------------------------------------------------------------------------------
