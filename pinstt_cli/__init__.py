@@ -7,8 +7,7 @@ Public API (imported lazily, so ``import pinstt_cli`` does not load torch)::
     tube = load_tube("tube.pt")       # -> Tube with evaluate(t), derivative(t), spec
     cert = verify(tube)               # -> Certificate naming tube_sha256(tube) and its spec
     certificate_mismatch(cert, tube)  # -> None: the certificate vouches for this tube
-    rollouts = simulate(tube, spec)   # -> Rollouts
-    fleet_ro = simulate_fleet(load_tube("fleet/tube.pt"))  # -> FleetRollouts (task.agents)
+    rollouts = simulate(tube, spec)   # -> Rollouts (a FleetTube: FleetRollouts)
     record = run_pipeline("specs/omnibot-dynamic.yaml")  # -> RunRecord (runs/<name>/...)
 """
 
@@ -63,8 +62,8 @@ _LAZY = {
     "tube_sha256": "tube",
     "simulate": "sim.simulation",
     "Rollouts": "sim.simulation",
-    "simulate_fleet": "sim.fleet_simulation",
-    "FleetRollouts": "sim.fleet_rollouts",
+    "simulate_fleet": "sim.simulation",  # the same function as simulate (kept for old code)
+    "FleetRollouts": "sim.simulation",
     "build_report": "outputs.report",
     "generate_report": "pipeline",
     "run_pipeline": "pipeline",

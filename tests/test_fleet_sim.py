@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from sim_helpers import sim_spec, straight_tube
 from test_fleet import _fleet_yaml, _straight_fleet
 
-from pinstt_cli.errors import InputError
-from pinstt_cli.sim.fleet_rollouts import SeparationAccumulator, finish_separation, pair_indices
-from pinstt_cli.sim.fleet_simulation import agent_seed, simulate_fleet
-from pinstt_cli.sim.simulation import simulate
+import pinstt_cli
+from pinstt_cli.sim.rollout_metrics import FleetRollouts, Rollouts
+from pinstt_cli.sim.separation import SeparationAccumulator, finish_separation, pair_indices
+from pinstt_cli.sim.simulation import agent_seed, simulate
 from pinstt_cli.spec import load_spec_text
 
 
@@ -61,9 +62,9 @@ def _swap(sep: float = 0.0):
 
 def test_a_fleet_simulates_every_agent_with_its_own_seed() -> None:
     fleet = _straight_fleet(_swap())
-    ro = simulate_fleet(fleet, rollouts=3, dt=0.02, record_every=5, seed=4)
-    with pytest.raises(InputError, match="simulate_fleet"):
-        simulate(fleet)
+    ro = simulate(fleet, rollouts=3, dt=0.02, record_every=5, seed=4)  # the one path
+    assert isinstance(ro, FleetRollouts)
+    assert pinstt_cli.simulate is simulate and pinstt_cli.simulate_fleet is simulate
     assert ro.agents == ("a0", "a1", "a2") and ro.count == 3
     assert ro.agent_seeds == tuple(agent_seed(4, a) for a in range(3))
     assert len(set(ro.agent_seeds)) == 3
@@ -95,13 +96,13 @@ def test_robots_that_come_within_the_separation_fail_the_fleet_task() -> None:
     spec = load_spec_text(
         _fleet_yaml([([-5, 0], [5, 0], 0.3), ([5, 0.2], [-5, 0.2], 0.3)], sep=0.5)
     )
-    ro = simulate_fleet(_straight_fleet(spec), rollouts=2, dt=0.02, record_every=0)
+    ro = simulate(_straight_fleet(spec), rollouts=2, dt=0.02, record_every=0)
     assert ro.min_distance.max() < 0.25
     assert all(r.satisfied.all() for r in ro.agent_rollouts)  # each follows its own tube
     assert not ro.satisfied.any() and not ro.all_satisfied
     assert "a0 and a1 came within 0.5 m" in ro.reason(0)
     assert ro.summary()["failures"][0]["rollout"] == 0
-    same = simulate_fleet(
+    same = simulate(
         _straight_fleet(
             load_spec_text(_fleet_yaml([([-5, 0], [5, 0], 0.3), ([5, 0.2], [-5, 0.2], 0.3)]))
         ),
@@ -114,8 +115,19 @@ def test_robots_that_come_within_the_separation_fail_the_fleet_task() -> None:
 
 def test_fleet_batches_and_workers_give_the_same_results() -> None:
     fleet = _straight_fleet(_swap())
-    one = simulate_fleet(fleet, rollouts=4, dt=0.05, record_every=3)
-    two = simulate_fleet(fleet, rollouts=4, dt=0.05, record_every=3, workers=2)
+    one = simulate(fleet, rollouts=4, dt=0.05, record_every=3)
+    two = simulate(fleet, rollouts=4, dt=0.05, record_every=3, workers=2)
     np.testing.assert_array_equal(one.pair_min_distance, two.pair_min_distance)
     for a, b in zip(one.agent_rollouts, two.agent_rollouts, strict=True):
         np.testing.assert_array_equal(a.x, b.x)
+
+
+def test_one_robot_is_a_fleet_of_one_with_zero_pairs() -> None:
+    acc = SeparationAccumulator(1, 3, separation=0.5)  # one agent: no pair, nothing to fold
+    acc.fold(0, [np.zeros((4, 3, 2))], [np.full(3, 3)])
+    out = finish_separation(acc, np.arange(4) * 0.1)
+    assert out["pairs"].shape == (0, 2) and out["pair_min_distance"].shape == (3, 0)
+    tube = straight_tube(sim_spec())
+    ro = simulate(tube, rollouts=3, seed=5, dt=0.05)  # the same path as a fleet's
+    assert isinstance(ro, Rollouts) and ro.seed == 5  # one robot's seed is the seed itself
+    assert ro.agent_rollouts == (ro,) and tube.agent_tubes == (tube,)

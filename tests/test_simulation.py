@@ -307,7 +307,7 @@ def test_cli_bad_input_exits_2_without_traceback(tmp_path):
 
 @pytest.mark.parametrize("kind", ["box", "ball"])
 def test_workspace_margin_equals_geometry(kind):
-    from pinstt_cli.sim.rollout_metrics import workspace_margin
+    from pinstt_cli.sim.metric_accumulator import workspace_margin
     from pinstt_cli.spec import WorkspaceSpec
 
     if kind == "box":

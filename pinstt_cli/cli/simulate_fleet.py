@@ -48,11 +48,11 @@ def simulate_fleet_command(
     """Simulate, write the log, print; exits 0 when every rollout satisfies the fleet task."""
     from ..outputs.fleet_log import write_fleet_rollouts
     from ..plants import input_labels
-    from ..sim.fleet_simulation import simulate_fleet
+    from ..sim.simulation import simulate
 
     warned = fleet_speed_check(spec, cert)
     with progress_bar as progress:
-        fr = simulate_fleet(fleet, spec, record_every=stride, progress=progress, **options)
+        fr = simulate(fleet, spec, record_every=stride, progress=progress, **options)
     write_fleet_rollouts(
         out,
         fr,

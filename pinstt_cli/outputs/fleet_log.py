@@ -10,7 +10,7 @@
   ``agent/<name>/robot/<rollout>``, ``agent/<name>/trail/0``; each agent's tube and robots in
   its own colour (:data:`AGENT_COLOURS`, the report's).
 * ``/pinstt/summary`` (``pinstt.Summary``): ``summary`` and ``rollouts`` are the fleet's
-  (:meth:`~pinstt_cli.sim.fleet_rollouts.FleetRollouts.summary` and ``metrics``), ``fleet`` its
+  (:meth:`~pinstt_cli.sim.rollout_metrics.FleetRollouts.summary` and ``metrics``), ``fleet`` its
   separation arrays (``FleetRollouts.fleet_dict``), ``agents`` one entry per agent: ``agent``,
   ``summary``, ``rollouts`` and ``run``, as one robot's log has them.
 * The ``pinstt`` metadata as one robot's, with ``agents`` (JSON list), ``separation_m`` and
@@ -65,7 +65,7 @@ def write_fleet_rollouts(
     log_rate: float | None = None,
     log_start_ns: int = 0,
 ) -> Path:
-    """Write a :class:`~pinstt_cli.sim.fleet_rollouts.FleetRollouts` as an MCAP log,
+    """Write a :class:`~pinstt_cli.sim.rollout_metrics.FleetRollouts` as an MCAP log,
     atomically (the arguments as :func:`.mcap_log.write_rollouts`'s; see the module doc)."""
     from .. import geometry
     from ..spec import agent_specs
@@ -186,8 +186,8 @@ def _agent_entities(ents: list[dict], name: str, a: int, first_agent: bool) -> l
 
 def fleet_rollouts(log: Any) -> Any:
     """A fleet's log (:class:`.mcap_log.RolloutLog` with ``agents``) as a
-    :class:`~pinstt_cli.sim.fleet_rollouts.FleetRollouts`; ValueError/KeyError when malformed."""
-    from ..sim.fleet_rollouts import FleetRollouts
+    :class:`~pinstt_cli.sim.rollout_metrics.FleetRollouts`; ValueError/KeyError when malformed."""
+    from ..sim.rollout_metrics import FleetRollouts
 
     names = log.agents
     if names is None:

@@ -367,7 +367,7 @@ class RolloutLog:
     ``u``, ``center`` (M, n), ``radius``, ``e1``, ``clearance`` (M,) (inf for null), ``agent``
     (M,) the agent's name ("" outside a fleet). ``scenes`` is a list of (log_time_ns,
     SceneUpdate dict). A fleet's log (``agents`` in the metadata) is read as a
-    :class:`~pinstt_cli.sim.fleet_rollouts.FleetRollouts` by
+    :class:`~pinstt_cli.sim.rollout_metrics.FleetRollouts` by
     :func:`pinstt_cli.outputs.fleet_log.fleet_rollouts`; :attr:`rollouts` refuses it.
     """
 

@@ -41,8 +41,8 @@ def simulate_fleet_stage(
     """Simulate the fleet, write its log at 50 Hz; -> (FleetRollouts, summary, message)."""
     from ..outputs.fleet_log import write_fleet_rollouts
     from ..outputs.mcap_log import DEFAULT_LOG_RATE
-    from ..sim.fleet_simulation import simulate_fleet
     from ..sim.limits import certificate_speeds, speed_check
+    from ..sim.simulation import simulate
     from ..spec import agent_specs
 
     warned = None
@@ -52,7 +52,7 @@ def simulate_fleet_stage(
         if check is not None and check.level != "ok":
             log(f"simulate: {check.level}: agent {name}: {check.message}")
             warned = warned or f"agent {name}: {check.message}"
-    fr = simulate_fleet(fleet, spec, progress=progress)
+    fr = simulate(fleet, spec, progress=progress)
     write_fleet_rollouts(
         path,
         fr,

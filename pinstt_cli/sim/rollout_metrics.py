@@ -1,8 +1,10 @@
-"""The result of simulate: :class:`Rollouts` (trajectories + per-rollout T-RAS metrics) and the
-chunked accumulation of those metrics (numpy only).
+"""The result of simulate: :class:`Rollouts` (one robot: trajectories + per-rollout T-RAS
+metrics) and :class:`FleetRollouts` (A >= 2 agents: one :class:`Rollouts` per agent and the
+robots' pairwise separation), picked by :func:`task_rollouts` (numpy only).
 
-Metrics are folded in chunk by chunk of steps (:func:`accumulate_chunk`), so memory stays
-bounded by one chunk however long the horizon; trajectories are kept at the recorded samples.
+The metrics are folded in chunk by chunk of steps during the simulation
+(:mod:`.metric_accumulator` per robot, :mod:`.separation` per pair of robots); trajectories are
+kept at the recorded samples.
 """
 
 from __future__ import annotations
@@ -13,11 +15,12 @@ from typing import Any
 
 import numpy as np
 
-from .. import geometry
-from .visits import VisitAccumulator, visit_label
+from ..spec import Spec
+from .visits import visit_label
 
 SCHEMA_VERSION = 3  # 3: visits, visited, visit_margin; 2: input_limits, effort_l1, saturation
 READS = (1, 2, 3)  # version 1: no limits, no saturation, effort_l1 unknown; 1-2: no visits
+FLEET_SCHEMA_VERSION = 1  # the fleet part of a log's summary (pinstt.Summary "fleet")
 
 
 @dataclass(frozen=True)
@@ -94,6 +97,11 @@ class Rollouts:
     @property
     def all_satisfied(self) -> bool:
         return bool(self.satisfied.all())
+
+    @property
+    def agent_rollouts(self) -> tuple[Rollouts, ...]:
+        """The rollouts of the task's agents: ``(self,)`` (a robot is a fleet of one)."""
+        return (self,)
 
     def output(self) -> np.ndarray:
         """Recorded outputs y = x_1: (K, T, n)."""
@@ -299,196 +307,241 @@ def _from_json(a: Any) -> Any:
     return math.inf if a is None else a
 
 
-class MetricAccumulator:
-    """Per-rollout running metrics over chunks of samples."""
+@dataclass(frozen=True)
+class FleetRollouts:
+    """K closed-loop runs of a fleet: one :class:`Rollouts` per agent (``agent_rollouts``, in the
+    agents' order, each simulated with its own seed ``agent_seeds[a]``) and the separation.
 
-    def __init__(
-        self, k: int, obstacles: geometry.Obstacles, task, inputs: int = 1, times=None
-    ) -> None:
-        self.obstacles = obstacles
-        self.task = task
-        self.visits = (
-            VisitAccumulator(task, np.asarray(times, float), k)
-            if times is not None and task.visit_list
-            else None
-        )
-        self.effort_l1 = np.zeros(k)
-        self.u_max_inputs = np.zeros((k, inputs))
-        self.worst_e1 = np.zeros(k)
-        self.worst_ei = np.zeros(k)
-        self.min_clear = np.full(k, np.inf)
-        self.min_ws = np.full(k, np.inf)
-        self.first_collision = np.full(k, -1)  # sample index
-        self.collision_obstacle = np.full(k, -1)
-        self.first_outside = np.full(k, -1)
-        self.effort = np.zeros(k)
-        self.u_max = np.zeros(k)
-        self.final_y = np.zeros((k, task.dim))
+    Per rollout and pair (``pairs`` (P, 2), agent indices i < j): ``pair_min_distance`` (K, P)
+    m, the least ||y_i - y_j|| over every step; ``pair_min_time`` (K, P) s, when;
+    ``pair_first_close`` (K, P) s, the first time they were not more than ``separation_m``
+    apart (inf: never). Derived per rollout: ``min_distance``, ``closest_pair``,
+    ``separated`` (min_distance > separation_m: the robots stayed apart, and by the spec's
+    separation), ``in_tubes`` (every robot stayed in its own tube, which implies separation by
+    the proof) and ``satisfied`` (every agent satisfies its own task and ``separated``).
+    """
 
-    def clearance(self, y: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Min signed distance over obstacles of points y (C, K, n) at t (C,): (C, K) and argmin."""
-        ob = self.obstacles
-        if ob.count == 0:
-            shape = y.shape[:2]
-            return np.full(shape, np.inf), np.full(shape, -1)
-        pos = ob.position(t)  # (C, M, n)
-        # geometry.Obstacles.signed_distance batched over rollouts, obstacle by obstacle and
-        # axis by axis (numpy reductions over a short last axis are slow):
-        # q_i = |y_i - o_i| - half_i, sd = ||max(q, 0)|| + min(max_i q_i, 0) - radius
-        best = which = None
-        for j in range(ob.count):
-            out2 = qmax = None
-            for i in range(y.shape[2]):
-                q = np.abs(y[:, :, i] - pos[:, j, i, None]) - ob.half[j, i]  # (C, K)
-                pq = np.maximum(q, 0.0)
-                out2 = pq * pq if out2 is None else out2 + pq * pq
-                qmax = q if qmax is None else np.maximum(qmax, q)
-            sd = np.sqrt(out2) + np.minimum(qmax, 0.0) - ob.radius[j]
-            if best is None:
-                best, which = sd, np.zeros(sd.shape, dtype=np.int64)
-            else:
-                closer = sd < best
-                best = np.where(closer, sd, best)
-                which = np.where(closer, j, which)
-        return best, which
+    agents: tuple[str, ...]
+    separation_m: float
+    seed: int
+    agent_seeds: tuple[int, ...]
+    agent_rollouts: tuple[Rollouts, ...]
+    pairs: np.ndarray
+    pair_min_distance: np.ndarray
+    pair_min_time: np.ndarray
+    pair_first_close: np.ndarray
+    metadata: dict[str, Any] = field(default_factory=dict)
 
-    def finish(self, times, stop, stop_kind, centers, radii) -> dict[str, Any]:
-        task = self.task
-        k = stop.size
-        steps = times.size - 1
-        c_t = np.asarray(task.target.center, dtype=float)
-        target_distance = np.sqrt(((self.final_y - c_t) ** 2).sum(axis=1))
-        stopped = stop < steps
-        stopped |= np.asarray([s != "" for s in stop_kind])
-        in_target = (~stopped) & (target_distance <= task.target.radius)
-        in_tube = np.asarray([s == "" for s in stop_kind]) & (self.worst_e1 < 1.0)
-        collision_free = self.first_collision < 0
-        in_workspace = self.first_outside < 0
-        inf = math.inf
-        vt = np.full(k, inf)
-        reasons = []
-        nv = len(task.visit_list) if self.visits is not None else 0
-        if self.visits is not None:
-            vis = self.visits.finish(times, stop, self.final_y)
-        else:
-            vis = {"visited": np.zeros((k, 0), bool), "visit_margin": np.zeros((k, 0)),
-                   "events": [[] for _ in range(k)]}  # fmt: skip
-        visits_met = vis["visited"].all(axis=1) if nv else np.ones(k, bool)
-        for i in range(k):
-            events = list(vis["events"][i])
-            if stop_kind[i]:
-                what = {
-                    "tube": "left the tube",
-                    "non-finite state": "state became non-finite",
-                }.get(stop_kind[i], f"left the {stop_kind[i]}")
-                events.append((times[stop[i]], f"{what} at t={times[stop[i]]:.4g}s"))
-            if self.first_collision[i] >= 0:
-                j = self.first_collision[i]
-                name = self.obstacles.names[self.collision_obstacle[i]]
-                events.append((times[j], f"hit obstacle '{name}' at t={times[j]:.4g}s"))
-            if self.first_outside[i] >= 0:
-                j = self.first_outside[i]
-                events.append((times[j], f"left the workspace at t={times[j]:.4g}s"))
-            if events:
-                events.sort(key=lambda e: e[0])
-                vt[i] = events[0][0]
-                reasons.append(events[0][1])
-            elif not in_target[i]:
-                vt[i] = times[-1]
-                reasons.append(
-                    f"missed the target at t_c (distance {target_distance[i]:.4g} > "
-                    f"radius {task.target.radius:g})"
+    # the run's settings, the same for every agent
+    def __getattr__(self, name: str) -> Any:
+        if "agent_rollouts" in self.__dict__ and name in (
+            "plant",
+            "n",
+            "order",
+            "dt",
+            "horizon",
+            "steps",
+            "record_every",
+            "disturbance",
+            "start_fraction",
+            "input_limits",
+            "rollout_ids",
+            "t",
+        ):
+            return getattr(self.agent_rollouts[0], name)
+        raise AttributeError(name)
+
+    @property
+    def count(self) -> int:
+        return self.agent_rollouts[0].count
+
+    @property
+    def min_distance(self) -> np.ndarray:
+        """(K,) the least distance between any two robots over the run (m)."""
+        return self.pair_min_distance.min(axis=1)
+
+    @property
+    def closest_pair(self) -> np.ndarray:
+        """(K,) the index into ``pairs`` of each rollout's closest pair."""
+        return self.pair_min_distance.argmin(axis=1)
+
+    @property
+    def separated(self) -> np.ndarray:
+        return self.min_distance > self.separation_m
+
+    @property
+    def in_tubes(self) -> np.ndarray:
+        return np.all([r.in_tube for r in self.agent_rollouts], axis=0)
+
+    @property
+    def satisfied(self) -> np.ndarray:
+        own = np.all([r.satisfied for r in self.agent_rollouts], axis=0)
+        return own & self.separated
+
+    @property
+    def all_satisfied(self) -> bool:
+        return bool(self.satisfied.all())
+
+    def pair_names(self, p: int) -> list[str]:
+        i, j = self.pairs[p]
+        return [self.agents[int(i)], self.agents[int(j)]]
+
+    def reason(self, k: int) -> str:
+        """Rollout row k's first violation: an agent's own (prefixed by its name) or a pair
+        that came within the separation; "" when it satisfies the fleet task."""
+        events = []
+        for name, r in zip(self.agents, self.agent_rollouts, strict=True):
+            if not r.satisfied[k]:
+                events.append((float(r.violation_time[k]), f"{name}: {r.reason[k]}"))
+        close = np.flatnonzero(np.isfinite(self.pair_first_close[k]))
+        for p in close:
+            t = float(self.pair_first_close[k, p])
+            a, b = self.pair_names(int(p))
+            events.append(
+                (
+                    t,
+                    f"{a} and {b} came within {self.separation_m:g} m at t={t:.4g}s"
+                    f" (closest {self.pair_min_distance[k, p]:.4g} m)",
                 )
-            else:
-                reasons.append("")
-        satisfied = in_tube & collision_free & in_workspace & in_target & ~stopped & visits_met
+            )
+        return min(events)[1] if events else ""
+
+    def metrics(self, k: int) -> dict[str, Any]:
+        """Rollout row k's fleet metrics as JSON data (the agents' own: ``agent_rollouts``)."""
+        p = int(self.closest_pair[k])
         return {
-            "visited": vis["visited"],
-            "visit_margin": vis["visit_margin"],
-            "satisfied": satisfied,
-            "in_tube": in_tube,
-            "collision_free": collision_free,
-            "in_workspace": in_workspace,
-            "in_target": in_target,
-            "violation_time": vt,
-            "reason": reasons,
-            "worst_e1": self.worst_e1,
-            "worst_e_inner": self.worst_ei,
-            "min_clearance": self.min_clear,
-            "target_distance": target_distance,
-            "effort": self.effort,
-            "effort_l1": self.effort_l1,
-            "u_max": self.u_max,
-            "u_max_inputs": self.u_max_inputs,
+            "rollout": int(self.rollout_ids[k]),
+            "satisfied": bool(self.satisfied[k]),
+            "reason": self.reason(k),
+            "min_distance": _scalar(self.min_distance[k]),
+            "closest_agents": self.pair_names(p),
+            "closest_time": _scalar(self.pair_min_time[k, p]),
+            "separated": bool(self.separated[k]),
+            "in_tubes": bool(self.in_tubes[k]),
+            "agents_satisfied": [bool(r.satisfied[k]) for r in self.agent_rollouts],
         }
 
+    def summary(self) -> dict[str, Any]:
+        """Aggregates over all rollouts (JSON data), each agent's own summary under ``agents``."""
+        k = self.count
+        md = self.min_distance
+        worst = int(np.argmin(md)) if k else 0
+        p = int(self.closest_pair[worst]) if k else 0
+        return {
+            "rollouts": k,
+            "satisfied": int(self.satisfied.sum()),
+            "all_satisfied": self.all_satisfied,
+            "agents": list(self.agents),
+            "separation_m": self.separation_m,
+            "min_distance": _scalar(md.min()) if k else None,
+            "closest": {
+                "rollout": int(self.rollout_ids[worst]),
+                "agents": self.pair_names(p),
+                "time": _scalar(self.pair_min_time[worst, p]),
+            }
+            if k
+            else None,
+            "separated_rollouts": int(self.separated.sum()),
+            "in_tubes_rollouts": int(self.in_tubes.sum()),
+            "worst_e1": max((_scalar(r.worst_e1.max()) or 0.0) for r in self.agent_rollouts),
+            "min_clearance": _scalar(min(r.min_clearance.min() for r in self.agent_rollouts)),
+            "saturated_rollouts": int(
+                np.any([r.saturated for r in self.agent_rollouts], axis=0).sum()
+            ),
+            "per_agent": [
+                {
+                    "agent": a,
+                    "satisfied": int(r.satisfied.sum()),
+                    "rollouts": r.count,
+                    "worst_e1": _scalar(r.worst_e1.max()),
+                    "min_clearance": _scalar(r.min_clearance.min()),
+                    "max_target_distance": _scalar(r.target_distance.max()),
+                }
+                for a, r in zip(self.agents, self.agent_rollouts, strict=True)
+            ],
+            "failures": [
+                {"rollout": int(self.rollout_ids[i]), "reason": self.reason(i)}
+                for i in np.flatnonzero(~self.satisfied)[:20]
+            ],
+        }
 
-def workspace_margin(y: np.ndarray, ws: Any) -> np.ndarray:
-    """Smallest workspace margin of points y (..., n), >= 0 iff inside: (...).
+    def fleet_dict(self) -> dict[str, Any]:
+        """The fleet's own fields as JSON data (a log's summary "fleet"; :meth:`from_parts`)."""
+        return {
+            "schema_version": FLEET_SCHEMA_VERSION,
+            "agents": list(self.agents),
+            "separation_m": self.separation_m,
+            "seed": self.seed,
+            "agent_seeds": list(self.agent_seeds),
+            "pairs": self.pairs.tolist(),
+            "pair_min_distance": _jsonable(self.pair_min_distance),
+            "pair_min_time": _jsonable(self.pair_min_time),
+            "pair_first_close": _jsonable(self.pair_first_close),
+        }
 
-    The same margins as geometry.workspace_margins with r = 0 (ball: r_Y - ||y - c_Y||; box:
-    min_i min(y_i - lower_i, upper_i - y_i)), one axis at a time.
-    """
-    if ws.ball is not None:
-        s = None
-        for i, ci in enumerate(ws.ball.center):
-            d = y[..., i] - ci
-            s = d * d if s is None else s + d * d
-        return ws.ball.radius - np.sqrt(s)
-    out = None
-    for i, (lo, hi) in enumerate(zip(ws.box.lower, ws.box.upper, strict=True)):
-        mi = np.minimum(y[..., i] - lo, hi - y[..., i])
-        out = mi if out is None else np.minimum(out, mi)
-    return out
+    @classmethod
+    def from_parts(
+        cls,
+        data: dict[str, Any],
+        agent_rollouts: tuple[Rollouts, ...],
+        metadata: dict[str, Any] | None = None,
+    ) -> FleetRollouts:
+        """The inverse of :meth:`fleet_dict`, with the agents' rollouts read separately."""
+        if data.get("schema_version") != FLEET_SCHEMA_VERSION:
+            raise ValueError(
+                f"unknown fleet rollouts schema_version {data.get('schema_version')!r}"
+            )
+        k = agent_rollouts[0].count
+        pairs = np.asarray(data["pairs"], dtype=np.int64).reshape(-1, 2)
+
+        def arr(name: str) -> np.ndarray:
+            return np.asarray(_from_json(data[name]), dtype=float).reshape(k, pairs.shape[0])
+
+        return cls(
+            agents=tuple(str(a) for a in data["agents"]),
+            separation_m=float(data["separation_m"]),
+            seed=int(data["seed"]),
+            agent_seeds=tuple(int(s) for s in data["agent_seeds"]),
+            agent_rollouts=tuple(agent_rollouts),
+            pairs=pairs,
+            pair_min_distance=arr("pair_min_distance"),
+            pair_min_time=arr("pair_min_time"),
+            pair_first_close=arr("pair_first_close"),
+            metadata=dict(metadata or {}),
+        )
+
+    def distance_series(self) -> np.ndarray:
+        """(K, T) the least distance between any two robots at each recorded sample (from the
+        recorded trajectories; a stopped rollout holds its last state). The metrics above use
+        every step; this is for plots."""
+        ys = np.stack([r.output() for r in self.agent_rollouts])  # (A, K, T, n)
+        out = np.full(ys.shape[1:3], np.inf)
+        for i in range(ys.shape[0] - 1):
+            d = np.sqrt(((ys[i + 1 :] - ys[i]) ** 2).sum(axis=-1)).min(axis=0)
+            out = np.minimum(out, d)
+        return out
 
 
-def accumulate_chunk(
-    acc: MetricAccumulator, times, a, b, bx, bu, be1, bei, stop, plant, rec_pos, outs
-) -> None:
-    """Fold samples a..b-1 (buffer rows 0..b-a-1) into the metrics and recorded trajectories."""
-    m = b - a
-    n = plant.n
-    tt = times[a:b]
-    idx = np.arange(a, b)
-    valid = idx[:, None] <= stop[None, :]  # (m, K)
-    applied = valid & (idx[:, None] < stop[None, :])  # u_j was applied over [t_j, t_j+1)
-    y = bx[:m, :, :n]
-    if acc.visits is not None:
-        acc.visits.fold(a, y, valid)
-    clear, which = acc.clearance(y, tt)
-    ws = workspace_margin(y, acc.task.workspace)
-    e1 = np.where(valid, be1[:m], 0.0)
-    acc.worst_e1 = np.maximum(acc.worst_e1, np.nan_to_num(e1, nan=np.inf).max(axis=0))
-    acc.worst_ei = np.maximum(acc.worst_ei, np.where(valid, bei[:m], 0.0).max(axis=0))
-    cl = np.where(valid, clear, np.inf)
-    acc.min_clear = np.minimum(acc.min_clear, cl.min(axis=0))
-    hit = valid & (clear <= 0.0)
-    out = valid & (ws < 0.0)
-    for flag, first in ((hit, acc.first_collision), (out, acc.first_outside)):
-        rows = np.flatnonzero(flag.any(axis=0) & (first < 0))
-        for i in rows:
-            jj = int(np.argmax(flag[:, i]))
-            first[i] = a + jj
-            if flag is hit:
-                acc.collision_obstacle[i] = which[jj, i]
-    h = np.diff(times)
-    hh = np.append(h, 0.0)[a:b]
-    uu = np.where(applied[:, :, None], bu[:m], 0.0)
-    sq = (uu * uu).sum(axis=2)
-    acc.effort += (sq * hh[:, None]).sum(axis=0)
-    acc.effort_l1 += (np.sqrt(sq) * hh[:, None]).sum(axis=0)
-    per_input = np.abs(uu).max(axis=0)  # (K, m)
-    acc.u_max_inputs = np.maximum(acc.u_max_inputs, per_input)
-    acc.u_max = np.maximum(acc.u_max, per_input.max(axis=1))
-    ends = (stop >= a) & (stop < b)
-    for i in np.flatnonzero(ends):
-        acc.final_y[i] = bx[stop[i] - a, i, :n]
-    pos = rec_pos[a:b]
-    keep = pos >= 0
-    if keep.any():
-        out_x, out_u, out_e1, out_cl = outs
-        p = pos[keep]
-        out_x[:, p] = bx[:m][keep].transpose(1, 0, 2)
-        out_u[:, p] = bu[:m][keep].transpose(1, 0, 2)
-        out_e1[:, p] = be1[:m][keep].T
-        out_cl[:, p] = clear[keep].T
+def task_rollouts(
+    spec: Spec,
+    agent_rollouts: tuple[Rollouts, ...],
+    separation: dict[str, np.ndarray],
+    seed: int,
+    agent_seeds: tuple[int, ...],
+    metadata: dict[str, Any],
+) -> Rollouts | FleetRollouts:
+    """The result of simulating a task with A >= 1 agents from its agents' rollouts and their
+    pairwise separation (:data:`.separation.PAIR_FIELDS`): the one :class:`Rollouts` for a
+    one-robot spec (its zero pairs dropped), a :class:`FleetRollouts` for ``task.agents``. The
+    one place that picks the type (like :func:`~pinstt_cli.tube.task_tube`)."""
+    if spec.task.agents is None:
+        return agent_rollouts[0]
+    return FleetRollouts(
+        agents=tuple(spec.task.agent_names),
+        separation_m=float(spec.task.separation_m),
+        seed=int(seed),
+        agent_seeds=tuple(agent_seeds),
+        agent_rollouts=tuple(agent_rollouts),
+        metadata=dict(metadata),
+        **separation,
+    )

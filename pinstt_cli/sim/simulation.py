@@ -1,4 +1,16 @@
-"""Closed-loop simulation: plant + tube controller + disturbance, K rollouts at once (numpy only).
+"""Closed-loop simulation of a task with A >= 1 agents: every agent's plant + tube controller +
+disturbance, K rollouts at once, all agents stepped together (numpy only).
+
+Agents: a one-robot spec is one agent (a robot is a fleet of one); ``task.agents`` gives A >= 2.
+Agent a is simulated exactly as one robot (:func:`batch_steps`) for its agent spec
+(:func:`~pinstt_cli.spec.agent_spec`), following its own tube (``tube.agent_tubes[a]``), with
+its own seed (:func:`agent_seeds`: one robot's is ``seed`` itself, agent a of a fleet's
+:func:`agent_seed` (seed, a)), which draws its random starts and its disturbance. Rollout k of
+the task is every agent's rollout k. The agents' batches advance one chunk of steps at a time,
+in lockstep, so the robots' pairwise separation is folded in at every step
+(:mod:`.separation`; zero pairs for one robot) with memory bounded by one chunk. The result is
+:func:`~.rollout_metrics.task_rollouts`: :class:`Rollouts` for one robot, :class:`FleetRollouts`
+for a fleet.
 
 Time grid: t_j = j dt for j < S and t_S = t_c (S = ceil(t_c / dt); only the last step may be
 shorter). Integration is fixed-step RK4 (:func:`rk4_step`). The control is a sampled-data
@@ -7,10 +19,11 @@ measured state x(t_j) and the tube at t_j, and held over [t_j, t_{j+1}) while RK
 plant with the disturbance evaluated at its own stage times (sinusoid) or held as well (none,
 constant, uniform).
 
-Rollouts: rollout 0 starts at the start center (or ``system.initial_state``); rollout i > 0 at
-an output drawn uniformly in the open start ball with ``numpy.random.default_rng((seed, i, 0))``
-and an independent disturbance (pinstt_cli.disturbance). Rollouts are independent rows of the
-same arrays, so batching them (``workers``) cannot change any result.
+Rollouts (per agent, with the agent's seed): rollout 0 starts at the start center (or
+``system.initial_state``); rollout i > 0 at an output drawn uniformly in the open start ball
+with ``numpy.random.default_rng((seed, i, 0))`` and an independent disturbance
+(pinstt_cli.disturbance). Rollouts are independent rows of the same arrays, so batching them
+(``workers``) cannot change any result.
 
 A rollout whose normalized error reaches 1 (stage 1: it left the tube; stage k >= 2: it left its
 funnel) or whose state stops being finite is stopped there: its trajectory ends at that sample
@@ -37,17 +50,19 @@ import numpy as np
 from .. import geometry
 from ..errors import InputError
 from ..plants import make_plant
-from ..spec import Spec
-from ..tube import Tube
+from ..spec import Spec, agent_specs
+from ..tube import FleetTube, Tube
 from .controller import ControllerConfig, FunnelController
 from .disturbance import make_disturbance
-from .rollout_metrics import (  # noqa: F401  (Rollouts is re-exported)
+from .metric_accumulator import MetricAccumulator, accumulate_chunk
+from .rollout_metrics import (  # noqa: F401  (Rollouts and FleetRollouts are re-exported)
     METRIC_FIELDS,
     TRAJECTORY_FIELDS,
-    MetricAccumulator,
+    FleetRollouts,
     Rollouts,
-    accumulate_chunk,
+    task_rollouts,
 )
+from .separation import PAIR_FIELDS, SeparationAccumulator, finish_separation
 from .visits import visit_info
 
 CHUNK_ELEMENTS = 2_000_000  # bound on samples x rollouts x obstacles x n per metrics chunk
@@ -85,7 +100,7 @@ def recorded_indices(steps: int, record_every: int) -> np.ndarray:
 # ----------------------------------------------------------------------------------------
 # The simulation
 def simulate(
-    tube: Tube,
+    tube: Tube | FleetTube,
     spec: Spec | None = None,
     *,
     rollouts: int | None = None,
@@ -95,27 +110,52 @@ def simulate(
     start_fraction: float | None = None,
     record_every: int = 1,
     progress: Progress | None = None,
-) -> Rollouts:
-    """Run K closed-loop rollouts of ``spec.system`` following ``tube`` (see the module doc).
+) -> Rollouts | FleetRollouts:
+    """Run K closed-loop rollouts of ``spec.system`` for every agent following its tube of
+    ``tube`` (a :class:`~pinstt_cli.tube.Tube` or a :class:`~pinstt_cli.tube.FleetTube`; see
+    the module doc): :class:`Rollouts` for one robot, :class:`FleetRollouts` for a fleet.
 
     ``spec`` defaults to the tube's own spec; when given, its task must equal the tube's (its
     system, controller and simulation sections may differ). ``rollouts``, ``seed``, ``dt``,
     ``workers`` and ``start_fraction`` override ``spec.simulation``. ``record_every`` = s
     keeps every s-th sample of the trajectories (0: only t = 0 and t_c); metrics always use
-    every step. ``progress`` is called with (rollout-steps done, total). Raises InputError
-    for inconsistent settings. A :class:`~pinstt_cli.tube.FleetTube` is simulated by
-    :func:`.fleet_simulation.simulate_fleet` (public: ``pinstt_cli.simulate_fleet``).
+    every step. ``progress`` is called with (rollout-steps done, total), a rollout-step being
+    a step of every agent. Raises InputError for inconsistent settings.
     """
-    if getattr(tube, "agents", None) is not None:  # a FleetTube (this module is below it)
-        raise InputError("a fleet's tubes: simulate them with sim.fleet_simulation.simulate_fleet")
     spec = tube.spec if spec is None else spec
     if spec.task != tube.spec.task:
         raise InputError("the spec's task differs from the task the tube was trained for")
     k, seed, dt, workers, frac = resolve_settings(spec, rollouts, seed, dt, workers, start_fraction)
-    plant = check_settings(spec, k, seed, dt, workers, frac)
+    subs = agent_specs(spec)
+    plants = [check_settings(sub, k, seed, dt, workers, frac) for sub in subs]
+    seeds = agent_seeds(spec, seed)
     args = (tube, spec, seed, dt, record_every, frac)
     parts = run_batches(args, k, workers, progress)
-    return _merge(parts, spec, plant, seed, dt, record_every, frac)
+    agent_ro = tuple(
+        _merge([p["agents"][a] for p in parts], sub, plant, s, dt, record_every, frac)
+        for a, (sub, plant, s) in enumerate(zip(subs, plants, seeds, strict=True))
+    )
+    separation = {name: np.concatenate([p["separation"][name] for p in parts], axis=0)
+                  for name in PAIR_FIELDS[1:]}  # fmt: skip
+    separation["pairs"] = parts[0]["separation"]["pairs"]
+    return task_rollouts(spec, agent_ro, separation, seed, tuple(seeds), {"workers": len(parts)})
+
+
+simulate_fleet = simulate  # the name fleets were simulated by before (public API)
+
+
+def agent_seed(seed: int, agent: int) -> int:
+    """Agent ``agent``'s simulation seed in a fleet, derived from the fleet's ``seed``: the
+    first 32-bit word of ``numpy.random.SeedSequence([seed, agent])`` (distinct streams)."""
+    return int(np.random.SeedSequence([int(seed), int(agent)]).generate_state(1)[0])
+
+
+def agent_seeds(spec: Spec, seed: int) -> list[int]:
+    """Every agent's simulation seed: ``[seed]`` for a one-robot spec (its rollouts are those
+    of the seed itself), :func:`agent_seed` (seed, a) for agent a of ``task.agents``."""
+    if spec.task.agents is None:
+        return [int(seed)]
+    return [agent_seed(seed, a) for a in range(spec.task.agent_count)]
 
 
 def resolve_settings(
@@ -159,22 +199,14 @@ def check_settings(spec: Spec, k: int, seed: int, dt: float, workers: int, frac:
     return plant
 
 
-def run_batches(
-    args: tuple,
-    k: int,
-    workers: int,
-    progress: Progress | None,
-    batch: Any = None,
-    worker: Any = None,
-) -> list[Any]:
-    """Rollouts 0..K-1 split into ``min(workers, K)`` batches: ``batch(*args, ids, progress)``
-    in this process when that is one (default: one robot's), else :func:`run_parallel` with
-    ``worker``."""
+def run_batches(args: tuple, k: int, workers: int, progress: Progress | None) -> list[Any]:
+    """Rollouts 0..K-1 split into ``min(workers, K)`` batches: :func:`_batch` (``*args``,
+    ids, progress) in this process when that is one, else :func:`run_parallel`."""
     ids = np.arange(k, dtype=np.int64)
     workers = min(workers, k)
     if workers == 1:
-        return [(batch or _batch)(*args, ids, progress)]
-    return run_parallel(args, np.array_split(ids, workers), progress, worker)
+        return [_batch(*args, ids, progress)]
+    return run_parallel(args, np.array_split(ids, workers), progress)
 
 
 _QUEUE: Any = None
@@ -201,12 +233,10 @@ def _worker(args: tuple, ids: np.ndarray) -> dict[str, Any]:
     return _batch(*args, ids, queue_progress())
 
 
-def run_parallel(
-    args: tuple, batches: list[np.ndarray], progress: Progress | None, worker: Any = None
-) -> list[Any]:
-    """Run ``worker(args, batch)`` (default: one robot's batch) for each batch in worker
-    processes (spawned, so the parent's threads don't matter); ``args[1]`` is the spec and
-    ``args[3]`` the step dt (for the progress total)."""
+def run_parallel(args: tuple, batches: list[np.ndarray], progress: Progress | None) -> list[Any]:
+    """Run :func:`_batch` (``*args``, batch) for each batch in worker processes (spawned, so
+    the parent's threads don't matter); ``args[1]`` is the spec and ``args[3]`` the step dt
+    (for the progress total)."""
     import multiprocessing as mp
     import queue as queue_mod
     from concurrent.futures import ProcessPoolExecutor, wait
@@ -218,7 +248,7 @@ def run_parallel(
     with ProcessPoolExecutor(
         len(batches), mp_context=ctx, initializer=_init_worker, initargs=(q,)
     ) as ex:
-        futs = [ex.submit(worker or _worker, args, b) for b in batches]
+        futs = [ex.submit(_worker, args, b) for b in batches]
         pending = set(futs)
         done_steps = 0
         while pending:
@@ -234,7 +264,7 @@ def run_parallel(
 
 
 def _batch(
-    tube: Tube,
+    tube: Tube | FleetTube,
     spec: Spec,
     seed: int,
     dt: float,
@@ -243,13 +273,39 @@ def _batch(
     ids: np.ndarray,
     progress: Progress | None,
 ) -> dict[str, Any]:
-    """Simulate the rollouts ``ids`` (K,) as one vectorized batch; returns arrays by name."""
-    steps = batch_steps(tube, spec, seed, dt, record_every, start_fraction, ids, progress)
-    while True:
-        try:
-            next(steps)
-        except StopIteration as done:
-            return done.value
+    """Simulate the rollouts ``ids`` (K,) of every agent as one vectorized batch per agent
+    (:func:`batch_steps`), the agents stepped together one chunk at a time and the robots'
+    pairwise separation folded in: {"agents": each agent's arrays by name, "separation":
+    :func:`~.separation.finish_separation`'s arrays}."""
+    subs = agent_specs(spec)
+    seeds = agent_seeds(spec, seed)
+    kk = ids.size
+    n_obs = max(geometry.Obstacles.from_task(spec.task).count, 1)
+    size = kk * n_obs * make_plant(subs[0]).n * len(subs)  # samples x obstacles x n per step
+    chunk = int(max(1, min(MAX_CHUNK_STEPS, CHUNK_ELEMENTS // size)))
+    times = time_grid(spec.task.horizon, dt)
+    steps = times.size - 1
+    gens = [
+        batch_steps(t, sub, s, dt, record_every, start_fraction, ids, chunk)
+        for t, sub, s in zip(tube.agent_tubes, subs, seeds, strict=True)
+    ]
+    acc = SeparationAccumulator(len(gens), kk, spec.task.separation_m)
+    results: list[Any] = [None] * len(gens)
+    while results[0] is None:
+        ys, stops, a0 = [], [], 0
+        for a, g in enumerate(gens):
+            try:
+                a0, _b, y, stop = next(g)
+            except StopIteration as done:
+                results[a] = done.value
+                continue
+            ys.append(y)
+            stops.append(stop)
+        if ys:
+            acc.fold(a0, ys, stops)
+            if progress is not None:
+                progress(min(a0 + ys[0].shape[0], steps) * kk, steps * kk)
+    return {"agents": results, "separation": finish_separation(acc, times)}
 
 
 def batch_steps(
@@ -260,14 +316,13 @@ def batch_steps(
     record_every: int,
     start_fraction: float,
     ids: np.ndarray,
-    progress: Progress | None,
-    chunk: int | None = None,
+    chunk: int,
 ) -> Generator[tuple[int, int, np.ndarray, np.ndarray], None, dict[str, Any]]:
-    """:func:`_batch` one chunk of steps at a time: after samples a..b-1 are simulated and
-    folded into the metrics it yields ``(a, b, y, stop)`` (y (b - a, K, n) the outputs of
+    """One agent's batch of rollouts ``ids`` (K,) (one robot: ``spec`` its agent spec, ``tube``
+    its tube, ``seed`` its seed), ``chunk`` steps at a time: after samples a..b-1 are simulated
+    and folded into the metrics it yields ``(a, b, y, stop)`` (y (b - a, K, n) the outputs of
     those samples, valid until the next step; stop (K,) the last valid sample so far), and it
-    returns the batch's arrays. A fleet steps its agents' batches together
-    (:mod:`.fleet_simulation`). ``chunk``: steps per chunk (default: by memory)."""
+    returns the batch's arrays by name. :func:`_batch` steps every agent's together."""
     task = spec.task
     plant = make_plant(spec)
     config = ControllerConfig.from_spec(spec.controller, plant.order, dt, plant.DEFAULT_GAINS)
@@ -302,9 +357,6 @@ def batch_steps(
     all_active = True
     acc = MetricAccumulator(kk, obstacles, task, plant.input_dim, times)
 
-    n_obs = max(obstacles.count, 1)
-    if chunk is None:
-        chunk = int(max(1, min(MAX_CHUNK_STEPS, CHUNK_ELEMENTS // (kk * n_obs * n))))
     buf_x = np.empty((chunk, kk, plant.state_dim))
     buf_u = np.empty((chunk, kk, plant.input_dim))
     buf_e1 = np.empty((chunk, kk))
@@ -385,8 +437,6 @@ def batch_steps(
             accumulate_chunk(
                 acc, times, a, b, buf_x, buf_u, buf_e1, buf_ei, stop, plant, rec_pos, outs
             )
-        if progress is not None:
-            progress(min(b, steps) * kk, steps * kk)
         yield a, b, buf_x[: b - a, :, :n], stop
     last = np.minimum(np.searchsorted(rec_idx, stop, side="right") - 1, tr - 1)
     metrics = acc.finish(times, stop, stop_kind, centers, radii)

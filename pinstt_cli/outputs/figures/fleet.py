@@ -3,7 +3,7 @@ the log's), the top view, frames at evenly spaced times and their animated GIF, 
 separation over time.
 
 Inputs: the fleet spec, the :class:`~pinstt_cli.tube.FleetTube` (or None) and the
-:class:`~pinstt_cli.sim.fleet_rollouts.FleetRollouts` (or None). Pure: data in, Figure out.
+:class:`~pinstt_cli.sim.rollout_metrics.FleetRollouts` (or None). Pure: data in, Figure out.
 """
 
 from __future__ import annotations

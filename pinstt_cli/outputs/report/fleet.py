@@ -3,7 +3,7 @@
 
 Inputs as for one robot, for a fleet: the :class:`~pinstt_cli.tube.FleetTube`, the fleet
 certificate's JSON data (schema_version 4) and the
-:class:`~pinstt_cli.sim.fleet_rollouts.FleetRollouts`. Sections: the run, the overview (every
+:class:`~pinstt_cli.sim.rollout_metrics.FleetRollouts`. Sections: the run, the overview (every
 agent in its own colour: top view, frames and, with ``animate``, their animated GIF), the
 agents (per agent: its certificate's status and weakest margin, its rollouts), the separation
 (the tubes' least pair margin and the robots' least pairwise distance over time; the weakest
