@@ -49,14 +49,12 @@ def _timed(tube, repeat: int, prune: bool):
 
 
 def _fleet_row(path: Path, fleet, repeat: int, train_s) -> tuple[str, bool]:
-    """A fleet's row: verify_fleet's status, pairs proved, time, the weakest pair."""
-    from pinstt_cli.proof.fleet_verification import verify_fleet
-
-    verify_fleet(fleet)  # warm-up
+    """A fleet's row: verify's status, pairs proved, time, the weakest pair."""
+    verify(fleet)  # warm-up
     times, cert = [], None
     for _ in range(repeat):
         t0 = time.perf_counter()
-        cert = verify_fleet(fleet)
+        cert = verify(fleet)
         times.append(time.perf_counter() - t0)
     med = statistics.median(times)
     w = cert.weakest_pair

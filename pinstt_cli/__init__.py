@@ -55,7 +55,7 @@ _LAZY = {
     "save_tube": "learn.checkpoint",
     "train": "learn.training",
     "TrainResult": "learn.training",
-    "verify": "proof.verify_any",
+    "verify": "proof.verification",
     "Certificate": "proof.certificate",
     "load_certificate": "proof.certificate",
     "certificate_mismatch": "proof.certificate",

@@ -16,10 +16,9 @@ from pinstt_cli.cli import app
 from pinstt_cli.errors import ArtifactError
 from pinstt_cli.learn.checkpoint import fleet_to_dict, load_tube, save_tube
 from pinstt_cli.learn.fleet_training import train_fleet
-from pinstt_cli.proof.certificate import Certificate
-from pinstt_cli.proof.fleet_certificate import FleetCertificate
-from pinstt_cli.proof.fleet_verification import verify_fleet
+from pinstt_cli.proof.certificate import Certificate, FleetCertificate
 from pinstt_cli.proof.separation import prove_separation
+from pinstt_cli.proof.verification import verify as verify_fleet  # the one path, A >= 1
 from pinstt_cli.spec import agent_spec, load_spec_text
 from pinstt_cli.tube import FleetTube, Tube, layer_shapes
 

@@ -12,7 +12,7 @@ from test_fleet import _fleet_yaml, _straight_fleet
 from pinstt_cli.errors import ArtifactError
 from pinstt_cli.proof.certificate import load_certificate
 from pinstt_cli.proof.certificate_fields import payload_sha256
-from pinstt_cli.proof.fleet_verification import verify_fleet
+from pinstt_cli.proof.verification import verify as verify_fleet  # the one path, A >= 1
 from pinstt_cli.spec import load_spec_text
 from pinstt_cli.tube import FleetTube
 

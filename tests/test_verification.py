@@ -423,11 +423,11 @@ def test_covering_radius() -> None:
 @pytest.mark.parametrize("name", sorted(p.stem for p in SPECS.glob("*.yaml")))
 def test_every_example_spec_trains_to_a_certified_tube(name: str) -> None:
     from pinstt_cli.learn.training import train
-    from pinstt_cli.proof.verify_any import verify as verify_any  # a fleet's too
+    from pinstt_cli.proof.verification import verify  # a fleet's too
     from pinstt_cli.spec import load_spec
 
     spec = load_spec(SPECS / f"{name}.yaml")
-    cert = verify_any(train(spec).tube)
+    cert = verify(train(spec).tube)
     assert cert.status == "certified", (cert.counterexample, cert.reason)
     for c in getattr(cert, "agent_certificates", None) or (cert,):  # the benchmark times it
         assert c.reason is None and c.pieces_evaluated < 1 << 16

@@ -69,11 +69,11 @@ def verify_fleet_command(fleet: Any, out: Path, budgets: tuple[int, float | None
 
     ``budgets``: (max_depth, time_budget, max_pieces) as ``pinstt verify`` takes them."""
     from ..atomic import atomic_write_text
-    from ..proof.fleet_verification import verify_fleet
+    from ..proof.verification import verify
     from ..spec import spec_sha256
 
     max_depth, time_budget, max_pieces = budgets
-    cert = verify_fleet(fleet, max_depth=max_depth, time_budget=time_budget, max_pieces=max_pieces)
+    cert = verify(fleet, max_depth=max_depth, time_budget=time_budget, max_pieces=max_pieces)
     atomic_write_text(out, cert.to_json())
     table = Table(title=f"agents of {escape(fleet.spec.name or out.stem)}")
     table.add_column("agent")

@@ -204,9 +204,9 @@ class FleetTrainer:
 
 
 def _verify_fleet(fleet: FleetTube) -> Any:
-    from ..proof.fleet_verification import verify_fleet
+    from ..proof.verification import verify
 
-    return verify_fleet(fleet)
+    return verify(fleet)
 
 
 def train_fleet(
@@ -222,7 +222,7 @@ def train_fleet(
     """Train the tubes of the fleet spec ``spec``; returns the :class:`FleetTube` (its
     ``metadata["training"]`` says whether it converged and what the verifier found).
 
-    ``verifier``: True for :func:`pinstt_cli.proof.fleet_verification.verify_fleet` in the
+    ``verifier``: True for :func:`pinstt_cli.proof.verification.verify` in the
     loop, None for none, or a callable fleet -> certificate. ``route``: plan the warm start
     (:func:`.fleet_plan.plan_fleet`; raises TaskInfeasible when an agent cannot arrive in
     time); False: every agent from its straight line.

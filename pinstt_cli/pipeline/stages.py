@@ -285,7 +285,7 @@ def _verify_stage(run: _Run, _progress: Any, _sim: Any) -> StageRecord:
             return prev
         run.log(f"verify: verifying again: {why}")
     from ..proof.certificate import save_certificate
-    from ..proof.verify_any import verify  # one robot or a fleet
+    from ..proof.verification import verify  # one robot or a fleet
 
     started, t0 = now(), time.perf_counter()
     cert = verify(run.tube())

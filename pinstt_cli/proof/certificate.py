@@ -1,37 +1,49 @@
-"""The verification certificate (schema_version 5): frozen results, JSON round trip, schema.
+"""The verification certificates: one robot's (schema_version 5) and a task's with A >= 2
+agents (schema_version 4), their JSON round trip, the files, and whom they vouch for.
 
 A certificate records what ``pinstt verify`` proved about one tube of one spec: the overall
 ``status`` ("certified" only when the interval proof covers all of [0, t_c] and the start and
 target inclusions hold), a proved lower bound of every constraint margin, a counterexample when
 one was found, the pieces left unproved, and the paper's Lipschitz condition (route 2, reported
-beside the proof, never used for "certified"). docs/verify.md describes every field.
+beside the proof, never used for "certified"). docs/verify.md describes every field. The rows
+are in :mod:`.certificate_rows`.
+
+A task with A >= 2 agents gets a :class:`FleetCertificate`: every agent's certificate (as
+above, for that agent's tube and spec) and one row per pair of agents (:mod:`.pairs`).
+``status`` is "certified" only when every agent's certificate is and every pair is proved
+separated over [0, t_c]; "violated" when an agent's constraint or a pair is violated (proved);
+else "inconclusive". :func:`task_certificate` is the one place that picks which one a proof
+gives (the agent's own certificate when A = 1).
 
 It vouches for one tube and one spec only: ``tube_sha256`` is the tube's content hash
 (:func:`pinstt_cli.tube.tube_sha256`: architecture, weights, base curve and the spec's hash; the
-same for an in-memory tube and its file) and ``spec_sha256`` the spec's. Whoever reads a
-certificate checks both against the tube it is about (:func:`certificate_mismatch`) before it
-calls that tube certified.
+same for an in-memory tube and its file; a fleet's :func:`~pinstt_cli.tube.fleet_sha256`) and
+``spec_sha256`` the spec's. Whoever reads a certificate checks both against the tube it is
+about (:func:`certificate_mismatch`, every agent's too) before it calls that tube certified.
 
 JSON: margins are numbers, or ``null`` for a lower bound of -inf (no finite bound was found);
 in Python those are ``-inf``. ``payload_sha256`` is the sha256 of the canonical JSON of every
 other field, so a damaged number or hash (a bit flip that still parses) is refused rather than
 read as another certificate; every file carries it. ``load_certificate`` refuses truncated or
 invalid JSON, a missing or mismatched payload_sha256, an older or unknown ``schema_version``
-(schema_version 1 did not name its tube by content: re-verify) and malformed fields with
-:class:`~pinstt_cli.errors.ArtifactError`.
+(schema_version 1 did not name its tube by content: re-verify), malformed fields and a
+certificate that contradicts itself with :class:`~pinstt_cli.errors.ArtifactError`.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .._version import __version__
 from ..atomic import atomic_write_text
 from ..errors import ArtifactError
-from ..spec import spec_sha256
+from ..spec import agent_spec, spec_sha256
 from ..tube import tube_sha256
 from .certificate_fields import (  # noqa: F401  (re-exported: the readers' helpers)
     _REQUIRED,
@@ -45,11 +57,16 @@ from .certificate_fields import (  # noqa: F401  (re-exported: the readers' help
     check_payload,
     payload_sha256,
 )
-from .certificate_schema import (
-    _LIPSCHITZ_SCHEMA,
+from .certificate_rows import (  # noqa: F401  (re-exported: the rows' classes)
+    ConstraintResult,
+    Counterexample,
+    LipschitzCheck,
+    LipschitzReport,
+    SpeedResult,
+)
+from .certificate_schema import (  # noqa: F401  (re-exported)
     CERTIFICATE_SCHEMA,
-    CONSTRAINT_STATUSES,
-    KINDS,
+    FLEET_SCHEMA_VERSION,
     READ_VERSIONS,
     SCHEMA_VERSION,
     SPEED_LIMIT_NAMES,
@@ -58,219 +75,19 @@ from .certificate_schema import (
     VISITS_SCHEMA_VERSION,
 )
 from .consistency import contradiction
+from .pairs import (  # noqa: F401  (re-exported: the pairs' rows)
+    PAIR_STATUSES,
+    FleetCounterexample,
+    SeparationResult,
+    pair_counterexample,
+    pair_names,
+    pair_rows,
+    weakest_pair,
+)
 
 OLDER_VERSIONS = (1,)  # refused: their tube_sha256 was a file hash, or null
 REVERIFY = "verify the tube again to make a new one: pinstt verify TUBE"
 MAX_CERTIFICATE_BYTES = 200_000_000
-
-
-@dataclass(frozen=True)
-class Counterexample:
-    """A time where a constraint margin evaluates negative (the tube really violates it)."""
-
-    time: float  # s
-    constraint: str  # a ConstraintResult name
-    margin: float  # m, < 0
-    obstacle: str | None = None
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "time": float(self.time),
-            "constraint": self.constraint,
-            "margin": _num_out(self.margin),
-            "obstacle": self.obstacle,
-        }
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> Counterexample:
-        _no_extra(d, {"time", "constraint", "margin", "obstacle"}, "counterexample")
-        return cls(
-            _num_in(d, "time"),
-            _get(d, "constraint", str),
-            _num_in(d, "margin", none=-math.inf),
-            _get(d, "obstacle", str, nullable=True),
-        )
-
-
-@dataclass(frozen=True)
-class ConstraintResult:
-    """One constraint over the whole horizon.
-
-    min_margin: a proved lower bound (m) of the margin over [0, t_c] (-inf: none found);
-    worst_time: where that bound is smallest (the midpoint of the weakest piece), or the
-    counterexample time for a violated constraint; sampled_margin: the smallest margin at the
-    collocation points (an upper bound of the true minimum, for reference).
-    """
-
-    name: str
-    kind: str
-    obstacle: str | None
-    min_margin: float
-    worst_time: float
-    status: str
-    sampled_margin: float | None = None
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "name": self.name,
-            "kind": self.kind,
-            "obstacle": self.obstacle,
-            "min_margin": _num_out(self.min_margin),
-            "worst_time": float(self.worst_time),
-            "status": self.status,
-            "sampled_margin": _num_out(self.sampled_margin),
-        }
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> ConstraintResult:
-        keys = {"name", "kind", "obstacle", "min_margin", "worst_time", "status", "sampled_margin"}
-        _no_extra(d, keys, "constraint")
-        return cls(
-            _get(d, "name", str),
-            _choice(d, "kind", KINDS),
-            _get(d, "obstacle", str, nullable=True),
-            _num_in(d, "min_margin", none=-math.inf),
-            _num_in(d, "worst_time"),
-            _choice(d, "status", CONSTRAINT_STATUSES),
-            _num_in(d, "sampled_margin", none=None) if "sampled_margin" in d else None,
-        )
-
-
-@dataclass(frozen=True)
-class SpeedResult:
-    """One speed limit of the tube over the whole horizon (m/s; :mod:`.speed`).
-
-    name: "center" (||dc/dt|| <= limit = L_c) or "radius" (|dr/dt| <= limit = L_r);
-    max_speed: a proved upper bound of the speed over [0, t_c] (inf: none found; only as tight
-    as the proof needed), or for a violated limit the speed at the counterexample;
-    worst_time: where the bound is largest (the weakest piece), or the counterexample's time;
-    sampled_max: the largest speed at the collocation points (a lower bound, for reference).
-    """
-
-    name: str
-    limit: float
-    max_speed: float
-    worst_time: float
-    status: str
-    sampled_max: float | None = None
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "name": self.name,
-            "limit": float(self.limit),
-            "max_speed": _num_out(self.max_speed),
-            "worst_time": float(self.worst_time),
-            "status": self.status,
-            "sampled_max": _num_out(self.sampled_max),
-        }
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> SpeedResult:
-        keys = {"name", "limit", "max_speed", "worst_time", "status", "sampled_max"}
-        _no_extra(d, keys, "speed_limits")
-        return cls(
-            _choice(d, "name", SPEED_LIMIT_NAMES),
-            _num_in(d, "limit"),
-            _num_in(d, "max_speed", none=math.inf),
-            _num_in(d, "worst_time"),
-            _choice(d, "status", CONSTRAINT_STATUSES),
-            _num_in(d, "sampled_max", none=None) if "sampled_max" in d else None,
-        )
-
-
-@dataclass(frozen=True)
-class LipschitzCheck:
-    """Route 2 for one constraint: sampled_margin - lipschitz * epsilon >= 0 ?"""
-
-    name: str
-    sampled_margin: float  # proved lower bound of the margin at the collocation points
-    lipschitz: float  # proved Lipschitz constant of the margin in time (m/s)
-    slack: float  # sampled_margin - lipschitz * epsilon (rounded down)
-    holds: bool
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "name": self.name,
-            "sampled_margin": _num_out(self.sampled_margin),
-            "lipschitz": _num_out(self.lipschitz),
-            "slack": _num_out(self.slack),
-            "holds": bool(self.holds),
-        }
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> LipschitzCheck:
-        _no_extra(d, {"name", "sampled_margin", "lipschitz", "slack", "holds"}, "lipschitz.checks")
-        return cls(
-            _get(d, "name", str),
-            _num_in(d, "sampled_margin", none=-math.inf),
-            _num_in(d, "lipschitz", none=math.inf),
-            _num_in(d, "slack", none=-math.inf),
-            _get(d, "holds", bool),
-        )
-
-
-@dataclass(frozen=True)
-class LipschitzReport:
-    """The paper's sufficient condition (Theorem on the SOP), made sound.
-
-    center_bound L_c >= sup ||dc/dt|| and radius_bound L_r >= sup |dr/dt| over [0, t_c] are
-    proved by interval bounds of the forward-mode derivative over ``derivative_pieces`` pieces;
-    epsilon: every t in [0, t_c] is within epsilon of a collocation point; eta_hat = -(smallest
-    proved margin lower bound at the collocation points); a constraint holds when its sampled
-    margin >= L * epsilon, with L = L_c + L_r (workspace), L_r (radius), L_c + L_r + v_U
-    (obstacle, v_U its speed bound: the term the paper's proof misses for moving obstacles).
-    """
-
-    center_bound: float
-    radius_bound: float
-    epsilon: float
-    eta_hat: float
-    obstacle_speed_bounds: dict[str, float]
-    condition_holds: bool
-    collocation_points: int = 0
-    collocation_source: str = "default"
-    derivative_pieces: int = 0
-    boundary_holds: bool = True
-    checks: list[LipschitzCheck] = field(default_factory=list)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "center_bound": _num_out(self.center_bound),
-            "radius_bound": _num_out(self.radius_bound),
-            "epsilon": float(self.epsilon),
-            "eta_hat": _num_out(self.eta_hat),
-            "obstacle_speed_bounds": {k: float(v) for k, v in self.obstacle_speed_bounds.items()},
-            "condition_holds": bool(self.condition_holds),
-            "collocation_points": int(self.collocation_points),
-            "collocation_source": self.collocation_source,
-            "derivative_pieces": int(self.derivative_pieces),
-            "boundary_holds": bool(self.boundary_holds),
-            "checks": [c.to_dict() for c in self.checks],
-        }
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> LipschitzReport:
-        _no_extra(d, set(_LIPSCHITZ_SCHEMA["properties"]), "lipschitz")
-        speeds = _get(d, "obstacle_speed_bounds", dict)
-        for k, v in speeds.items():
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise _Bad(f"obstacle_speed_bounds['{k}'] must be a number")
-        checks = _get(d, "checks", list)
-        if not all(isinstance(c, dict) for c in checks):
-            raise _Bad("lipschitz.checks must be a list of objects")
-        return cls(
-            _num_in(d, "center_bound", none=math.inf),
-            _num_in(d, "radius_bound", none=math.inf),
-            _num_in(d, "epsilon"),
-            _num_in(d, "eta_hat", none=math.inf),
-            {str(k): float(v) for k, v in speeds.items()},
-            _get(d, "condition_holds", bool),
-            _get(d, "collocation_points", int),
-            _get(d, "collocation_source", str),
-            _get(d, "derivative_pieces", int),
-            _get(d, "boundary_holds", bool),
-            [LipschitzCheck.from_dict(c) for c in checks],
-        )
 
 
 @dataclass(frozen=True)
@@ -328,6 +145,12 @@ class Certificate:
                 return c
         raise KeyError(name)
 
+    def rows(self) -> dict[str, str]:
+        """Every row's status by name: the constraints and the speed limits."""
+        out = {f"constraint {c.name}": c.status for c in self.constraints}
+        out.update({f"speed limit {v.name}": v.status for v in self.speed_limits})
+        return out
+
     def to_dict(self) -> dict[str, Any]:
         v = int(self.schema_version)
         if v == SCHEMA_VERSION and any(c.kind == "visit" for c in self.constraints):
@@ -359,9 +182,7 @@ class Certificate:
 
     def to_json(self) -> str:
         """The file's text: :meth:`to_dict` and, last, ``payload_sha256`` over all of it."""
-        d = self.to_dict()
-        d["payload_sha256"] = payload_sha256(d)
-        return json.dumps(d, indent=2, allow_nan=False) + "\n"
+        return _file_text(self.to_dict())
 
     @classmethod
     def from_dict(cls, d: Any) -> Certificate:
@@ -445,6 +266,185 @@ def _constraints(data: list[dict[str, Any]], version: int) -> list[ConstraintRes
     return out
 
 
+@dataclass(frozen=True)
+class FleetCertificate:
+    """The certificate of a task with A >= 2 agents (schema_version 4; see the module docstring).
+
+    ``constraints`` lists one :class:`~.pairs.SeparationResult` per pair (``agents`` names the
+    two), ``weakest_pair`` is the pair with the smallest proved bound, ``counterexample`` names
+    the agent(s), the time and the margin; ``agent_certificates`` holds each agent's full
+    :class:`Certificate` (schema_version 5; 2 or 3 in older files).
+    """
+
+    status: str
+    spec_sha256: str
+    tube_sha256: str
+    pinstt_version: str
+    horizon: float
+    agents: tuple[str, ...]
+    agent_certificates: tuple[Certificate, ...]
+    constraints: tuple[SeparationResult, ...]
+    counterexample: FleetCounterexample | None
+    unproved_pieces: list[tuple[float, float]]  # the pairs' (seconds); agents' are their own
+    elapsed_s: float
+    separation: Any = None  # the SeparationProof (in memory only)
+    spec_name: str | None = None
+    reason: str | None = None
+    settings: dict[str, Any] = field(default_factory=dict)
+    schema_version: int = FLEET_SCHEMA_VERSION
+
+    @property
+    def certified(self) -> bool:
+        return self.status == "certified"
+
+    @property
+    def proves_speed(self) -> bool:
+        """True when every agent's certificate includes the speed limits (schema 5)."""
+        return all(c.proves_speed for c in self.agent_certificates)
+
+    @property
+    def weakest_pair(self) -> SeparationResult | None:
+        return weakest_pair(self.constraints)
+
+    @property
+    def min_margin(self) -> float:
+        own = [c.min_margin for c in self.agent_certificates]
+        return min([*own, *(c.min_margin for c in self.constraints)], default=math.inf)
+
+    def rows(self) -> dict[str, str]:
+        """Every row's status by name: the pairs, every agent's status and its rows."""
+        out = {f"pair {' / '.join(p.agents)}": p.status for p in self.constraints}
+        for name, sub in zip(self.agents, self.agent_certificates, strict=True):
+            out[f"agent {name}"] = sub.status
+            out.update({f"agent {name}: {k}": v for k, v in sub.rows().items()})
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        w = self.weakest_pair
+        return {
+            "schema_version": FLEET_SCHEMA_VERSION,
+            "status": self.status,
+            "spec_name": self.spec_name,
+            "spec_sha256": self.spec_sha256,
+            "tube_sha256": self.tube_sha256,
+            "pinstt_version": self.pinstt_version,
+            "horizon": float(self.horizon),
+            "agents": list(self.agents),
+            "constraints": [c.to_dict() for c in self.constraints],
+            "weakest_pair": None if w is None else w.to_dict(),
+            "counterexample": None if self.counterexample is None
+            else self.counterexample.to_dict(),
+            "unproved_pieces": [[float(a), float(b)] for a, b in self.unproved_pieces],
+            "reason": self.reason,
+            "settings": dict(self.settings),
+            "elapsed_s": float(self.elapsed_s),
+            "agent_certificates": [c.to_dict() for c in self.agent_certificates],
+        }  # fmt: skip
+
+    def to_json(self) -> str:
+        return _file_text(self.to_dict())
+
+    @classmethod
+    def _from_dict(
+        cls, d: Any, parse_agent: Any = None, require_payload: bool = False
+    ) -> FleetCertificate:
+        """Validate a fleet certificate's JSON data; ``parse_agent`` reads each agent's
+        certificate (default ``Certificate._from_dict``)."""
+        parse_agent = Certificate._from_dict if parse_agent is None else parse_agent
+        if not isinstance(d, dict) or d.get("schema_version") != FLEET_SCHEMA_VERSION:
+            raise _Bad("not a fleet certificate (schema_version 4)")
+        keys = set(cls.__dataclass_fields__) - {"separation", "schema_version"}
+        allowed = keys | {"schema_version", "weakest_pair", "payload_sha256"}
+        extra = sorted(set(d) - allowed)
+        if extra:
+            raise _Bad(f"unknown field(s) in fleet certificate: {', '.join(extra)}")
+        check_payload(d, require_payload)
+        if d.get("status") not in STATUSES:
+            raise _Bad("status must be certified, violated or inconclusive")
+        agents = d.get("agents")
+        subs = d.get("agent_certificates")
+        if not (isinstance(agents, list) and isinstance(subs, list) and len(agents) == len(subs)):
+            raise _Bad("agents and agent_certificates must be lists of the same length")
+        certs = tuple(parse_agent(c) for c in subs)
+        cons = d.get("constraints")
+        if not isinstance(cons, list):
+            raise _Bad("constraints must be a list")
+        cex = d.get("counterexample")
+        pieces = d.get("unproved_pieces")
+        if not (isinstance(pieces, list)
+                and all(isinstance(p, list) and len(p) == 2 for p in pieces)):  # fmt: skip
+            raise _Bad("unproved_pieces must be a list of [a, b] pairs")
+        settings = d.get("settings") or {}
+        if not isinstance(settings, dict):
+            raise _Bad("settings must be an object")
+        pairs = tuple(SeparationResult.from_dict(c) for c in cons)
+        if [p.agents for p in pairs] != pair_names([str(a) for a in agents]):
+            raise _Bad("constraints must be one separation per pair of agents, in order")
+        if d["status"] == "certified" and not (
+            all(c.certified for c in certs) and all(p.status == "proved" for p in pairs)
+            and cex is None
+        ):  # fmt: skip
+            raise _Bad("status 'certified', but an agent or a pair is not proved")
+        return cls(
+            status=d["status"], spec_sha256=str(d.get("spec_sha256")),
+            tube_sha256=str(d.get("tube_sha256")), pinstt_version=str(d.get("pinstt_version")),
+            horizon=_num_in(d, "horizon"), agents=tuple(str(a) for a in agents),
+            agent_certificates=certs,
+            constraints=pairs,
+            counterexample=None if cex is None else FleetCounterexample.from_dict(cex),
+            unproved_pieces=[(_num_in({"a": a}, "a"), _num_in({"b": b}, "b")) for a, b in pieces],
+            elapsed_s=_num_in(d, "elapsed_s"), spec_name=d.get("spec_name"),
+            reason=d.get("reason"), settings=dict(settings),
+        )  # fmt: skip
+
+
+def _file_text(d: dict[str, Any]) -> str:
+    """A certificate file's text: its data and, last, ``payload_sha256`` over all of it."""
+    d["payload_sha256"] = payload_sha256(d)
+    return json.dumps(d, indent=2, allow_nan=False) + "\n"
+
+
+def task_certificate(
+    tube: Any, certs: Sequence[Certificate], sep: Any, settings: dict[str, Any], start: float
+) -> Certificate | FleetCertificate:
+    """The certificate of a task with A >= 1 agents from its agents' certificates ``certs``
+    and its pairs' :class:`~.separation.SeparationProof` ``sep``: the agent's own
+    :class:`Certificate` when A = 1 (no pair: nothing to add), else a
+    :class:`FleetCertificate` ("violated" when any part is, "certified" when all are, else
+    "inconclusive"; a pair's counterexample before an agent's). The one place that picks the
+    type (like :func:`~pinstt_cli.tube.task_tube`); ``start``: the proof's perf_counter start.
+    """
+    if len(certs) == 1:
+        return certs[0]
+    names = tube.agents
+    cex = pair_counterexample(sep, names)
+    for name, c in zip(names, certs, strict=True):
+        x = c.counterexample
+        if cex is None and x is not None:
+            cex = FleetCounterexample(x.time, x.constraint, x.margin, (name,), x.obstacle)
+    statuses = [c.status for c in certs] + [sep.status]
+    if "violated" in statuses:
+        status = "violated"
+    elif all(s == "certified" for s in statuses):
+        status = "certified"
+    else:
+        status = "inconclusive"
+    reason = None
+    if status == "inconclusive":
+        why = [f"{n}: {c.reason}" for n, c in zip(names, certs, strict=True)
+               if c.status == "inconclusive"]  # fmt: skip
+        if sep.status == "inconclusive":
+            why.append(f"separation: {sep.reason}")
+        reason = "; ".join(why) or None
+    return FleetCertificate(
+        status=status, spec_sha256=spec_sha256(tube.spec), tube_sha256=tube.sha256,
+        pinstt_version=__version__, horizon=float(tube.horizon), agents=tuple(names),
+        agent_certificates=tuple(certs), constraints=pair_rows(sep, names), counterexample=cex,
+        unproved_pieces=list(sep.unproved_pieces), elapsed_s=time.perf_counter() - start,
+        separation=sep, spec_name=tube.spec.name, reason=reason, settings=settings,
+    )  # fmt: skip
+
+
 def certificate_json_schema() -> dict[str, Any]:
     """The JSON Schema (draft 2020-12) of a certificate file."""
     return json.loads(json.dumps(CERTIFICATE_SCHEMA))
@@ -464,8 +464,7 @@ def _refuse_constant(name: str) -> Any:
 def load_certificate(path: str | Path) -> Certificate:
     """Read a certificate; ArtifactError when missing, truncated, invalid or of another version.
 
-    A fleet's certificate (schema_version 4) is read as a
-    :class:`~pinstt_cli.proof.fleet_certificate.FleetCertificate`."""
+    A fleet's certificate (schema_version 4) is read as a :class:`FleetCertificate`."""
     p = Path(path)
     try:
         if p.is_dir():
@@ -485,13 +484,9 @@ def load_certificate(path: str | Path) -> Certificate:
             f"{p}: not a valid certificate (invalid or truncated JSON: {exc}); {REVERIFY}"
         ) from None
     try:
-        if isinstance(data, dict) and data.get("schema_version") == 4:  # a fleet's
-            from .fleet_certificate import FleetCertificate
-
-            return FleetCertificate._from_dict(  # type: ignore[return-value]
-                data, Certificate._from_dict, require_payload=True
-            )
-        return Certificate._from_dict(data, require_payload=True)
+        many = isinstance(data, dict) and data.get("schema_version") == FLEET_SCHEMA_VERSION
+        read = FleetCertificate._from_dict if many else Certificate._from_dict  # the format's
+        return read(data, require_payload=True)  # type: ignore[return-value]
     except _Bad as exc:
         hint = "" if REVERIFY in str(exc) else f"; {REVERIFY}"
         raise ArtifactError(f"{p}: invalid certificate: {exc}{hint}") from None
@@ -500,23 +495,27 @@ def load_certificate(path: str | Path) -> Certificate:
 def certificate_mismatch(cert: Certificate | dict[str, Any], tube: Any) -> str | None:
     """Why ``cert`` does not vouch for ``tube`` (another tube or spec), or None when it does.
 
-    ``cert`` is a Certificate or its JSON data; ``tube`` a :class:`~pinstt_cli.tube.Tube`.
-    The message names both tubes and both specs by hash (the first 12 hex digits).
+    ``cert`` is a certificate or its JSON data; ``tube`` a :class:`~pinstt_cli.tube.Tube` or a
+    :class:`~pinstt_cli.tube.FleetTube`: the whole's hashes, then every agent's certificate
+    against that agent's tube and spec (a one-robot certificate is its own agent's). The
+    message names both tubes and both specs by hash (the first 12 hex digits).
     """
     data = cert.to_dict() if hasattr(cert, "to_dict") else dict(cert)
-    fleet = getattr(tube, "agents", None) is not None  # a FleetTube: its fleet_sha256
-    want_tube, want_spec = tube.sha256 if fleet else tube_sha256(tube), spec_sha256(tube.spec)
+    want_tube, want_spec = tube.sha256, spec_sha256(tube.spec)
     got_tube, got_spec = data.get("tube_sha256"), data.get("spec_sha256")
-    if got_tube == want_tube and got_spec == want_spec:
-        if fleet:  # and every agent's certificate is of that agent's tube
-            from .fleet_certificate import agent_certificates_mismatch
-
-            return agent_certificates_mismatch(data, tube)
-        return None
-    return (
-        f"it certifies tube {_short(got_tube)} of spec {_short(got_spec)}, not this tube "
-        f"{_short(want_tube)} of spec {_short(want_spec)}"
-    )
+    if (got_tube, got_spec) != (want_tube, want_spec):
+        return (
+            f"it certifies tube {_short(got_tube)} of spec {_short(got_spec)}, not this tube "
+            f"{_short(want_tube)} of spec {_short(want_spec)}"
+        )
+    subs, agents = data.get("agent_certificates", [data]), tube.agent_tubes
+    if not isinstance(subs, list) or len(subs) != len(agents):
+        return f"it does not hold one certificate per agent ({len(agents)})"
+    for i, (sub, agent) in enumerate(zip(subs, agents, strict=True)):
+        want = (tube_sha256(agent), spec_sha256(agent_spec(tube.spec, i)))
+        if not isinstance(sub, dict) or (sub.get("tube_sha256"), sub.get("spec_sha256")) != want:
+            return f"its certificate of agent {tube.agents[i]} is another tube's"  # A >= 2
+    return None
 
 
 def _short(sha: Any) -> str:

@@ -13,6 +13,7 @@ VISITS_SCHEMA_VERSION = 3  # 3: constraints of kind "visit" (task.visits); writt
 # 5 (4 is a fleet's): speed_limits, the proved ||dc/dt|| <= L_c and |dr/dt| <= L_r that
 # "certified" now includes; reason "work_budget"; visits allowed. Every certificate written.
 SPEED_SCHEMA_VERSION = 5
+FLEET_SCHEMA_VERSION = 4  # a task with A >= 2 agents: agent_certificates and the pairs
 READ_VERSIONS = (SCHEMA_VERSION, VISITS_SCHEMA_VERSION, SPEED_SCHEMA_VERSION)
 SPEED_LIMIT_NAMES = ("center", "radius")
 STATUSES = ("certified", "violated", "inconclusive")

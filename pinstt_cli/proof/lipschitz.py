@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .certificate import LipschitzCheck, LipschitzReport
+from .certificate_rows import LipschitzCheck, LipschitzReport
 from .collocation import collocation_times as spec_times
 from .enclosures import TubeParams, ansatz_bounds
 from .intervals import (

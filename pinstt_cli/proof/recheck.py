@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..errors import ArtifactError
+from .verification import verify
 
 REVERIFY = "verify the tube again: pinstt verify TUBE"
 
@@ -38,8 +39,6 @@ def recheck(cert: Any, tube: Any, *, exact: bool = False) -> Any:
     proved something else. ``exact``: refuse any other status too, also a weaker one (a run
     folder's certificate is then simply written again).
     """
-    from .verify_any import verify
-
     fresh = verify(tube, **_budgets(cert))
     why = _disagreement(cert, fresh, exact)
     if why is not None:
@@ -48,20 +47,6 @@ def recheck(cert: Any, tube: Any, *, exact: bool = False) -> Any:
             f"edited, or made by another pinstt); {REVERIFY}"
         )
     return fresh
-
-
-def _rows(cert: Any) -> dict[str, str]:
-    """Every row's status by name: constraints, speed limits, pairs, agents' rows."""
-    out = {f"constraint {c.name}": c.status for c in cert.constraints if hasattr(c, "name")}
-    out.update({f"pair {' / '.join(c.agents)}": c.status for c in cert.constraints
-                if hasattr(c, "agents")})  # fmt: skip
-    out.update({f"speed limit {v.name}": v.status for v in getattr(cert, "speed_limits", [])})
-    agents = getattr(cert, "agents", None) or ()
-    subs = getattr(cert, "agent_certificates", None) or ()
-    for name, sub in zip(agents, subs, strict=False):
-        out[f"agent {name}"] = sub.status
-        out.update({f"agent {name}: {k}": v for k, v in _rows(sub).items()})
-    return out
 
 
 CLAIMS = ("certified", "violated", "proved")  # what a file asserts; "inconclusive" and
@@ -75,7 +60,7 @@ def _disagreement(old: Any, new: Any, exact: bool = False) -> str | None:
     what is written is the proof's "certified"."""
     if (exact or old.status in CLAIMS) and old.status != new.status:
         return f"{old.status!r} ({new.status!r} now)"
-    mine, theirs = _rows(old), _rows(new)
+    mine, theirs = old.rows(), new.rows()  # every row's status by name: agents, pairs
     for name, st in mine.items():
         if (exact or st in CLAIMS) and name in theirs and theirs[name] != st:
             return f"{name} is {st!r} ({theirs[name]!r} now)"

@@ -1,4 +1,9 @@
-"""``verify(tube)``: prove a tube's T-RAS constraints over the whole continuous horizon.
+"""``verify(tube)``: prove a task's tube, A >= 1 agents, over the whole continuous horizon.
+
+One path for every task: each agent's T-RAS constraints are proved by the per-agent core,
+:func:`verify_agent` (below), then every pair's separation by
+:func:`~.separation.prove_separation` (no pair when A = 1);
+:func:`~.certificate.task_certificate` packs the result (one robot: its Certificate itself).
 
 Route 1 (the proof; beyond the paper). [0, t_c] is split into pieces, s = t / t_c in dyadic
 intervals [k 2^-d, (k + 1) 2^-d] (exact in float64). On every piece, rounding-safe interval
@@ -30,26 +35,20 @@ Route 2 (the paper's Lipschitz theorem, reported beside the proof): see
 
 from __future__ import annotations
 
-import contextlib
-import functools
 import math
 import time
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 
 from .._version import __version__
 from ..errors import ArtifactError
-from ..spec import spec_sha256
+from ..spec import agent_spec, spec_sha256
 from ..tube import tube_sha256
-from .certificate import (
-    SPEED_LIMIT_NAMES,
-    Certificate,
-    ConstraintResult,
-    Counterexample,
-    SpeedResult,
-)
+from .blas import single_threaded_blas as _single_threaded_blas
+from .certificate import Certificate, FleetCertificate, task_certificate
+from .certificate_rows import ConstraintResult, Counterexample, SpeedResult
+from .certificate_schema import SPEED_LIMIT_NAMES
 from .enclosures import TubeBounds, ansatz_bounds, tube_bounds
 from .intervals import (
     add_lo,
@@ -76,6 +75,7 @@ from .lipschitz import (  # noqa: F401  (re-exported)
     lipschitz_report,
 )
 from .problem import Problem, point_bounds, point_margins
+from .separation import prove_separation
 from .speed import SPEED_NAMES, speed_limits, speed_lower, speed_margins, speed_upper
 from .visits import prove_visits
 
@@ -98,42 +98,6 @@ _point_bounds = point_bounds
 def _collocation_minima(prob: Problem, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Route 2's minima with this module's tunables (PRUNE_MIN_PAIRS, BLOCK_ELEMENTS)."""
     return collocation_minima(prob, times, PRUNE_MIN_PAIRS, BLOCK_ELEMENTS)
-
-
-@functools.cache
-def _openblas_set_threads_local() -> Any:
-    """OpenBLAS's thread-local ``openblas_set_num_threads_local`` (ctypes), or None."""
-    try:
-        import ctypes
-
-        with open("/proc/self/maps", encoding="utf-8", errors="replace") as fh:
-            paths = sorted({ln.split()[-1] for ln in fh if "openblas" in ln.lower() and "/" in ln})
-        for path in paths:
-            fn = getattr(ctypes.CDLL(path), "openblas_set_num_threads_local", None)
-            if fn is not None:
-                fn.restype, fn.argtypes = ctypes.c_int, [ctypes.c_int]
-                return fn
-    except (OSError, AttributeError, IndexError, ValueError):
-        pass
-    return None
-
-
-@contextlib.contextmanager
-def _single_threaded_blas() -> Iterator[None]:
-    """Run this thread's BLAS calls single-threaded (restored afterwards).
-
-    The products here are small ((pieces, 32) @ (32, 32)); OpenBLAS's worker threads cost far
-    more than they save and, on a busy machine, slow each product down by 50x or more.
-    """
-    fn = _openblas_set_threads_local()
-    if fn is None:
-        yield
-        return
-    prev = fn(1)
-    try:
-        yield
-    finally:
-        fn(prev)
 
 
 def _check_tube(tube: Any) -> None:
@@ -325,26 +289,53 @@ def verify(
     *,
     max_depth: int = DEFAULT_MAX_DEPTH,
     time_budget: float | None = DEFAULT_TIME_BUDGET,
+    max_pieces: int | None = DEFAULT_MAX_PIECES,
     prune: bool = True,
     initial_depth: int = DEFAULT_INITIAL_DEPTH,
-    max_pieces: int | None = DEFAULT_MAX_PIECES,
-) -> Certificate:
-    """Prove (or refute) every constraint of ``tube`` over [0, t_c]; returns a Certificate.
+) -> Certificate | FleetCertificate:
+    """Prove (or refute) a task's tube with A >= 1 agents (a :class:`~pinstt_cli.tube.Tube`
+    or a :class:`~pinstt_cli.tube.FleetTube`) over [0, t_c]: every agent's constraints
+    (:func:`verify_agent`, each with ``max_pieces`` pieces), then every pair's separation
+    (:func:`~.separation.prove_separation`; no pair when A = 1). Returns the agent's own
+    :class:`~.certificate.Certificate` when A = 1, else a
+    :class:`~.certificate.FleetCertificate` (:func:`~.certificate.task_certificate`).
 
-    max_depth: the finest pieces are t_c / 2^max_depth long; max_pieces: the work budget, the
-    pieces evaluated in all (None: no limit): a level that would pass it is not started and
-    the run stops "inconclusive" (reason "work_budget"), the same on a loaded machine as on
-    an idle one; time_budget: seconds (default None: no clock), an optional second stop that
-    depends on the machine; prune: skip recomputing obstacles already proved clear of a parent
-    piece (never changes the status); initial_depth: the first level has 2^initial_depth
-    pieces. "certified" means: proved for every t in [0, t_c] in real arithmetic for the
-    float64 weights (rounding-safe): every geometric constraint, Γ(0) ⊆ S, Γ(t_c) ⊆ T, and
-    the speed limits ||dc/dt|| <= L_c and |dr/dt| <= L_r (``tube.lipschitz``, :mod:`.speed`).
-    The certificate names the tube by its content hash (:func:`pinstt_cli.tube.tube_sha256`:
-    the same for the tube in memory and for its checkpoint) and the spec by its sha256.
-    (A fleet: :func:`.fleet_verification.verify_fleet`; the library's ``pinstt_cli.verify``
-    takes either, :func:`.verify_any.verify`.)
+    The budgets are :func:`verify_agent`'s. An optional ``time_budget`` is shared: each agent
+    proves with what is left of it (at least a twentieth; the first with all of it), the
+    pairs with what is left after the agents (at least a tenth).
     """
+    _check_budgets(max_depth, time_budget, max_pieces)
+    start = time.perf_counter()
+    tubes = _agent_tubes(tube)
+    certs: list[Certificate] = []
+    spent = 0.0
+    for agent in tubes:
+        budget = None if time_budget is None else max(time_budget - spent, 0.05 * time_budget)
+        certs.append(verify_agent(agent, max_depth=max_depth, time_budget=budget, prune=prune,
+                                  initial_depth=initial_depth, max_pieces=max_pieces))  # fmt: skip
+        spent = time.perf_counter() - start
+    budget = None if time_budget is None else max(time_budget - spent, 0.1 * time_budget)
+    sep = prove_separation(list(tubes), tube.spec.task.separation_m, max_depth=max_depth,
+                           time_budget=budget)  # fmt: skip
+    settings = {"max_depth": max_depth, "time_budget": time_budget, "max_pieces": max_pieces}
+    return task_certificate(tube, certs, sep, settings, start)
+
+
+def _agent_tubes(tube: Any) -> tuple[Any, ...]:
+    """The task's agents' tubes, each checked to be for that agent's spec: :func:`verify_agent`
+    proves a tube against the spec it carries, so a tube of another task's (or another
+    agent's) spec would be certified for constraints that are not this task's."""
+    names, tubes = tube.spec.task.agent_names, tube.agent_tubes
+    if len(tubes) != tube.spec.task.agent_count:
+        raise ArtifactError(f"fleet: {len(tubes)} tubes for {tube.spec.task.agent_count} agents")
+    for i, agent in enumerate(tubes):
+        if spec_sha256(agent.spec) != spec_sha256(agent_spec(tube.spec, i)):
+            raise ArtifactError(f"fleet: the tube of agent {names[i]} was made for another spec "
+                                f"({agent.spec.name or 'unnamed'}), not this agent's")  # fmt: skip
+    return tubes
+
+
+def _check_budgets(max_depth: Any, time_budget: Any, max_pieces: Any) -> None:
     if isinstance(max_depth, bool) or not isinstance(max_depth, int) or max_depth < 0:
         raise ValueError(f"max_depth must be an integer >= 0 (got {max_depth!r})")
     if max_depth > 60:
@@ -357,6 +348,33 @@ def verify(
         isinstance(max_pieces, bool) or not isinstance(max_pieces, int) or max_pieces < 1
     ):
         raise ValueError(f"max_pieces must be an integer >= 1 or None (got {max_pieces!r})")
+
+
+def verify_agent(
+    tube: Any,
+    *,
+    max_depth: int = DEFAULT_MAX_DEPTH,
+    time_budget: float | None = DEFAULT_TIME_BUDGET,
+    prune: bool = True,
+    initial_depth: int = DEFAULT_INITIAL_DEPTH,
+    max_pieces: int | None = DEFAULT_MAX_PIECES,
+) -> Certificate:
+    """Prove (or refute) every constraint of one agent's ``tube`` over [0, t_c]: a Certificate.
+
+    max_depth: the finest pieces are t_c / 2^max_depth long; max_pieces: the work budget, the
+    pieces evaluated in all (None: no limit): a level that would pass it is not started and
+    the run stops "inconclusive" (reason "work_budget"), the same on a loaded machine as on
+    an idle one; time_budget: seconds (default None: no clock), an optional second stop that
+    depends on the machine; prune: skip recomputing obstacles already proved clear of a parent
+    piece (never changes the status); initial_depth: the first level has 2^initial_depth
+    pieces. "certified" means: proved for every t in [0, t_c] in real arithmetic for the
+    float64 weights (rounding-safe): every geometric constraint, Γ(0) ⊆ S, Γ(t_c) ⊆ T, and
+    the speed limits ||dc/dt|| <= L_c and |dr/dt| <= L_r (``tube.lipschitz``, :mod:`.speed`).
+    The certificate names the tube by its content hash (:func:`pinstt_cli.tube.tube_sha256`:
+    the same for the tube in memory and for its checkpoint) and the spec by its sha256.
+    (The task's proof, for A >= 1 agents and their pairs, is :func:`verify`.)
+    """
+    _check_budgets(max_depth, time_budget, max_pieces)
     start = time.perf_counter()
     deadline = math.inf if time_budget is None else start + float(time_budget)
     _check_tube(tube)
