@@ -60,10 +60,13 @@ def dense_margins_at(tube: Tube, t: np.ndarray) -> tuple[np.ndarray, dict[str, n
 
 
 def proved_bound(cert, name: str) -> float:
-    """The certificate's proved lower bound of a margin (a speed limit's as L - max speed)."""
+    """The certificate's proved lower bound of a margin (a speed limit's as L - max speed).
+
+    A violated speed limit's ``max_speed`` is the speed at its counterexample (docs/verify.md),
+    a witness and not a bound: it has none (-inf); :func:`check_case` checks the witness."""
     if name.startswith("speed:"):
         v = cert.speed_limit(name.split(":", 1)[1])
-        return v.limit - v.max_speed
+        return -math.inf if v.status == "violated" else v.limit - v.max_speed
     return cert.constraint(name).min_margin
 
 
@@ -315,6 +318,10 @@ def check_case(tube: Tube, cert) -> None:
     dense_min = {k: float(v.min()) for k, v in dense.items()}
     for name, value in dense_min.items():
         assert value >= proved_bound(cert, name) - 1e-12, (name, value)
+    for v in cert.speed_limits:  # a violated limit's speed is the tube's, at worst_time
+        if v.status == "violated":
+            at = margin_at(tube, f"speed:{v.name}", v.worst_time)
+            assert at < 0 and at == pytest.approx(v.limit - v.max_speed, rel=1e-9, abs=1e-12)
     if cert.status == "certified":
         assert min(dense_min.values()) >= 0.0
     if min(dense_min.values()) < 0.0:
