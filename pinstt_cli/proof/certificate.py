@@ -145,6 +145,16 @@ class Certificate:
                 return c
         raise KeyError(name)
 
+    @property
+    def per_agent(self) -> tuple[Certificate, ...]:
+        """The agents' certificates: ``(self,)`` (a robot is a fleet of one)."""
+        return (self,)
+
+    @property
+    def pairs(self) -> tuple[SeparationResult, ...]:
+        """The pairs' rows: none for one robot."""
+        return ()
+
     def rows(self) -> dict[str, str]:
         """Every row's status by name: the constraints and the speed limits."""
         out = {f"constraint {c.name}": c.status for c in self.constraints}
@@ -310,6 +320,16 @@ class FleetCertificate:
     def min_margin(self) -> float:
         own = [c.min_margin for c in self.agent_certificates]
         return min([*own, *(c.min_margin for c in self.constraints)], default=math.inf)
+
+    @property
+    def per_agent(self) -> tuple[Certificate, ...]:
+        """The agents' certificates, in the agents' order."""
+        return self.agent_certificates
+
+    @property
+    def pairs(self) -> tuple[SeparationResult, ...]:
+        """The pairs' rows (``constraints``)."""
+        return self.constraints
 
     def rows(self) -> dict[str, str]:
         """Every row's status by name: the pairs, every agent's status and its rows."""
