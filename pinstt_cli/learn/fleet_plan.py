@@ -10,9 +10,11 @@ agents already planned. Every agent's radius is capped at its *travel radius*
 min(r_S, r_T) between the ends (:func:`~pinstt_cli.learn.base_curve.radius_profile`), which
 keeps the reservations thin; it ramps to r_S and r_T at the ends at the rate limit.
 
-The result is a warm start, not a proof: joint training (:mod:`.fleet_training`) and the
-separation proof (:mod:`pinstt_cli.proof.separation`) decide. When the straight tubes of all
-agents are clear of the obstacles and of each other (densely sampled) there is no search.
+The result is a warm start, not a proof: training (:mod:`.training`, the agents together with
+the pair loss of :mod:`.pairs`) and the separation proof (:mod:`pinstt_cli.proof.separation`)
+decide; :func:`fleet_candidates` is what training starts a fleet from. When the straight tubes
+of all agents are clear of the obstacles and of each other (densely sampled) there is no
+search.
 """
 
 from __future__ import annotations
@@ -29,7 +31,14 @@ from ..proof.separation import pair_gaps
 from ..spec import Spec
 from ..tube import BaseCurve, Boundary
 from .base_curve import RADIUS_RATE_SHARE, base_curve
-from .planning import PROOF_BUDGET_S, ROUTE_BUDGET_S, SEARCH_DIMS, deadline_check
+from .planning import (
+    PROOF_BUDGET_S,
+    ROUTE_BUDGET_S,
+    SEARCH_DIMS,
+    Candidates,
+    deadline_check,
+    split_timing,
+)
 from .route import true_clearance
 
 RESERVATION_STEPS = 48  # waypoints of a reservation over [0, t_c]
@@ -236,6 +245,21 @@ def plan_fleet(spec: Spec, subs: list[Spec]) -> tuple[list[BaseCurve | None], di
     rec.update(method="prioritized candidates and space-time routes", feasibility="route found",
                labels=labels, cells=cells, search_s=search_s)  # fmt: skip
     return [cd.base for cd in chosen], _done(rec, t0)
+
+
+def fleet_candidates(
+    spec: Spec, subs: list[Spec], route: bool, after_easy: bool = False
+) -> tuple[Candidates, dict[str, Any], dict[str, float]]:
+    """A fleet's warm start as training's one candidate (a base per agent): :func:`plan_fleet`,
+    or every agent's straight line when ``route`` is off; the planning record (deterministic)
+    and its timings. Raises TaskInfeasible when an agent cannot arrive in time, or cannot
+    reach its target even alone (proved). (A fleet has no easy attempt: ``after_easy`` is
+    unused.)"""
+    if not route:
+        return [(None,) * len(subs)], {"method": "straight lines (route off)"}, {}
+    bases, rec = plan_fleet(spec, subs)
+    rec, times = split_timing(rec)
+    return [tuple(bases)], rec, times
 
 
 def _agent_routes(spec: Spec, subs: list[Spec], obs: Obstacles, clear: list[bool],

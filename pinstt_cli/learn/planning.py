@@ -13,6 +13,9 @@
    otherwise the task is "undecided" and training goes on from the straight line.
 
 Only n = 2 and 3 are searched; other dimensions keep the straight line and say so.
+:func:`robot_candidates` is what training starts one robot from (a mission's base curve
+through its regions, the straight line with ``--no-route``, else :func:`plan`'s candidates);
+a fleet's is :func:`.fleet_plan.fleet_candidates`.
 """
 
 from __future__ import annotations
@@ -108,6 +111,32 @@ def plan(spec: Spec, *, candidates: int = 3) -> Plan:
         )
     rec["feasibility"] = "undecided"
     return Plan((None,), _done(rec, t0))
+
+
+Candidates = list[tuple[BaseCurve | None, ...]]  # warm starts to try: one base per agent
+
+
+def robot_candidates(
+    spec: Spec, subs: list[Spec], route: bool, after_easy: bool
+) -> tuple[Candidates, dict[str, Any], dict[str, float]]:
+    """One robot's warm starts in the order to try (each a one-agent tuple), the planning
+    record (deterministic) and its timings: a mission's base curve through its regions
+    (:func:`.visits.visit_base_curve`), the straight line when ``route`` is off, else
+    :func:`plan`'s candidates (without the straight line when the easy attempt from it ran,
+    ``after_easy``). Raises TaskInfeasible when no tube exists (proved)."""
+    if spec.task.visits:  # a mission: the base curve through the regions (learn/visits.py)
+        from .visits import visit_base_curve
+
+        t0 = time.perf_counter()
+        base, rec = visit_base_curve(spec, route)
+        took = time.perf_counter() - t0
+        return [(base,)], {**rec, "feasibility": "route found"}, {"time_s": took, "search_s": took}
+    if not route:
+        return [(None,)], {"method": "straight line (route off)"}, {}
+    the_plan = plan(spec)
+    rec, times = split_timing(the_plan.record)
+    bases = tuple(b for b in the_plan.bases if b is not None) if after_easy else the_plan.bases
+    return [(b,) for b in bases or (None,)], rec, times
 
 
 def deadline_check(spec: Spec) -> None:
