@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 from pinstt_cli.cli import app
 from pinstt_cli.errors import ArtifactError
 from pinstt_cli.learn.checkpoint import fleet_to_dict, load_tube, save_tube
-from pinstt_cli.learn.fleet_training import train_fleet
+from pinstt_cli.learn.training import train
 from pinstt_cli.proof.certificate import Certificate, FleetCertificate
 from pinstt_cli.proof.separation import prove_separation
 from pinstt_cli.proof.verification import verify as verify_fleet  # the one path, A >= 1
@@ -115,7 +115,7 @@ def _two_crossing() -> str:
 @pytest.fixture(scope="module")
 def crossing_fleet() -> FleetTube:
     spec = load_spec_text(_two_crossing())
-    return train_fleet(spec)
+    return train(spec).tube
 
 
 def test_joint_training_separates_crossing_agents(crossing_fleet: FleetTube) -> None:
@@ -226,9 +226,9 @@ def test_load_certificate_reads_a_fleet_certificate(crossing_fleet: FleetTube, t
 
 
 def test_an_impossible_swap_stops_on_a_stall_not_converged(monkeypatch) -> None:
-    from pinstt_cli.learn import fleet_training
+    from pinstt_cli.learn import training
 
-    monkeypatch.setattr(fleet_training, "STALL_EPOCHS", 100)  # the test's patience
+    monkeypatch.setattr(training, "FLEET_STALL_EPOCHS", 100)  # the test's patience
     # a corridor 0.36 m wide: two balls of radius >= 0.1 cannot pass each other in it, so the
     # swap is impossible for any horizon; training says "not converged" (exit 1), early
     yaml = (
@@ -239,7 +239,7 @@ def test_an_impossible_swap_stops_on_a_stall_not_converged(monkeypatch) -> None:
         "system: {plant: single_integrator}\n"
     )
     spec = load_spec_text(yaml)
-    fleet = train_fleet(spec, epochs=4000)
+    fleet = train(spec, epochs=4000).tube
     tr = fleet.metadata["training"]
     assert not tr["converged"] and tr["stalled"] and tr["epochs"] < 4000
     assert verify_fleet(fleet).status != "certified"
@@ -274,7 +274,7 @@ def test_fleets_with_a_map_and_moving_obstacles_are_certified(name: str) -> None
     }
     specs_dir = Path(__file__).resolve().parents[1] / "specs"
     spec = load_spec_text(texts[name], base=specs_dir)
-    fleet = train_fleet(spec)
+    fleet = train(spec).tube
     assert fleet.metadata["training"]["converged"]
     cert = verify_fleet(fleet)
     assert cert.certified, (cert.reason, cert.counterexample)
@@ -334,7 +334,7 @@ def test_a_fleet_with_an_agent_sealed_off_is_proved_infeasible(tmp_path) -> None
     from pinstt_cli.errors import TaskInfeasible
 
     with pytest.raises(TaskInfeasible, match="agent a1, even alone"):
-        train_fleet(load_spec_text(yaml))
+        train(load_spec_text(yaml))
     spec_file = tmp_path / "sealed.yaml"
     spec_file.write_text(yaml)
     res = CliRunner().invoke(app, ["train", str(spec_file), "-o", str(tmp_path / "t.pt"), "-q"])
@@ -363,7 +363,7 @@ def test_a_one_lane_corridor_is_shared_by_waiting() -> None:
         "    - {name: west, start: {center: [7.2, 2.4], radius: 0.13}, target: {center: [0.8, 2.4], radius: 0.13}}\n"  # noqa: E501
         "system: {plant: single_integrator}\n"
     )
-    fleet = train_fleet(load_spec_text(yaml))
+    fleet = train(load_spec_text(yaml)).tube
     tr = fleet.metadata["training"]
     assert tr["converged"] and tr["verified"] == "certified", tr["route"]
     assert verify_fleet(fleet).certified

@@ -19,11 +19,11 @@ def train_fleet_command(spec: Any, out: Path, seed: Any, epochs: Any, device: An
                         update: Any, route: bool) -> None:  # fmt: skip
     """Train, write the fleet checkpoint, print one line; exits 0 converged, 1 not."""
     from ..learn.checkpoint import file_sha256, save_tube
-    from ..learn.fleet_training import train_fleet
+    from ..learn.training import train
 
     try:
-        fleet = train_fleet(spec, seed=seed, epochs=epochs, device=device, progress=update,
-                            route=route)  # fmt: skip
+        fleet = train(spec, seed=seed, epochs=epochs, device=device, progress=update,
+                      route=route).tube  # fmt: skip
     except TaskInfeasible as exc:
         console.print(f"[red]infeasible (proved)[/red]: {escape(exc.reason)}; no tube written",
                       highlight=False)  # fmt: skip

@@ -1,6 +1,6 @@
-"""What the rounds of a training share, for one robot (:mod:`.training`) and for a fleet
-(:mod:`.fleet_training`): the seeds of escalation attempts, the stall detector, the loss
-history's downsampling, a tube's metadata and the refinement from a certificate."""
+"""What the rounds of a training share (:mod:`.training`, :mod:`.team`): the seeds of
+escalation attempts and of the agents, the stall detector, the loss history's downsampling, an
+agent's tube metadata and its refinement from its certificate."""
 
 from __future__ import annotations
 
@@ -19,7 +19,8 @@ STALL_REL = 0.01  # progress: the loss below (1 - STALL_REL) x its best, or fewe
 
 
 def derive_seed(seed: int, attempt: int) -> int:
-    """The initialization seed of escalation attempt ``attempt`` (0: ``seed`` itself).
+    """The initialization seed of escalation attempt ``attempt`` (0: ``seed`` itself); also
+    agent k's seed in a team (:class:`.team.Team`: agent 0 is seeded with ``seed``).
 
     numpy's SeedSequence of (seed, attempt): deterministic, and unrelated to seed + 1, ...
     (which a user may try by hand).

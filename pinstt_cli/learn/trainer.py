@@ -1,10 +1,10 @@
-"""One training round's state and its optimizer loop (torch).
+"""One agent's training state (torch).
 
-:class:`Trainer` holds the parameters, the collocation set with its :class:`LossProblem` and
-active set, and evaluates the loss through the exact ansatz; :func:`iterate` runs optimizer
-steps (Adam or L-BFGS) until every constraint is met at every point, the epoch budget ends or a
-stall detector says so. What to do with a round (escalation, refinement, the result) is
-:mod:`.training`'s.
+:class:`Trainer` holds one agent's parameters, its collocation set with its
+:class:`LossProblem` and active set, and evaluates its loss through the exact ansatz. The
+agents of a task are trained together by :class:`.team.Team` (one trainer per agent, and their
+pairs), whose :func:`.team.iterate` runs the optimizer steps; what to do with a round
+(escalation, refinement, the result) is :mod:`.training`'s.
 
 Parametrization. The exported weights are exactly those of :func:`pinstt_cli.tube.network`.
 During training the last layer is written as W_L = diag(sigma) V_L, b_L = diag(sigma) u_L with
@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -345,80 +345,3 @@ def _with_knots(times: np.ndarray, base: BaseCurve, horizon: float) -> np.ndarra
     k = base.knots
     extra = np.concatenate([k, 0.5 * (k[:-1] + k[1:])]) * horizon
     return np.unique(np.clip(np.concatenate([times, extra]), 0.0, horizon))
-
-
-# ----------------------------------------------------------------------------------------
-# The optimizer loop
-def optimize(
-    tr: Trainer,
-    state: dict[str, int],
-    budget: int,
-    hist: tuple[list[float], list[float]],
-    report: Callable[[float, dict[str, Any], str], None],
-) -> tuple[bool, Any, dict[str, Any], dict[str, Any]]:
-    """Adam steps until every constraint is met at every point or ``budget`` epochs ran."""
-
-    return iterate(tr, state, budget, hist, report, adam_step(tr), "adam")
-
-
-def adam_step(tr: Trainer) -> Callable[[Any], None]:
-    def step(total: Any) -> None:
-        total.backward()
-        tr.adam.step()
-
-    return step
-
-
-def lbfgs(
-    tr: Trainer,
-    state: dict[str, int],
-    budget: int,
-    hist: tuple[list[float], list[float]],
-    report: Callable[[float, dict[str, Any], str], None],
-) -> tuple[bool, Any, dict[str, Any], dict[str, Any]]:
-    """L-BFGS iterations (strong Wolfe line search) after Adam, until met or ``budget``."""
-    opt = tr.torch.optim.LBFGS(
-        [tr.theta], lr=1.0, max_iter=1, history_size=20, line_search_fn="strong_wolfe"
-    )
-
-    def closure() -> Any:
-        opt.zero_grad(set_to_none=True)
-        total, _, _, _ = tr.evaluate()
-        total.backward()
-        return total
-
-    return iterate(tr, state, budget, hist, report, lambda _total: opt.step(closure), "lbfgs")
-
-
-def iterate(
-    tr: Trainer,
-    state: dict[str, int],
-    budget: int,
-    hist: tuple[list[float], list[float]],
-    report: Callable[[float, dict[str, Any], str], None],
-    step: Callable[[Any], Any],
-    phase: str,
-    stall: Callable[[int, float, dict[str, Any]], bool] | None = None,
-) -> tuple[bool, Any, dict[str, Any], dict[str, Any]]:
-    """Evaluate, record, stop when met, at ``budget`` or when ``stall`` says so, else take one
-    ``step`` of the loss."""
-    while True:
-        total, terms, viol, bc_err = tr.evaluate()
-        loss = total.detach().item()
-        hist[0].append(float(state["epoch"]))
-        hist[1].append(loss)
-        met = tr.met(loss, terms, bc_err)
-        if (
-            met
-            or state["epoch"] >= budget
-            or (stall is not None and stall(state["epoch"], loss, viol))
-        ):
-            return met, total.detach(), _detach(terms), _detach(viol)
-        if state["epoch"] % PROGRESS_EVERY == 0:
-            report(loss, viol, phase)
-        step(total)
-        state["epoch"] += 1
-
-
-def _detach(d: dict[str, Any]) -> dict[str, Any]:
-    return {k: v.detach() for k, v in d.items()}

@@ -1,4 +1,6 @@
-"""Train the tube PINN Γ(t) = B(c(t), r(t)) of a spec: full-batch Adam on time collocation points.
+"""Train the tubes of a task with A >= 1 agents: one robot's tube PINN Γ(t) = B(c(t), r(t)), or
+one per agent of a fleet (``task.agents``), trained together; full-batch Adam on time
+collocation points.
 
 The method of the paper (Basu, Das, Jagtap: "Learning Spatiotemporal Tubes for Temporal
 Reach-Avoid-Stay Tasks using Physics-Informed Neural Networks"), with three changes:
@@ -8,20 +10,25 @@ Reach-Avoid-Stay Tasks using Physics-Informed Neural Networks"), with three chan
 * the workspace box is constrained per face, not through an inscribed ball;
 * verifier in the loop: once the loss is exactly zero, the continuous-time verifier
   (:mod:`pinstt_cli.proof.verification`) checks the tube; a counterexample time (or
-  the midpoints of the pieces it could not prove) joins the collocation set and training goes
-  on, until the tube is certified or the budget (``tube.refinement_rounds``, ``tube.epochs``)
-  ends.
+  the midpoints of the pieces it could not prove) joins the collocation set (of the agent, or
+  the pair times) and training goes on, until the tube is certified or the budget
+  (``tube.refinement_rounds``, ``tube.epochs``) ends.
 
 Training stops as soon as every loss term is exactly 0 (every constraint holds with the margin
-at every collocation point) or when the epoch budget is spent.
+at every collocation point, every pair at every pair time) or when the epoch budget is spent.
 
 Collocation points (``tube.collocation_points: auto``, see :func:`auto_collocation_points`):
 M evenly spaced times including 0 and t_c, spacing h = t_c / (M - 1); every t in [0, t_c] is
 within epsilon = h / 2 of a point (the Lipschitz route of the verifier uses this epsilon).
 
-The parametrization and the optimizer loop are :mod:`.trainer`'s; the result types are in
-:mod:`.result`; this module runs the rounds: the first one with escalation, then verification
-and refinement.
+One path for every A: :func:`train` plans the warm start, runs the first round (attempts) on a
+:class:`.team.Team` of the agents (one :class:`~.trainer.Trainer` each, and their pairs,
+:mod:`.pairs`: none when A = 1), then verification and refinement. What one robot and a
+fleet do differently is data of that path (:func:`_regime`): a robot tries the straight line
+first, plans with :func:`.planning.plan`, climbs the escalation ladder on a stall and may
+finish with L-BFGS; a fleet plans with :func:`.fleet_plan.plan_fleet`, starts exactly on its
+warm start and stops after FLEET_STALL_EPOCHS epochs without progress. The result types are
+in :mod:`.result`; :func:`_pack` is the one place that picks the result's shape.
 """
 
 from __future__ import annotations
@@ -38,8 +45,10 @@ from ..proof.collocation import (  # noqa: F401  (re-exported: training.collocat
     auto_collocation_points,
     collocation_times,
 )
-from ..spec import Spec
-from .planning import SEARCH_DIMS, deadline_check, plan, split_timing
+from ..spec import Spec, agent_specs
+from ..tube import FleetTube, Tube
+from .fleet_plan import fleet_candidates
+from .planning import SEARCH_DIMS, Candidates, deadline_check, robot_candidates
 from .result import TrainProgress, TrainResult
 from .rounds import (  # noqa: F401  (re-exported: what the rounds of a training share)
     HISTORY_POINTS,
@@ -52,6 +61,7 @@ from .rounds import (  # noqa: F401  (re-exported: what the rounds of a training
     _Stall,
     derive_seed,
 )
+from .team import Evaluation, Team, adam_step, iterate, lbfgs, optimize  # noqa: F401
 from .trainer import (  # noqa: F401  (re-exported: the trainer's constants and helpers)
     ACTIVE_BUFFER,
     BOUNDARY_TOL,
@@ -61,16 +71,11 @@ from .trainer import (  # noqa: F401  (re-exported: the trainer's constants and 
     Adam,
     Trainer,
     _torch_threads,
-    adam_step,
     init_parameters,
-    iterate,
-    lbfgs,
-    optimize,
     resolve_device,
     resolve_options,
     workspace_extent,
 )
-from .visits import visit_base_curve
 
 LBFGS_FRACTION = 0.1  # with tube.lbfgs: L-BFGS iterations after Adam, as a fraction of epochs
 ACTIVE_MIN_PAIRS = 20_000  # points x obstacles from which the obstacle term uses an active set
@@ -80,36 +85,63 @@ EASY_EPOCHS = 50  # the first attempt, from the straight line, before any route 
 # (the paper specs meet every constraint in 5-30 epochs from the straight line) ...
 EASY_WORK = 6_000_000  # ... but at most this many (point x obstacle) pair-epochs, at least 5
 # epochs: on a scene with a thousand obstacles the route is cheaper than gradient steps
+FLEET_STALL_EPOCHS = 1000  # a fleet stops after this many epochs without progress (_Stall)
 
 _AUTO: Any = object()
 
 
+@dataclass(frozen=True)
+class _Regime:
+    """What one robot and a fleet do differently: data of the one path (docs/train.md)."""
+
+    plan: Callable[..., tuple[Candidates, dict[str, Any], dict[str, float]]]  # warm starts
+    easy: bool  # a short attempt from the straight line before planning
+    escalate: bool  # restart a stalled attempt up the ladder (escalation_config)
+    lbfgs: bool  # tube.lbfgs is honoured
+    zero_start: bool  # the network's last layer starts at zero on a planned base curve
+    stall_epochs: int | None  # the last attempt and the refinement rounds stop on a stall
+    split: Callable[[Any], tuple[tuple[Any, ...], Any]]  # certificate -> (agents', pairs')
+
+
+def _regime(spec: Spec) -> _Regime:
+    """One robot: the easy attempt, :func:`.planning.plan`, escalation (``tube.escalate``),
+    ``tube.lbfgs``, no stall stop after the last attempt. A fleet: its prioritized warm start
+    (:func:`.fleet_plan.plan_fleet`) taken exactly, no escalation nor L-BFGS (yet), a stop
+    after FLEET_STALL_EPOCHS epochs without progress."""
+    cfg = spec.tube
+    if spec.task.agent_count == 1:
+        return _Regime(
+            plan=robot_candidates, easy=True, escalate=cfg.escalate, lbfgs=cfg.lbfgs,
+            zero_start=False, stall_epochs=None, split=lambda cert: ((cert,), None),
+        )  # fmt: skip
+    return _Regime(
+        plan=fleet_candidates, easy=False, escalate=False, lbfgs=False, zero_start=True,
+        stall_epochs=FLEET_STALL_EPOCHS,
+        split=lambda cert: (tuple(cert.agent_certificates), cert.separation),
+    )  # fmt: skip
+
+
 def prove_no_tube(spec: Spec) -> Any:
-    """Run again the decision that makes :func:`train` say "infeasible (proved)": the
-    deadline and visit-window tests and the plan (route search, then the sound prover), for
-    one robot or, per agent, for a fleet (:func:`.fleet_plan.plan_fleet`). All of it is
-    deterministic (budgets in work), so a claim in a file can be checked before it is shown.
-    Returns the TaskInfeasible (its reason and boxes) when the task is proved infeasible now,
-    else None."""
+    """Run again the decision that makes :func:`train` say "infeasible (proved)": each
+    agent's deadline and visit-window tests and the plan (one robot's route search, then the
+    sound prover; a fleet's :func:`.fleet_plan.plan_fleet`). All of it is deterministic
+    (budgets in work), so a claim in a file can be checked before it is shown. Returns the
+    TaskInfeasible (its reason and boxes) when the task is proved infeasible now, else None."""
     from ..errors import TaskInfeasible
 
+    subs = agent_specs(spec)
     try:
-        if spec.task.is_fleet:
-            from ..spec import agent_specs
-            from .fleet_plan import plan_fleet
-
-            plan_fleet(spec, agent_specs(spec))
-        else:
-            deadline_check(spec)
-            if not spec.task.visits:
-                plan(spec)
+        for sub in subs:
+            deadline_check(sub)
+        if not spec.task.visits:  # a mission's decision is its deadline and windows tests
+            _regime(spec).plan(spec, subs, True, False)
     except TaskInfeasible as exc:
         return exc
     return None
 
 
 def _default_verifier() -> Callable[[Any], Any]:
-    """The verifier in the loop: :func:`pinstt_cli.proof.verification.verify`."""
+    """The verifier in the loop: :func:`pinstt_cli.proof.verification.verify` (A >= 1)."""
     from ..proof.verification import verify
 
     return verify
@@ -125,89 +157,80 @@ def train(
     progress: Callable[[TrainProgress], None] | None = None,
     route: bool = True,
 ) -> TrainResult:
-    """Train the tube of ``spec``; returns a :class:`TrainResult` whose ``.tube`` is the tube.
+    """Train the tube of ``spec``; returns a :class:`TrainResult` whose ``.tube`` is the task's
+    tube: a :class:`~pinstt_cli.tube.Tube` for one robot, a :class:`~pinstt_cli.tube.FleetTube`
+    for a fleet (``task.agents``; the result's fields are then the fleet's record).
 
     seed, epochs, device override ``spec.tube.seed``, ``.epochs``, ``.device`` (the embedded
     spec stays as given). ``verifier``: a callable ``tube -> certificate`` (with ``.status``
     "certified" | "violated" | "inconclusive", ``.counterexample.time``,
-    ``.unproved_pieces``) used for refinement; by default
-    :func:`pinstt_cli.proof.verification.verify`; None disables refinement. ``progress`` is
-    called every PROGRESS_EVERY epochs and at phase changes with a :class:`TrainProgress`.
-    ``route``: plan first (:func:`.planning.plan`: the deadline test, the straight-line
-    check, the route search and the infeasibility proof; raises TaskInfeasible when no tube
-    exists); False starts from the straight line as pinstt 0.1 did. A fleet spec
-    (``task.agents``) trains with :func:`.fleet_training.train_fleet`; the result's ``.tube`` is
-    then a :class:`~pinstt_cli.tube.FleetTube`.
+    ``.unproved_pieces``; a fleet's also ``.agent_certificates`` and ``.separation``) used for
+    refinement; by default :func:`pinstt_cli.proof.verification.verify`; None disables
+    refinement. ``progress`` is called every PROGRESS_EVERY epochs and at phase changes with a
+    :class:`TrainProgress`. ``route``: plan first (one robot: :func:`.planning.plan`, the
+    deadline test, the straight-line check, the route search and the infeasibility proof; a
+    fleet: :func:`.fleet_plan.plan_fleet`; raises TaskInfeasible when no tube exists); False
+    starts from the straight line(s) as pinstt 0.1 did.
 
     The epoch budget counts optimizer steps over all refinement rounds. When it runs out in a
     refinement round, the result is the last tube that met every constraint at its own
     collocation set (``converged`` stays true; ``verified`` says what the verifier found).
     """
-    import torch
-
-    if spec.task.is_fleet:  # one tube per agent, trained together (docs/train.md, "Fleets")
-        from .fleet_training import train_fleet
-
-        fleet = train_fleet(spec, seed=seed, epochs=epochs, device=device,
-                            verifier=True if verifier is _AUTO else verifier, progress=progress,
-                            route=route)  # fmt: skip
-        return TrainResult.from_dict(fleet.metadata["training"], fleet)
     t_start = time.perf_counter()
     cfg = spec.tube
     seed, budget, dev_name, dev, dtype = resolve_options(spec, seed, epochs, device)
     if verifier is _AUTO:
         verifier = _default_verifier()
+    regime = _regime(spec)
 
     threads = 1 if dev.type == "cpu" else None  # small tensors: one thread is fastest
     with _torch_threads(threads):
-        from . import losses
-
         hist: tuple[list[float], list[float]] = ([], [])
         state = {"epoch": 0, "round": 0}
         opt_time, verified = 0.0, None
-        best = None  # (parameters, extra-point count, terms, violations) of the last met tube
+        best = None  # (snapshot, evaluation) of the last team that met every constraint
 
-        def report(loss: float, viol: dict[str, Any], phase: str) -> None:
+        def report(loss: float, counts: dict[str, int], phase: str) -> None:
             if progress is not None:
-                counts = losses.violated_points(viol)
                 progress(TrainProgress(state["epoch"], budget, loss, counts, state["round"], phase))
 
         t0 = time.perf_counter()
-        escalate = cfg.escalate and budget >= 2 * MIN_ATTEMPT_EPOCHS
-        rnd = _Round(spec, seed, dev, dtype, state, budget, hist, report, escalate)
-        tr, met, total, terms, viol, attempts, route_rec, route_times = _first_round(rnd, route)
+        escalate = regime.escalate and budget >= 2 * MIN_ATTEMPT_EPOCHS
+        final_stall = None if regime.stall_epochs is None else _Stall(regime.stall_epochs)
+        rnd = _Round(spec, agent_specs(spec), regime, seed, dev, dtype, state, budget, hist,
+                     report, escalate, final_stall)  # fmt: skip
+        team, met, ev, attempts, route_rec, route_times = _first_round(rnd, route)
         opt_time -= route_times.get("time_s", 0.0)  # planning is timed on its own
         opt_time += time.perf_counter() - t0
         while True:
             t0 = time.perf_counter()
             if state["round"] > 0:  # the first round ran in _attempts
-                met, total, terms, viol = optimize(tr, state, budget, hist, report)
-            if not met and cfg.lbfgs:
+                met, ev = optimize(team, state, budget, hist, report, final_stall)
+            if not met and regime.lbfgs:
                 extra = max(1, int(budget * LBFGS_FRACTION))
-                met, total, terms, viol = lbfgs(tr, state, budget + extra, hist, report)
+                met, ev = lbfgs(team, state, budget + extra, hist, report)
             opt_time += time.perf_counter() - t0
             if not met:
                 break
-            best = (tr.theta.detach().clone(), (tr.times, tr.margins), terms, viol)
+            best = (team.snapshot(), ev)
             if verifier is None:
                 break
-            report(total.item(), viol, "verify")
-            cert = verifier(tr.tube(_metadata(tr, {"converged": True})))
+            report(ev.total.item(), team.counts(ev), "verify")
+            cert = verifier(team.task_tube({"converged": True}))
             verified = str(cert.status)
             if verified == "certified" or state["round"] >= cfg.refinement_rounds:
                 break
-            if not _refine(tr, cert):
+            if not team.refine(*regime.split(cert)):
                 break
             state["round"] += 1
 
         if not met and best is not None:  # the budget ran out in a refinement round
-            with torch.no_grad():
-                tr.theta.copy_(best[0])
-            tr.set_points(*best[1])
-            met, terms, viol = True, best[2], best[3]
-        final_terms = {k: v.item() for k, v in terms.items()}
-        final_loss = float(sum(tr.problem.weights[k] * v for k, v in final_terms.items()))
-        report(final_loss, viol, "done")
+            team.restore(best[0])
+            met, ev = True, best[1]
+        final_terms = team.terms(ev)
+        final_loss = team.weighted(final_terms)
+        counts = team.counts(ev)
+        report(final_loss, counts, "done")
         stats = {
             "converged": bool(met),
             "epochs": state["epoch"],
@@ -215,7 +238,7 @@ def train(
             "optimization_time_s": opt_time,
             "final_loss": final_loss,
             "final_terms": final_terms,
-            "violated_points": losses.violated_points(viol),
+            "violated_points": counts,
             "history": _downsample(*hist),
             "refinement_rounds": state["round"],
             "verified": verified,
@@ -224,16 +247,30 @@ def train(
             "dtype": cfg.dtype,
             "learning_rate": cfg.learning_rate,
             "pinstt_version": __version__,
-            "attempts": attempts,
-            "route": {**route_rec, "candidate": attempts[-1].get("route", "straight line")},
+        }
+        plan = {
+            "route": route_rec,
             "planning_time_s": route_times.get("time_s", 0.0),
             "route_search_time_s": route_times.get("search_s", 0.0),
-            "hidden": list(tr.hidden),
-            "activation": tr.activation,
         }
-        meta = _metadata(tr, stats)
-        tube = tr.tube(meta)
-    return TrainResult.from_dict(meta["training"], tube)
+        stalled = bool(final_stall is not None and final_stall.stalled)
+        tube = _pack(team, stats, plan, attempts, stalled)
+    return TrainResult.from_dict(tube.metadata["training"], tube)
+
+
+def _pack(team: Team, stats: dict[str, Any], plan: dict[str, Any],
+          attempts: list[dict[str, Any]], stalled: bool) -> Tube | FleetTube:  # fmt: skip
+    """The task's tube with its training record: the one place that picks the result's shape.
+    One robot's tube is the task's: its record has the attempts (escalation), the candidate
+    trained from and the network trained. A fleet's record (the FleetTube's) has the agents,
+    whether training stalled and the pair times; each agent's tube says whether it converged."""
+    if len(team.trainers) == 1:
+        tr = team.trainers[0]
+        route = {**plan["route"], "candidate": attempts[-1].get("route", "straight line")}
+        full = {**stats, "attempts": attempts, **plan, "route": route, "hidden": list(tr.hidden),
+                "activation": tr.activation}  # fmt: skip
+        return team.task_tube(full, own=full)
+    return team.task_tube({**stats, **plan, "agents": len(team.trainers), "stalled": stalled})
 
 
 # ----------------------------------------------------------------------------------------
@@ -258,114 +295,116 @@ def escalation_config(
 
 @dataclass
 class _Round:
-    """What the attempts of the first round share: the task, the device, the epoch counter,
-    the budget, the loss history and the progress callback."""
+    """What the attempts of the first round share: the task and its agents, the regime, the
+    device, the epoch counter, the budget, the loss history, the progress callback and the
+    stall detector of the last attempt (None: it runs to the end of the budget)."""
 
     spec: Spec
+    subs: list[Spec]
+    regime: _Regime
     seed: int
     device: Any
     dtype: Any
     state: dict[str, int]
     budget: int
     hist: tuple[list[float], list[float]]
-    report: Callable[[float, dict[str, Any], str], None]
+    report: Callable[[float, dict[str, int], str], None]
     escalate: bool
+    final_stall: Any = None
+
+    def team(self, bases: tuple[Any, ...], hidden: Any = None, activation: Any = None,
+             seed: int | None = None) -> Team:  # fmt: skip
+        """The agents' trainers from ``bases`` (agent k seeded with derive_seed(seed, k))."""
+        seed = self.seed if seed is None else seed
+        return Team(self.spec, self.subs, bases, seed, self.device, self.dtype, hidden,
+                    activation, self.regime.zero_start, ACTIVE_MIN_PAIRS)  # fmt: skip
 
 
 def _attempts(
-    rnd: _Round, bases: tuple[Any, ...] = (None,)
-) -> tuple[Trainer, bool, Any, dict[str, Any], dict[str, Any], list[dict[str, Any]]]:
+    rnd: _Round, candidates: Candidates
+) -> tuple[Team, bool, Evaluation, list[dict[str, Any]]]:
     """The first round of Adam, restarted with :func:`escalation_config` on a stall.
 
     Without ``escalate``: one attempt with the spec's network over the whole budget (the
-    behaviour of pinstt before escalation). With it, an attempt ends when it meets every
-    constraint (then training goes on with it), when it stalls (:class:`_Stall`), or when it
-    has run its share, max(ATTEMPT_SHARE x budget, MIN_ATTEMPT_EPOCHS) epochs; the attempt
-    that would leave fewer than MIN_ATTEMPT_EPOCHS epochs after its share is the last and
-    runs to the end of the budget without stall detection. Epochs count over all attempts.
-    When none meets, the attempt with the lowest final loss is returned.
-    Returns (trainer, met, total, terms, violations, attempt records).
+    behaviour of pinstt before escalation, and a fleet's). With it, an attempt ends when it
+    meets every constraint (then training goes on with it), when it stalls (:class:`_Stall`),
+    or when it has run its share, max(ATTEMPT_SHARE x budget, MIN_ATTEMPT_EPOCHS) epochs; the
+    attempt that would leave fewer than MIN_ATTEMPT_EPOCHS epochs after its share is the last
+    and runs to the end of the budget, or to ``final_stall`` (a fleet's). Epochs count over all
+    attempts. When none meets, the attempt with the lowest final loss is returned.
+    Returns (team, met, last evaluation, attempt records).
     """
-    spec, seed, device, dtype, state = rnd.spec, rnd.seed, rnd.device, rnd.dtype, rnd.state
+    spec, seed, state = rnd.spec, rnd.seed, rnd.state
     budget, hist, report, escalate = rnd.budget, rnd.hist, rnd.report, rnd.escalate
     cfg = spec.tube
     share = max(int(ATTEMPT_SHARE * budget), MIN_ATTEMPT_EPOCHS)
     log: list[dict[str, Any]] = []
-    best: tuple[float, Trainer, tuple[Any, ...]] | None = None
+    best: tuple[float, Team, Evaluation] | None = None
     attempt = 0
-    routes = sum(b is not None for b in bases)
+    straight = [all(b is None for b in cand) for cand in candidates]
+    routes = straight.count(False)
     while True:
-        k, rung = _rung(attempt, len(bases))
+        k, rung = _rung(attempt, len(candidates))
         hidden, act, s = escalation_config(cfg.hidden, cfg.activation, seed, rung)
-        tr = Trainer(spec, s, device, dtype, hidden, act, ACTIVE_MIN_PAIRS, bases[k])
+        team = rnd.team(candidates[k], hidden, act, s)
         start = state["epoch"]
         last = not escalate or budget - (start + share) < MIN_ATTEMPT_EPOCHS
         cap = budget if last else start + share
-        stall = None if last else _Stall()
-        met, total, terms, viol = iterate(tr, state, cap, hist, report, adam_step(tr), "adam",
-                                           stall)  # fmt: skip
-        loss = float(total.item())
+        stall = rnd.final_stall if last else _Stall()
+        met, ev = iterate(team, state, cap, hist, report, team.step, "adam", stall)
+        loss = float(ev.total.item())
         outcome = "met" if met else "stalled" if stall is not None and stall.stalled else (
             "budget" if last else "share")  # fmt: skip
         log.append({
             "attempt": attempt, "hidden": list(hidden), "activation": act, "seed": s,
             "start_epoch": start, "epochs": state["epoch"] - start, "final_loss": loss,
-            "violated_points": int(sum(losses_count(viol).values())), "outcome": outcome,
-            "route": "straight line" if bases[k] is None else f"route {k + 1} of {routes}",
+            "violated_points": int(sum(team.counts(ev).values())), "outcome": outcome,
+            "route": "straight line" if straight[k] else f"route {k + 1} of {routes}",
         })  # fmt: skip
         if met:
-            return tr, met, total, terms, viol, log
+            return team, met, ev, log
         if best is None or loss < best[0]:
-            best = (loss, tr, (total, terms, viol))
+            best = (loss, team, ev)
         if last or state["epoch"] >= budget:
-            tr, (total, terms, viol) = best[1], best[2]
-            return tr, False, total, terms, viol, log
+            return best[1], False, best[2], log
         attempt += 1
 
 
 def _first_round(rnd: _Round, route: bool) -> tuple[Any, ...]:
-    """The first round: the deadline test, a short attempt from the straight line (the easy
-    case stays free: EASY_EPOCHS at most, fewer on large scenes (EASY_WORK), no search);
-    then, if it did not meet every constraint, the plan (route candidates, or a proof of
-    infeasibility) and the attempts of :func:`_attempts` from its candidates. Returns
-    _attempts' tuple plus the planning record (deterministic) and its timings."""
-    spec, seed, device, dtype, state = rnd.spec, rnd.seed, rnd.device, rnd.dtype, rnd.state
-    if spec.task.visits:  # a mission: the base curve through the regions (learn/visits.py)
-        deadline_check(spec)
-        t0 = time.perf_counter()
-        base, rec = visit_base_curve(spec, route)
-        took = time.perf_counter() - t0
-        out = _attempts(rnd, (base,))
-        return (*out, {**rec, "feasibility": "route found"}, {"time_s": took, "search_s": took})
-    if not route:
-        out = _attempts(rnd)
-        return (*out, {"method": "straight line (route off)"}, {})
-    deadline_check(spec)  # raises TaskInfeasible: no tube can arrive in time
+    """The first round: every agent's deadline test, a short attempt from the straight line
+    (one robot: the easy case stays free: EASY_EPOCHS at most, fewer on large scenes
+    (EASY_WORK), no search); then, if it did not meet every constraint, the plan (route
+    candidates, or a proof of infeasibility) and the attempts of :func:`_attempts` from its
+    candidates. Returns (team, met, evaluation, attempt records), the planning record
+    (deterministic) and its timings."""
+    spec, subs, state = rnd.spec, rnd.subs, rnd.state
+    if route or spec.task.visits:
+        for sub in subs:
+            deadline_check(sub)  # raises TaskInfeasible: no tube can arrive in time
     easy: list[dict[str, Any]] = []
-    if spec.dim in SEARCH_DIMS and spec.tube.boundary == "exact":
-        tr = Trainer(spec, seed, device, dtype, None, None, ACTIVE_MIN_PAIRS)
+    if (rnd.regime.easy and route and not spec.task.visits and spec.dim in SEARCH_DIMS
+            and spec.tube.boundary == "exact"):  # fmt: skip
+        team = rnd.team((None,) * len(subs))
+        tr = team.trainers[0]
         pairs = tr.times.size * max(1, spec.task.obstacle_count)  # a map's boxes included
         cap = min(EASY_EPOCHS, max(5, EASY_WORK // pairs), rnd.budget)
-        met, total, terms, viol = iterate(
-            tr, state, cap, rnd.hist, rnd.report, adam_step(tr), "adam"
-        )
+        met, ev = iterate(team, state, cap, rnd.hist, rnd.report, team.step, "adam")
         easy.append({
-            "attempt": 0, "hidden": list(tr.hidden), "activation": tr.activation, "seed": seed,
-            "start_epoch": 0, "epochs": state["epoch"], "final_loss": float(total.item()),
-            "violated_points": int(sum(losses_count(viol).values())),
+            "attempt": 0, "hidden": list(tr.hidden), "activation": tr.activation,
+            "seed": rnd.seed, "start_epoch": 0, "epochs": state["epoch"],
+            "final_loss": float(ev.total.item()),
+            "violated_points": int(sum(team.counts(ev).values())),
             "outcome": "met" if met else "easy budget", "route": "straight line",
         })  # fmt: skip
         if met:
             rec = {"method": "straight line", "feasibility": "feasible"}
-            return tr, met, total, terms, viol, easy, rec, {}
-        del tr  # its loss problem (a map's: (M, K, n) positions) is not needed any more
-    the_plan = plan(spec)
-    rec, times = split_timing(the_plan.record)
-    bases = tuple(b for b in the_plan.bases if b is not None) if easy else the_plan.bases
-    tr, met, total, terms, viol, log = _attempts(rnd, bases or (None,))
+            return team, met, ev, easy, rec, {}
+        del team, tr  # its loss problem (a map's: (M, K, n) positions) is not needed any more
+    candidates, rec, times = rnd.regime.plan(spec, subs, route, bool(easy))
+    team, met, ev, log = _attempts(rnd, candidates)
     for i, a in enumerate(log):
         a["attempt"] = i + len(easy)
-    return tr, met, total, terms, viol, easy + log, rec, times
+    return team, met, ev, easy + log, rec, times
 
 
 def _rung(attempt: int, candidates: int) -> tuple[int, int]:
