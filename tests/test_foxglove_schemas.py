@@ -21,7 +21,6 @@ from mcap.reader import make_reader
 from sim_helpers import sim_spec, straight_tube, wavy_tube
 from test_fleet import _fleet_yaml, _straight_fleet
 
-from pinstt_cli.outputs.fleet_log import write_fleet_rollouts
 from pinstt_cli.outputs.foxglove_scene import foxglove_schema_text
 from pinstt_cli.outputs.mcap_log import STATE_SCHEMA, write_rollouts
 from pinstt_cli.sim.simulation import simulate
@@ -61,7 +60,7 @@ def test_every_foxglove_message_validates_against_the_official_schema(
     if case == "fleet":
         tube = _straight_fleet(spec)
         ro = simulate(tube, rollouts=2, seed=1, dt=0.05)
-        path = write_fleet_rollouts(tmp_path / "rollout.mcap", ro, tube, scene_rate=5.0)
+        path = write_rollouts(tmp_path / "rollout.mcap", ro, tube, scene_rate=5.0)
     else:
         tube = wavy_tube(spec, amplitude=0.3) if case == "omnibot" else straight_tube(spec)
         ro = simulate(tube, rollouts=2, seed=1, dt=0.02 if case != "omnibot" else None)

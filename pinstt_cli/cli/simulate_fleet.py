@@ -46,14 +46,14 @@ def simulate_fleet_command(
     options: dict[str, Any],
 ) -> None:
     """Simulate, write the log, print; exits 0 when every rollout satisfies the fleet task."""
-    from ..outputs.fleet_log import write_fleet_rollouts
+    from ..outputs.mcap_log import write_rollouts
     from ..plants import input_labels
     from ..sim.simulation import simulate
 
     warned = fleet_speed_check(spec, cert)
     with progress_bar as progress:
         fr = simulate(fleet, spec, record_every=stride, progress=progress, **options)
-    write_fleet_rollouts(
+    write_rollouts(
         out,
         fr,
         fleet,

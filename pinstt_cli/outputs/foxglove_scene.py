@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -88,6 +88,39 @@ GREEN, BLUE, TUBE = (
     _color(1, 0.8, 0, 0.25),
 )
 RED, GREY, ROBOT = _color(0.9, 0.15, 0.1, 0.8), _color(0.6, 0.6, 0.6, 0.08), _color(0, 0, 0, 1)
+TRAIL = _color(0.1, 0.1, 0.1, 0.9)
+
+
+class Palette(NamedTuple):
+    """An agent's colours in the scene: its tube ball, its robots (a failed one is red) and
+    rollout 0's trail."""
+
+    tube: dict[str, float] = TUBE
+    robot: dict[str, float] = ROBOT
+    trail: dict[str, float] = TRAIL
+
+
+SCENE_PALETTE = Palette()  # one robot's (a one-robot task)
+# each agent of a fleet in its own colour: the report's (figures.style.AGENT_COLOURS, tab10),
+# as RGB in [0, 1]
+AGENT_RGB = (
+    (0.12, 0.47, 0.71),
+    (1.0, 0.5, 0.05),
+    (0.17, 0.63, 0.17),
+    (0.84, 0.15, 0.16),
+    (0.58, 0.4, 0.74),
+    (0.55, 0.34, 0.29),
+    (0.89, 0.47, 0.76),
+    (0.5, 0.5, 0.5),
+    (0.74, 0.74, 0.13),
+    (0.09, 0.75, 0.81),
+)
+
+
+def agent_palette(a: int) -> Palette:
+    """Agent ``a``'s colours (of :data:`AGENT_RGB`, cycling)."""
+    r, g, b = AGENT_RGB[a % len(AGENT_RGB)]
+    return Palette(_color(r, g, b, 0.25), _color(r, g, b, 1.0), _color(r, g, b, 0.9))
 
 
 def _flat_size(size: list[float], n: int, thickness: float) -> list[float]:
@@ -95,9 +128,17 @@ def _flat_size(size: list[float], n: int, thickness: float) -> list[float]:
 
 
 def scene_update(
-    ns: int, t: float, ro: Any, spec: Any, i: int, rows: list[int], obs: Any = None
+    ns: int,
+    t: float,
+    ro: Any,
+    spec: Any,
+    i: int,
+    rows: list[int],
+    obs: Any = None,
+    palette: Palette = SCENE_PALETTE,
 ) -> dict:
-    """The SceneUpdate at recorded sample i (time t, log time ns) for rollout rows ``rows``."""
+    """The SceneUpdate at recorded sample i (time t, log time ns) for rollout rows ``rows`` of
+    one robot's rollouts ``ro`` (an agent's, with its one-robot ``spec``), in ``palette``."""
     from .. import geometry
 
     task = spec.task
@@ -121,7 +162,7 @@ def scene_update(
     ents.append(
         _entity(ns, "target", spheres=[_sphere(task.target.center, task.target.radius, BLUE)])
     )
-    ents.append(_entity(ns, "tube", spheres=[_sphere(ro.center[i], ro.radius[i], TUBE)]))
+    ents.append(_entity(ns, "tube", spheres=[_sphere(ro.center[i], ro.radius[i], palette.tube)]))
     own = min(obs.count, len(task.obstacles))  # the user's obstacles come first; not the map's
     if own:
         pos = obs.position(np.asarray([t]))[0]
@@ -135,7 +176,7 @@ def scene_update(
     for row in rows:
         k = min(i, int(ro.last[row]))
         y = ro.x[row, k, :n]
-        color = ROBOT if (ro.satisfied[row] or i <= ro.last[row]) else RED
+        color = palette.robot if (ro.satisfied[row] or i <= ro.last[row]) else RED
         prims: dict[str, list] = {"spheres": [_sphere(y, 0.25 * scale, color)]}
         if ro.plant in HEADING_PLANTS:
             th = float(ro.x[row, k, 2])
@@ -157,7 +198,9 @@ def scene_update(
 HEADING_PLANTS = ("omnidirectional_robot", "unicycle", "kinematic_bicycle")  # x[2] is theta
 
 
-def trail_entity(ns: int, ro: Any, row: int, points: Any, scale: float) -> dict:
+def trail_entity(
+    ns: int, ro: Any, row: int, points: Any, scale: float, color: dict[str, float] = TRAIL
+) -> dict:
     """Rollout ``row``'s trail: a LINE_STRIP through ``points`` (a list of Point3 dicts)."""
     line = {
         "type": 0,  # LINE_STRIP
@@ -165,7 +208,7 @@ def trail_entity(ns: int, ro: Any, row: int, points: Any, scale: float) -> dict:
         "thickness": 0.05 * scale,
         "scale_invariant": False,
         "points": points,
-        "color": _color(0.1, 0.1, 0.1, 0.9),
+        "color": color,
         "colors": [],
         "indices": [],
     }

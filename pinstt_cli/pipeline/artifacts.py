@@ -221,14 +221,13 @@ def recheck_certificate(art: Artifacts) -> None:
 def read_rollouts(path: str | os.PathLike[str]) -> tuple[Any, dict[str, Any]]:
     """A rollout.mcap as (RolloutData, its ``pinstt`` metadata record); a fleet's log as
     (:class:`~pinstt_cli.sim.rollout_metrics.FleetRollouts`, metadata)."""
-    from ..outputs.fleet_log import fleet_rollouts
     from ..outputs.mcap_log import read_rollouts as read_log
     from ..outputs.report import RolloutData
 
     log = read_log(path)
     try:
         if log.agents is not None:
-            return fleet_rollouts(log), dict(log.metadata)
+            return log.run, dict(log.metadata)
         rollouts = log.rollouts
     except (KeyError, TypeError, ValueError) as exc:
         raise ArtifactError(

@@ -39,8 +39,7 @@ def simulate_fleet_stage(
     spec: Any, fleet: Any, cert: Any, status: str | None, path: Path, progress: Any, log: Any
 ) -> tuple[Any, dict[str, Any], str]:
     """Simulate the fleet, write its log at 50 Hz; -> (FleetRollouts, summary, message)."""
-    from ..outputs.fleet_log import write_fleet_rollouts
-    from ..outputs.mcap_log import DEFAULT_LOG_RATE
+    from ..outputs.mcap_log import DEFAULT_LOG_RATE, write_rollouts
     from ..sim.limits import certificate_speeds, speed_check
     from ..sim.simulation import simulate
     from ..spec import agent_specs
@@ -53,7 +52,7 @@ def simulate_fleet_stage(
             log(f"simulate: {check.level}: agent {name}: {check.message}")
             warned = warned or f"agent {name}: {check.message}"
     fr = simulate(fleet, spec, progress=progress)
-    write_fleet_rollouts(
+    write_rollouts(
         path,
         fr,
         fleet,

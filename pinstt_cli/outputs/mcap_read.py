@@ -1,0 +1,304 @@
+"""Reading a rollout log back (:func:`read_rollouts`): the strict checks, the states as arrays,
+and each agent's :class:`~pinstt_cli.sim.rollout_metrics.Rollouts` (the format:
+:mod:`.mcap_log`).
+
+One path for A >= 1 agents: one robot's log is one agent's (its states carry no ``agent``
+field, its summary is the agent's own); a fleet's names its agents in the metadata, every state
+message carries its agent's name and the summary holds each agent's section under ``agents``.
+:meth:`RolloutLog.agent_rollouts` rebuilds every agent's rollouts from its messages and its
+section alike, and :attr:`RolloutLog.run` packs them as simulate returned them: the one
+``Rollouts`` of a one-robot log, a ``FleetRollouts`` when the summary has the pairs' section
+``fleet``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import struct
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ArtifactError
+from ..sim.rollout_metrics import RUN_SCALARS
+
+READS = ("1", "2", "3", "4", "5")  # the schema versions read (mcap_log.SCHEMA_VERSION writes)
+STATE_TOPIC, SCENE_TOPIC, SUMMARY_TOPIC = "/pinstt/state", "/pinstt/scene", "/pinstt/summary"
+MAP_TOPIC = "/pinstt/map"  # a task's occupancy-grid map, one foxglove.Grid
+METADATA_NAME = "pinstt"
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+@dataclass(frozen=True)
+class RolloutLog:
+    """A rollout log read back: metadata, the states as arrays, scenes and the summary.
+
+    States (M messages, in log-time order): ``t`` (M,), ``rollout`` (M,), ``x`` (M, D), ``y``,
+    ``u``, ``center`` (M, n), ``radius``, ``e1``, ``clearance`` (M,) (inf for null), ``agent``
+    (M,) the agent's name ("" in one robot's log). ``scenes`` is a list of (log_time_ns,
+    SceneUpdate dict). :meth:`agent_rollouts` rebuilds every agent's rollouts, :attr:`run` the
+    run as simulate returned it, :attr:`rollouts` one robot's (a fleet's log refuses).
+    """
+
+    metadata: dict[str, str]
+    schemas: dict[str, str]  # topic -> schema name
+    t: np.ndarray
+    log_time: np.ndarray
+    rollout: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    center: np.ndarray
+    radius: np.ndarray
+    e1: np.ndarray
+    clearance: np.ndarray
+    scenes: list[tuple[int, dict[str, Any]]] = field(default_factory=list)
+    summary: dict[str, Any] = field(default_factory=dict)
+    agent: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=str))
+
+    @property
+    def agents(self) -> list[str] | None:
+        """A fleet log's agents (its metadata's ``agents``), None for one robot's."""
+        names = json.loads(self.metadata.get("agents", "null"))
+        return None if names is None else [str(a) for a in names]
+
+    def agent_rollouts(self) -> tuple[Any, ...]:
+        """Every agent's :class:`~pinstt_cli.sim.rollout_metrics.Rollouts` (trajectories at the
+        logged samples; a stopped rollout repeats its last logged state, as in simulate), in
+        the agents' order: its state messages (those with its name; one robot's carry none)
+        and its summary section (one robot's: the summary itself)."""
+        names = self.agents or [""]
+        sections = self.summary.get("agents") or [self.summary]
+        if [str(s.get("agent", "")) for s in sections] != names:
+            raise ValueError("the summary's agents differ from the metadata's")
+        return tuple(
+            _agent_rollouts(self, self.agent == name, section)
+            for name, section in zip(names, sections, strict=True)
+        )
+
+    @property
+    def rollouts(self) -> Any:
+        """One robot's run as a :class:`~pinstt_cli.sim.rollout_metrics.Rollouts`; a fleet's
+        log refuses (it would mix its agents: :meth:`agent_rollouts`, :attr:`run`)."""
+        if len(self.agents or [""]) > 1:
+            raise ValueError("a fleet's log: read its agents with agent_rollouts() or .run")
+        return self.agent_rollouts()[0]
+
+    @property
+    def run(self) -> Any:
+        """The run as simulate returned it: the agents' rollouts packed with the pairs'
+        section ``fleet`` of the summary as a
+        :class:`~pinstt_cli.sim.rollout_metrics.FleetRollouts`; without pairs (one robot's
+        log) its one ``Rollouts``."""
+        from ..sim.rollout_metrics import FleetRollouts
+
+        ros = self.agent_rollouts()
+        pairs = self.summary.get("fleet")
+        if pairs is None:  # no pairs: the one agent's rollouts are the run
+            return ros[0]
+        return FleetRollouts.from_parts(pairs, ros, dict(self.metadata))
+
+
+def _agent_rollouts(log: RolloutLog, sel: np.ndarray, section: dict[str, Any]) -> Any:
+    """One agent's rollouts from its state messages ``sel`` (mask) and its summary section
+    (``summary``, ``rollouts``, ``run``)."""
+    from ..sim.rollout_metrics import METRIC_FIELDS, Rollouts
+
+    run = section["run"]
+    per = section["rollouts"]
+    t, rollout = log.t[sel], log.rollout[sel]
+    ids = np.asarray([m["rollout"] for m in per], dtype=np.int64)
+    times, first = np.unique(t, return_index=True)  # first message at each time
+    last = np.zeros(ids.size, dtype=np.int64)
+    rows = []
+    for r in range(ids.size):
+        mine = np.flatnonzero(rollout == ids[r])
+        pos = np.searchsorted(times, t[mine])
+        last[r] = pos.max() if pos.size else 0
+        rows.append((mine, pos))
+
+    def grid(values: np.ndarray) -> np.ndarray:
+        values = values[sel]
+        out = np.zeros((ids.size, times.size, *values.shape[1:]))
+        for r, (mine, pos) in enumerate(rows):
+            out[r, pos] = values[mine]
+            out[r, last[r] + 1 :] = out[r, last[r]]
+        return out
+
+    if "input_limits" not in run:  # before schema_version 3: no limits, nothing saturated
+        run = {**run, "input_limits": None}
+        old = {"effort_l1": math.nan, "u_max_inputs": [], "saturated_share": 0.0}
+        per = [{**old, **m} for m in per]
+    if "visits" not in run:  # before schema_version 4: no visits judged
+        run = {**run, "visits": []}
+        per = [{"visited": [], "visit_margin": [], **m} for m in per]
+    kw: dict[str, Any] = {name: run[name] for name in RUN_SCALARS}
+    for name in METRIC_FIELDS:
+        vals = [m[name] for m in per]
+        if name == "reason":
+            kw[name] = tuple(vals)
+        elif name == "visited":  # (K, V)
+            kw[name] = np.asarray(vals, dtype=bool).reshape(len(vals), -1)
+        elif vals and isinstance(vals[0], bool):
+            kw[name] = np.asarray(vals, dtype=bool)
+        else:
+            kw[name] = np.asarray([math.inf if v is None else v for v in vals], dtype=float)
+    return Rollouts(
+        rollout_ids=ids,
+        t=times,
+        x=grid(log.x),
+        u=grid(log.u),
+        e1=grid(log.e1),
+        clearance=grid(log.clearance),
+        center=log.center[sel][first],
+        radius=log.radius[sel][first],
+        last=last,
+        metadata=dict(log.metadata),
+        **kw,
+    )
+
+
+def _crc_problem(fh: Any) -> str | None:
+    """Why an MCAP file fails its data-section or summary CRC (None when both hold).
+
+    The seeking reader checks only the chunks' CRCs; without this, the records outside the
+    chunks (the ``pinstt`` metadata record: certified, warning, tube_sha256) and the summary
+    would be read unchecked. A CRC of 0 means "not computed" (MCAP spec).
+    """
+    fh.seek(0, 2)
+    size = fh.tell()
+    foot = size - len(MCAP_MAGIC) - 29  # Footer: opcode, length, 2 x u64, u32 summary_crc
+    if foot < len(MCAP_MAGIC):
+        return "too short"
+    fh.seek(foot)
+    tail = fh.read(29 + len(MCAP_MAGIC))
+    if tail[0] != 0x02 or tail[29:] != MCAP_MAGIC:
+        return "no footer at the end"
+    length, summary_start, _offset, summary_crc = struct.unpack_from("<QQQI", tail, 1)
+    if length != 20 or summary_start > foot:
+        return "damaged footer"
+    end = summary_start or foot  # the data section ends with DataEnd just before this
+    data_end = end - 13  # DataEnd: opcode, length (4), u32 data_section_crc
+    if data_end < len(MCAP_MAGIC):
+        return "no DataEnd record"
+    fh.seek(data_end)
+    rec = fh.read(13)
+    if rec[0] != 0x0F or struct.unpack_from("<Q", rec, 1)[0] != 4:
+        return "no DataEnd record before the summary"
+    (data_crc,) = struct.unpack_from("<I", rec, 9)
+    if data_crc and _crc32(fh, 0, data_end) != data_crc:
+        return "data section CRC mismatch"
+    if summary_crc and _crc32(fh, end, foot + 25) != summary_crc:
+        return "summary CRC mismatch"
+    return None
+
+
+def _crc32(fh: Any, start: int, stop: int) -> int:
+    fh.seek(start)
+    crc, left = 0, stop - start
+    while left > 0:
+        block = fh.read(min(left, 1 << 20))
+        if not block:
+            break
+        crc = zlib.crc32(block, crc)
+        left -= len(block)
+    return crc
+
+
+def read_rollouts(path: str | Path) -> RolloutLog:
+    """Read and check an MCAP rollout log; raises ArtifactError for anything else."""
+    from mcap.reader import make_reader
+
+    p = Path(path)
+    try:
+        with open(p, "rb") as fh:
+            head = fh.read(len(MCAP_MAGIC))
+            if head != MCAP_MAGIC:
+                raise ArtifactError(f"{p}: not an MCAP file")
+            why = _crc_problem(fh)
+            if why is not None:
+                raise ArtifactError(f"{p}: corrupt or truncated MCAP log ({why})")
+            fh.seek(0)
+            reader = make_reader(fh, validate_crcs=True)
+            summary = reader.get_summary()
+            if summary is None:
+                raise ArtifactError(f"{p}: truncated MCAP log (no summary section)")
+            metadata = {}
+            for rec in reader.iter_metadata():
+                if rec.name == METADATA_NAME:
+                    metadata = dict(rec.metadata)
+            schemas = {
+                ch.topic: summary.schemas[ch.schema_id].name
+                for ch in summary.channels.values()
+                if ch.schema_id in summary.schemas
+            }
+            states: list[dict[str, Any]] = []
+            log_times: list[int] = []
+            scenes: list[tuple[int, dict[str, Any]]] = []
+            result: dict[str, Any] = {}
+            for _schema, channel, message in reader.iter_messages(log_time_order=False):
+                data = json.loads(message.data)
+                if channel.topic == STATE_TOPIC:
+                    states.append(data)
+                    log_times.append(message.log_time)
+                elif channel.topic == SCENE_TOPIC:
+                    scenes.append((message.log_time, data))
+                elif channel.topic == SUMMARY_TOPIC:
+                    result = data
+    except ArtifactError:
+        raise
+    except OSError as exc:
+        raise ArtifactError(f"{p}: cannot read: {exc.strerror or exc}") from None
+    except Exception as exc:  # noqa: BLE001 - mcap raises many types on corrupt input
+        raise ArtifactError(
+            f"{p}: corrupt or truncated MCAP log ({type(exc).__name__}: {exc})"
+        ) from None
+    if not metadata:
+        raise ArtifactError(f"{p}: no '{METADATA_NAME}' metadata record: not a pinstt rollout log")
+    if metadata.get("schema_version") not in READS:
+        raise ArtifactError(
+            f"{p}: rollout log schema_version {metadata.get('schema_version')!r} is not "
+            f"supported (this pinstt reads {' and '.join(READS)})"
+        )
+    for topic, name in (
+        (STATE_TOPIC, "pinstt.State"),
+        (SCENE_TOPIC, "foxglove.SceneUpdate"),
+        (SUMMARY_TOPIC, "pinstt.Summary"),
+    ):
+        if schemas.get(topic) != name:
+            raise ArtifactError(f"{p}: channel {topic} with schema {name} is missing")
+    if not result:
+        raise ArtifactError(f"{p}: no /pinstt/summary message")
+    try:
+        order = np.argsort(np.asarray(log_times, dtype=np.int64), kind="stable")
+        states = [states[i] for i in order]
+
+        def col(key: str, dtype: Any = float) -> np.ndarray:
+            return np.asarray([math.inf if s[key] is None else s[key] for s in states], dtype=dtype)
+
+        def mat(key: str) -> np.ndarray:
+            return np.asarray([s[key] for s in states], dtype=float).reshape(len(states), -1)
+
+        return RolloutLog(
+            metadata=metadata,
+            schemas=schemas,
+            t=col("t"),
+            log_time=np.asarray(log_times, dtype=np.int64)[order],
+            rollout=col("rollout", np.int64),
+            x=mat("x"),
+            y=mat("y"),
+            u=mat("u"),
+            center=mat("center"),
+            radius=col("radius"),
+            e1=col("e1"),
+            clearance=col("clearance"),
+            scenes=sorted(scenes, key=lambda s: s[0]),
+            summary=result,
+            agent=np.asarray([str(s.get("agent", "")) for s in states], dtype=str),
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ArtifactError(f"{p}: malformed state message ({type(exc).__name__}: {exc})") from None
