@@ -15,8 +15,8 @@ from test_fleet import _straight_fleet
 from typer.testing import CliRunner
 
 from pinstt_cli.cli import app
-from pinstt_cli.outputs.figures import fleet_animation_gif
-from pinstt_cli.outputs.figures.fleet import agent_colour
+from pinstt_cli.outputs.figures import agents_animation_gif
+from pinstt_cli.outputs.figures.style import agent_colour
 from pinstt_cli.outputs.mcap_log import read_rollouts
 from pinstt_cli.pipeline.artifacts import read_rollouts as read_report_rollouts
 from pinstt_cli.spec import load_spec_text
@@ -151,7 +151,7 @@ def test_a_3d_fleet_animation_shows_the_three_projections() -> None:
         "    - {name: a1, start: {center: [4, -2, 0], radius: 0.3}, "
         "target: {center: [-4, -2, 0], radius: 0.3}}\nsystem: {plant: single_integrator}\n"
     )
-    im = Image.open(io.BytesIO(fleet_animation_gif(spec, _straight_fleet(spec), None, count=3)))
+    im = Image.open(io.BytesIO(agents_animation_gif(spec, _straight_fleet(spec), None, count=3)))
     assert im.n_frames == 3 and im.size[0] > 2 * im.size[1] and im.size[0] >= 1000
     im.seek(1)
     assert _has_colour(im, agent_colour(0)) and _has_colour(im, agent_colour(1))

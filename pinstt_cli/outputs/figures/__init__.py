@@ -13,16 +13,24 @@ to bytes with the Agg canvas. Inputs are plain data:
 Colours: the tube and the frames are coloured by time with ``viridis`` (dark = t = 0, yellow =
 t_c); obstacles are red, the start set blue, the target set green, trajectories orange-red.
 
+A fleet's tube (:class:`~pinstt_cli.tube.FleetTube`) and rollouts
+(:class:`~pinstt_cli.sim.rollout_metrics.FleetRollouts`) are read through ``tube.agent_tubes``
+and ``rollouts.agent_rollouts`` (one robot's: its own), so the figures of every agent take any
+A >= 1 agents; each agent in its own colour (:data:`AGENT_COLOURS`, the log's).
+
 ``style.py`` holds what they share; ``top_view.py`` the plane at a time (frames, animation),
-``overview.py`` space and time at once, ``series.py`` the curves over time, ``fleet.py`` a
-fleet's figures (its GIF made by top_view's machinery).
+``overview.py`` space and time at once, ``series.py`` the curves over time, ``agents.py`` every
+agent in its colour (top view, frames, GIF made by top_view's machinery), ``separation.py`` the
+pairs of agents over time.
 """
 
+from .agents import agents_animation_gif, agents_frames, agents_top_view
 from .feasibility import feasibility
-from .fleet import fleet_animation_gif, fleet_frames, fleet_top_view, separation_plot
 from .overview import overview
+from .separation import pair_margin_series, separation_plot
 from .series import clearance, controls, e1_curves, loss_curve, margin_curves, tube_vs_time
 from .style import (
+    AGENT_COLOURS,
     CMAP,
     DENSE,
     DPI,
@@ -30,6 +38,7 @@ from .style import (
     START,
     TARGET,
     TRAJ,
+    agent_colour,
     dense_times,
     is_dynamic,
     new_figure,
@@ -37,7 +46,15 @@ from .style import (
 )
 from .top_view import animation_gif, frame_times, frames, top_view
 
+# the names these had before the agents' figures took any A >= 1 agents
+fleet_top_view, fleet_frames, fleet_animation_gif = (
+    agents_top_view,
+    agents_frames,
+    agents_animation_gif,
+)
+
 __all__ = [
+    "AGENT_COLOURS",
     "CMAP",
     "DENSE",
     "DPI",
@@ -45,6 +62,10 @@ __all__ = [
     "START",
     "TARGET",
     "TRAJ",
+    "agent_colour",
+    "agents_animation_gif",
+    "agents_frames",
+    "agents_top_view",
     "animation_gif",
     "clearance",
     "controls",
@@ -61,6 +82,7 @@ __all__ = [
     "margin_curves",
     "new_figure",
     "overview",
+    "pair_margin_series",
     "png",
     "separation_plot",
     "top_view",

@@ -1,5 +1,5 @@
-"""What every report figure shares: off-screen matplotlib (Agg, no pyplot), the colours, a new
-figure, its PNG bytes, and the sampling of [0, t_c]."""
+"""What every report figure shares: off-screen matplotlib (Agg, no pyplot), the colours (each
+agent's too), a new figure, its PNG bytes, and the sampling of [0, t_c]."""
 
 from __future__ import annotations
 
@@ -20,6 +20,25 @@ TRAJ = "#e8590c"
 DPI = 100
 LAYOUT = "constrained"
 DENSE = 1001  # samples of the tube over [0, t_c] for curves
+# each agent of a fleet in its own colour: matplotlib's tab10, the log's scene's too
+# (outputs.foxglove_scene.AGENT_RGB)
+AGENT_COLOURS = (
+    "#1f77b4",
+    "#ff7f0e",
+    "#2ca02c",
+    "#d62728",
+    "#9467bd",
+    "#8c564b",
+    "#e377c2",
+    "#7f7f7f",
+    "#bcbd22",
+    "#17becf",
+)
+
+
+def agent_colour(a: int) -> str:
+    """Agent ``a``'s colour (of :data:`AGENT_COLOURS`, cycling)."""
+    return AGENT_COLOURS[a % len(AGENT_COLOURS)]
 
 
 def setup_matplotlib() -> Any:

@@ -1,6 +1,6 @@
 """The top view: a plane (axes i, j) of the workspace with its sets, the obstacles and their
 motion, tube balls and trajectories; as the overview's panel, as frames at a few times and as
-an animated GIF (tasks with moving obstacles; :func:`planes_gif` makes a fleet's too). A task's
+an animated GIF (tasks with moving obstacles; :func:`planes_gif` makes the agents' too). A task's
 map is the background image (its occupied cells), not thousands of patches; a handful of
 obstacles are labelled, never hundreds (:mod:`..labels`)."""
 
@@ -320,11 +320,12 @@ def planes_gif(
     count: int = 40,
     size: float = 5.5,
 ) -> bytes:
-    """The animation machinery (one robot's :func:`animation_gif`, a fleet's): one panel per
-    plane of :func:`frame_planes` (a 3-D task: three side by side), ``static(ax, plane)`` drawn
-    once, then at each of ``count`` times over [0, t_c] ``moving(ax, plane, t)`` (it returns the
-    artists it added, title included) blitted over it and removed; 10 frames per second,
-    ``size`` inches at 100 dpi (550 px; a 3-D task's 2.2 times as wide), 64 colours."""
+    """The animation machinery (one robot's :func:`animation_gif`, the agents' of
+    :mod:`.agents`): one panel per plane of :func:`frame_planes` (a 3-D task: three side by
+    side), ``static(ax, plane)`` drawn once, then at each of ``count`` times over [0, t_c]
+    ``moving(ax, plane, t)`` (it returns the artists it added, title included) blitted over it
+    and removed; 10 frames per second, ``size`` inches at 100 dpi (550 px; a 3-D task's 2.2
+    times as wide), 64 colours."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from PIL import Image

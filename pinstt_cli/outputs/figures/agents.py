@@ -1,0 +1,171 @@
+"""Every agent of a task in its own colour (:data:`.style.AGENT_COLOURS`, the log's): the top
+view, frames at evenly spaced times and their animated GIF (the report of a fleet,
+``task.agents``, draws these; one robot's draws :mod:`.top_view`'s, coloured by time).
+
+Inputs: the spec, the tube (a :class:`~pinstt_cli.tube.FleetTube` or a
+:class:`~pinstt_cli.tube.Tube`, or None; read through ``tube.agent_tubes``) and the rollouts
+(a :class:`~pinstt_cli.sim.rollout_metrics.FleetRollouts` or ``Rollouts``, or None; read through
+``agent_rollouts``): one path for A >= 1 agents. Pure: data in, Figure out.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ...geometry import Obstacles
+from ...spec import Spec, agent_specs
+from .style import agent_colour, dense_times, new_figure
+from .top_view import (
+    _ball,
+    _obstacles_at,
+    _workspace,
+    frame_planes,
+    frame_times,
+    frame_title,
+    map_image,
+    planes_gif,
+)
+
+SNAPSHOTS = 9
+
+
+class _Agent(NamedTuple):
+    name: str  # "" for the robot of a one-robot spec
+    spec: Spec  # its one-robot spec
+
+
+def _agents(spec: Spec) -> list[_Agent]:
+    names = spec.task.agent_names or ("",)
+    return [_Agent(n, s) for n, s in zip(names, agent_specs(spec), strict=True)]
+
+
+class _Scene(NamedTuple):
+    """What every frame reads, computed once: the obstacles, each agent's tube at 201 times (or
+    None) and each agent's recorded outputs (or None)."""
+
+    obs: Obstacles
+    dense: np.ndarray  # (T,)
+    tubes: list[tuple[np.ndarray, np.ndarray]] | None  # per agent: centres (T, n), radii (T,)
+    outputs: list[np.ndarray] | None  # per agent (K, T', n)
+
+
+def _scene(spec: Spec, tube: Any, ro: Any) -> _Scene:
+    dense = dense_times(spec.task.horizon, 201)
+    tubes = None if tube is None else [tb.evaluate(dense) for tb in tube.agent_tubes]
+    outputs = None if ro is None else [r.output() for r in ro.agent_rollouts]
+    return _Scene(Obstacles.from_task(spec.task), dense, tubes, outputs)
+
+
+def _static(ax: Any, spec: Spec, plane: tuple[int, int] = (0, 1)) -> None:
+    """What does not move: the workspace, the map, every agent's start, target and name."""
+    i, j = plane
+    _workspace(ax, spec, i, j)
+    map_image(ax, spec, i, j)
+    for a, ag in enumerate(_agents(spec)):
+        col = agent_colour(a)
+        start, target = ag.spec.task.start, ag.spec.task.target
+        _ball(ax, start.center, start.radius, i, j, fc=col, alpha=0.15, ec=col, lw=1.0, ls="--",
+              zorder=2)  # fmt: skip
+        _ball(ax, target.center, target.radius, i, j, fc="none", ec=col, lw=1.5, zorder=2)
+        ax.annotate(ag.name, (start.center[i], start.center[j]), ha="center", va="bottom",
+                    color=col, fontsize=7, zorder=7)  # fmt: skip
+
+
+def _moving(
+    ax: Any,
+    spec: Spec,
+    ro: Any,
+    scene: _Scene,
+    t: float | None,
+    plane: tuple[int, int] = (0, 1),
+    blit: bool = False,
+) -> list[Any]:
+    """The obstacles at t and every agent's tube and robots in its colour. ``t`` None: the
+    whole run (tube snapshots, centre paths, full trajectories); a time: the tubes and the
+    robots at t and their paths so far. ``blit``: with the frame's title as a text artist (an
+    animation's). Returns the artists added, so an animation can remove them."""
+    i, j = plane
+    before = set(ax.patches) | set(ax.lines) | set(ax.texts)
+    _obstacles_at(ax, scene.obs, 0.0 if t is None else t, i, j, len(spec.task.obstacles))
+    dense = scene.dense
+    tt = dense if t is None else dense[dense <= t]
+    snap = (
+        np.linspace(0, dense.size - 1, SNAPSHOTS).astype(int)
+        if t is None
+        else [int(np.searchsorted(dense, t).clip(0, dense.size - 1))]
+    )
+    runs = None if ro is None else ro.agent_rollouts
+    for a in range(len(_agents(spec))):
+        col = agent_colour(a)
+        if scene.tubes is not None:
+            cs, rs = scene.tubes[a]
+            for k in snap:
+                _ball(ax, cs[k], float(rs[k]), i, j, fc=col, alpha=0.12, ec=col, lw=0.6,
+                      zorder=3)  # fmt: skip
+            m = max(tt.size if t is not None else dense.size, 1)
+            ax.plot(cs[:m, i], cs[:m, j], color=col, lw=0.8, ls=":", zorder=4)
+        if runs is not None and scene.outputs is not None:
+            r, y = runs[a], scene.outputs[a]
+            upto = r.t.size if t is None else int(np.searchsorted(r.t, t, side="right"))
+            for k in range(min(r.count, 10)):
+                end = min(upto, int(r.last[k]) + 1)
+                ax.plot(y[k, :end, i], y[k, :end, j], color=col, lw=1.0, alpha=0.8, zorder=5)
+                if t is not None and end > 0:
+                    ax.plot(y[k, end - 1, i], y[k, end - 1, j], "o", color=col, ms=3, zorder=6)
+    if blit and t is not None:
+        frame_title(ax, spec, t, plane, blit=True)
+    return [x for x in (*ax.patches, *ax.lines, *ax.texts) if x not in before]
+
+
+def agents_top_view(spec: Spec, tube: Any, ro: Any = None) -> Any:
+    """The workspace from above (x-y; a 3-D task also x-z, y-z) with every agent."""
+    planes = frame_planes(spec) if spec.dim >= 2 else []
+    fig = new_figure(5.5 * max(1, len(planes)), 5.0)
+    if not planes:  # 1-D: the agents' centres over time
+        ax = fig.add_subplot(1, 1, 1)
+        t = dense_times(spec.task.horizon, 201)
+        if tube is not None:
+            for a, (ag, tb) in enumerate(zip(_agents(spec), tube.agent_tubes, strict=True)):
+                ax.plot(t, tb.evaluate(t)[0][:, 0], color=agent_colour(a), label=ag.name)
+            ax.legend(loc="best")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("x [m]")
+        return fig
+    scene = _scene(spec, tube, ro)
+    for q, plane in enumerate(planes):
+        ax = fig.add_subplot(1, len(planes), q + 1)
+        _static(ax, spec, plane)
+        _moving(ax, spec, ro, scene, None, plane)
+    return fig
+
+
+def agents_frames(spec: Spec, tube: Any, ro: Any = None, count: int = 6) -> Any:
+    """Every agent at ``count`` evenly spaced times (x-y plane): tubes and robots at t."""
+    times = frame_times(spec.task.horizon, count)
+    cols = min(3, count)
+    rows = -(-count // cols)
+    fig = new_figure(4.0 * cols, 3.8 * rows)
+    scene = _scene(spec, tube, ro)
+    for q, t in enumerate(times):
+        ax = fig.add_subplot(rows, cols, q + 1)
+        _static(ax, spec)
+        _moving(ax, spec, ro, scene, float(t))
+        ax.set_title(f"t = {t:.3g} s")
+    return fig
+
+
+def agents_animation_gif(
+    spec: Spec, tube: Any, ro: Any = None, count: int = 40, size: float = 5.5
+) -> bytes:
+    """The agents' animated GIF, made as one robot's (:func:`.top_view.planes_gif`: ``count``
+    frames over [0, t_c], 10 per second, 550 px wide; a 3-D task: x-y, x-z and y-z side by
+    side, each labelled): each agent's tube ball and robots at t in its colour, the paths so
+    far, the obstacles at t (as :func:`agents_frames` draws one frame)."""
+    scene = _scene(spec, tube, ro)
+
+    def moving(ax: Any, plane: tuple[int, int], t: float) -> list[Any]:
+        return _moving(ax, spec, ro, scene, t, plane, blit=True)
+
+    return planes_gif(spec, lambda ax, plane: _static(ax, spec, plane), moving, count, size)
