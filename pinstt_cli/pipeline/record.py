@@ -24,7 +24,7 @@ STAGES = ("train", "verify", "simulate", "report")
 TUBE, CERTIFICATE, ROLLOUT = "tube.pt", "certificate.json", "rollout.mcap"
 HTML, MARKDOWN, RUN_JSON, FIGURES = "report.html", "report.md", "run.json", "figures"
 FIGURE_KEYS = ("overview", "frames", "tube", "clearance", "loss", "e1", "controls")
-FLEET_FIGURE_KEYS = ("separation",)  # a fleet's report adds these (outputs/report/fleet.py)
+FLEET_FIGURE_KEYS = ("separation",)  # a fleet's report adds these (outputs/report/separation.py)
 MAX_RUN_JSON_BYTES = 10_000_000
 
 Log = Callable[[str], None]

@@ -1,12 +1,55 @@
-"""The tail both reports share (one robot's :mod:`.build`, a fleet's :mod:`.fleet`): the
-warnings, the headline's warning suffix, the summary's warning rows and the :class:`Report`;
-and :func:`why`, the line of ``missing`` that says why an artifact is absent.
+"""What every view of the report shares (:mod:`.detail`, one agent in detail; :mod:`.agents`,
+several side by side): :class:`Inputs`, the artifacts given and the figure helper; :func:`why`,
+the line of ``missing`` that says why an artifact is absent; and the tail: the warnings, the
+headline's warning suffix, the summary's warning rows and the :class:`Report`.
 """
 
 from __future__ import annotations
 
-from .model import Report, Section
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from ...spec import Spec
+from .model import FigureItem, Report, Section
 from .tables import NOT_FOR_THIS_TUBE
+
+
+@dataclass(frozen=True)
+class Inputs:
+    """The artifacts :func:`~.build.build_report` was given (any subset) and how to draw."""
+
+    spec: Spec
+    tube: Any
+    certificate: dict[str, Any] | None
+    problem: str | None  # why the certificate does not vouch for this tube and spec
+    rollouts: Any
+    run: dict[str, Any] | None
+    missing: list[str]
+    figures: bool
+    animate: bool
+    frames: int
+
+    @property
+    def own(self) -> dict[str, Any] | None:
+        """The certificate when it is this tube's and this spec's (it draws bounds), else None."""
+        return self.certificate if self.problem is None else None
+
+    def fig(
+        self,
+        key: str,
+        title: str,
+        caption: str,
+        draw: Callable[[], Any],
+        gif: Callable[[], bytes] | None = None,
+    ) -> list[FigureItem]:
+        """One figure (``draw()`` rendered to PNG, ``gif()`` its animation), none without
+        figures."""
+        if not self.figures:
+            return []
+        from .. import figures as F
+
+        return [FigureItem(key, title, caption, F.png(draw()), gif() if gif else None)]
 
 
 def why(missing: list[str], what: str) -> str:
@@ -21,7 +64,7 @@ def assemble_report(
     *,
     title: str,
     headline: str,
-    ok: bool,
+    ok: bool | None,
     sections: list[Section],
     summary: list[tuple[str, str]],
     missing: list[str],
