@@ -208,9 +208,7 @@ def write_rollouts(
     from ..spec import agent_specs
 
     ros = rollouts.agent_rollouts  # A >= 1 agents: one robot's is (rollouts,)
-    agents = _agents(spec.task.agent_names, len(ros))
     subs = agent_specs(spec)
-    pairs = pair_indices(len(ros))
     first = ros[0]
     n = first.n
     times = [float(v) for v in first.t]
@@ -221,7 +219,7 @@ def write_rollouts(
         [{"name": v["name"], "mode": v["mode"], "window": v["window"],
           "tau": None if taus is None else taus[q]} for q, v in enumerate(first.visits)]
     )  # fmt: skip
-    fields, what, pair_summary = _pair_parts(rollouts, pairs, visits)
+    fleet = _fleet_parts(rollouts, pair_indices(len(ros)), visits)
     meta = log_metadata(
         spec,
         tube_sha256 or (tube.sha256 if tube is not None else ""),
@@ -232,8 +230,8 @@ def write_rollouts(
         log_start_ns=log_start_ns,
         certificate_status=certificate_status,
         speed_check=speed_check,
-        extra=fields,
-        what=what,
+        extra=fleet.fields,
+        what=fleet.what,
     )
     state_set = None if log_rate is None else set(_scene_indices(first.t, log_rate))
     lasts = [[int(v) for v in r.last] for r in ros]
@@ -254,13 +252,13 @@ def write_rollouts(
             if state_set is None or i in state_set:
                 for a, r in enumerate(ros):
                     seq = _write_states(
-                        w, c_state, ns, seq, r, i, lasts[a], ids, vec, agents[a].field
+                        w, c_state, ns, seq, r, i, lasts[a], ids, vec, fleet.agents[a].field
                     )
             if i not in scene_set:
                 continue
             ents: list[dict[str, Any]] = []
             points = []
-            for a, (r, sub, ag) in enumerate(zip(ros, subs, agents, strict=True)):
+            for a, (r, sub, ag) in enumerate(zip(ros, subs, fleet.agents, strict=True)):
                 # the trail's points are serialized once each and spliced in (a 250-point
                 # trail re-encoded in every scene message would dominate the writing time)
                 x0 = r.x[0, min(i, lasts[a][0]), :n].tolist()
@@ -285,7 +283,7 @@ def write_rollouts(
             "rollouts": [rollouts.metrics(k) for k in range(rollouts.count)],
             "certificate_status": certificate_status,
             "run": {name: getattr(first, name) for name in RUN_FIELDS},
-            **pair_summary,
+            **fleet.summary,
         }
         end = int(log_start_ns) + _ns(times[-1])
         w.add_message(c_sum, end, _dump(summary), end, seq)
@@ -302,37 +300,29 @@ class _Agent(NamedTuple):
     palette: Any
 
 
-def _agents(names: tuple[str, ...] | None, count: int) -> list[_Agent]:
-    """The ``count`` agents' names in the log: a fleet's by ``names``; one robot's agent is
-    unnamed (no ``agent`` field, ids without a prefix, the scene's own colours)."""
-    if names is None:
-        return [_Agent("", "", SCENE_PALETTE)] * count
-    return [
-        _Agent(f'"agent":{json.dumps(name)},', f"agent/{name}/", agent_palette(a))
-        for a, name in enumerate(names)
-    ]
+class _Fleet(NamedTuple):
+    """What a log's agents and pairs are written as (:func:`_fleet_parts`)."""
+
+    agents: list[_Agent]
+    fields: dict[str, str]  # the metadata's, after the run's
+    what: str  # what the warning calls the artifact
+    summary: dict[str, Any]  # the summary's, after the run's
 
 
-def _agent_entities(ents: list[dict], prefix: str, first: bool) -> list[dict]:
-    """An agent's entities of its one-robot scene with ids ``prefix``-ed; the shared ones
-    (workspace, obstacles) as they are, and only from the first agent."""
-    out = []
-    for e in ents:
-        if e["id"] in _SHARED or e["id"].startswith("obstacle/"):
-            if first:
-                out.append(e)
-            continue
-        out.append({**e, "id": prefix + e["id"]})
-    return out
-
-
-def _pair_parts(ro: Any, pairs: np.ndarray, visits: str) -> tuple[dict[str, str], str, dict]:
-    """What the pairs add: the metadata's fields after the run's (``agents``, ``visits``; a
-    fleet's ``separation_m`` and ``agent_seeds``, in the order its logs have them), what the
-    warning calls the artifact ("tube" or "fleet") and the summary's ``fleet`` and per-agent
-    ``agents``. No pairs (one robot): no fleet part."""
+def _fleet_parts(ro: Any, pairs: np.ndarray, visits: str) -> _Fleet:
+    """The agents' names and what their pairs add. No pairs (one robot): one unnamed agent (no
+    ``agent`` field, ids without a prefix, the scene's own colours), ``agents`` null and its
+    ``visits`` in the metadata, nothing in the summary. Pairs (a fleet): each agent by its name
+    in its colour; the metadata's ``visits``, ``agents``, ``separation_m`` and ``agent_seeds``
+    (in the order its logs have them), the summary's ``fleet`` (the pairs' separation) and
+    ``agents`` (each agent's own summary, rollouts and run)."""
     if not len(pairs):
-        return {"agents": "null", "visits": visits}, "tube", {}
+        lone = _Agent("", "", SCENE_PALETTE)
+        return _Fleet([lone], {"agents": "null", "visits": visits}, "tube", {})
+    agents = [
+        _Agent(f'"agent":{json.dumps(name)},', f"agent/{name}/", agent_palette(a))
+        for a, name in enumerate(ro.agents)
+    ]
     fields = {
         "visits": visits,
         "agents": json.dumps(list(ro.agents)),
@@ -348,7 +338,20 @@ def _pair_parts(ro: Any, pairs: np.ndarray, visits: str) -> tuple[dict[str, str]
         }
         for name, r in zip(ro.agents, ro.agent_rollouts, strict=True)
     ]
-    return fields, "fleet", {"fleet": ro.fleet_dict(), "agents": sections}
+    return _Fleet(agents, fields, "fleet", {"fleet": ro.fleet_dict(), "agents": sections})
+
+
+def _agent_entities(ents: list[dict], prefix: str, first: bool) -> list[dict]:
+    """An agent's entities of its one-robot scene with ids ``prefix``-ed; the shared ones
+    (workspace, obstacles) as they are, and only from the first agent."""
+    out = []
+    for e in ents:
+        if e["id"] in _SHARED or e["id"].startswith("obstacle/"):
+            if first:
+                out.append(e)
+            continue
+        out.append({**e, "id": prefix + e["id"]})
+    return out
 
 
 def log_metadata(
