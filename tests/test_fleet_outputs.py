@@ -75,6 +75,10 @@ def test_the_fleet_log_has_every_agent(fleet_run: Path) -> None:
     fr, meta = read_report_rollouts(fleet_run / "rollout.mcap")
     assert fr.agents == ("east", "west") and fr.count == 2 and fr.all_satisfied
     assert fr.summary()["min_distance"] == log.summary["summary"]["min_distance"]
+    east, west = log.agent_rollouts()  # each agent's own, as one robot's log reads
+    assert east.summary() == log.summary["agents"][0]["summary"]
+    np.testing.assert_array_equal(west.x, fr.agent_rollouts[1].x)
+    assert log.run.summary() == fr.summary()
     with pytest.raises(ValueError, match="fleet"):
         _ = log.rollouts  # one robot's reader refuses to mix the agents
 
@@ -138,6 +142,22 @@ def test_no_animation_gives_a_fleet_report_without_a_gif(fleet_run: Path, tmp_pa
     assert not (out / "figures" / "frames.gif").exists()
     assert ".gif" not in (out / "report.md").read_text()
     assert "data:image/gif" not in (out / "report.html").read_text()
+
+
+def test_the_agents_figures_take_one_robot_too() -> None:
+    """One robot is a fleet of one: the agents' top view and frames draw its Tube and
+    Rollouts in agent 0's colour."""
+    from sim_helpers import sim_spec, straight_tube
+
+    from pinstt_cli.outputs.figures import agents_frames, agents_top_view, png
+    from pinstt_cli.sim.simulation import simulate
+
+    spec = sim_spec()
+    tube = straight_tube(spec)
+    ro = simulate(tube, rollouts=2, dt=0.05)
+    for fig in (agents_top_view(spec, tube, ro), agents_frames(spec, tube, ro, 2)):
+        im = Image.open(io.BytesIO(png(fig)))
+        assert _has_colour(im, agent_colour(0)) and not _has_colour(im, agent_colour(1))
 
 
 def test_a_3d_fleet_animation_shows_the_three_projections() -> None:

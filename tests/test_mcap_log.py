@@ -129,6 +129,13 @@ def test_read_rollouts_rebuilds_the_run(logged):
         np.testing.assert_array_equal(getattr(back, name), getattr(ro, name))
     assert back.reason == ro.reason and back.summary() == ro.summary()
     assert log.metadata["certificate_status"] == "inconclusive"
+    # one robot's log is one agent's: the run is that agent's rollouts (no pairs, no fleet)
+    (agent,) = log.agent_rollouts()
+    run = log.run
+    assert log.agents is None and "fleet" not in log.summary and set(log.agent) == {""}
+    for got in (agent, run):
+        np.testing.assert_array_equal(got.x, ro.x)
+        assert got.summary() == ro.summary()
 
 
 def test_stopped_rollouts_log_until_they_stop(tmp_path):
