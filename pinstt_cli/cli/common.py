@@ -143,13 +143,17 @@ def fmt_cell(v: Any) -> str:
     return str(v)
 
 
-def lipschitz_speed_check(spec: Any, cert: Any, who: str = "") -> Any:
-    """:func:`~pinstt_cli.sim.limits.speed_check` of ``spec`` with the Lipschitz bounds of
-    ``cert`` (None: none); a warning or a note is printed on stderr, after ``who``."""
-    from ..sim.limits import certificate_speeds, speed_check
+def speed_warning(spec: Any, cert: Any) -> str | None:
+    """Every agent's input-limit check (:func:`~pinstt_cli.sim.limits.task_speed_checks`,
+    with the certificate's proved bounds; None: none): each warning or note is printed on
+    stderr; the first one's message (naming its agent in a fleet) is returned for the log."""
+    from ..sim.limits import task_speed_checks
 
-    check = speed_check(spec, *certificate_speeds(cert))
-    if check is not None and check.level != "ok":
+    first = None
+    for who, check in task_speed_checks(spec, cert):
+        if check.level == "ok":
+            continue
         tag = "[yellow]warning:[/yellow]" if check.level == "warning" else "note:"
-        err_console.print(f"{tag} {who}{escape(check.message)}", highlight=False)
-    return check
+        err_console.print(f"{tag} {escape(who)}{escape(check.message)}", highlight=False)
+        first = first or f"{who}{check.message}"
+    return first

@@ -22,9 +22,9 @@ from .common import (
     fmt_cell,
     handle_errors,
     is_tty,
-    lipschitz_speed_check,
     output_console,
     print_json,
+    speed_warning,
 )
 
 MAX_LOGGED_STATES = 1_000_000  # above this many state messages the log keeps every k-th step
@@ -244,8 +244,7 @@ def simulate(
             "these rollouts are evidence, not a proof",
             highlight=False,
         )
-    fleet = tube.agents is not None  # a FleetTube: every agent (cli/simulate_fleet.py)
-    check = None if fleet else lipschitz_speed_check(spec, cert)
+    warned = speed_warning(spec, cert)  # every agent's, with its own certificate's bounds
 
     from ..outputs.mcap_log import write_rollouts
     from ..sim.simulation import simulate as run_simulation
@@ -265,26 +264,8 @@ def simulate(
                 "steps; metrics still use every step; --log-every to change)",
                 highlight=False,
             )
-    if fleet:
-        from .simulate_fleet import simulate_fleet_command
-
-        simulate_fleet_command(
-            tube,
-            spec,
-            out,
-            status,
-            cert,
-            stride,
-            step,
-            start_ns,
-            as_json,
-            console,
-            _progress_bar(is_tty() and k * samples * len(tube.agents) > 20_000),
-            dict(
-                rollouts=rollouts, seed=seed, dt=dt, workers=workers, start_fraction=start_fraction
-            ),
-        )
-    with _progress_bar(is_tty() and k * samples > 20_000) as progress:
+    work = k * samples * spec.task.agent_count
+    with _progress_bar(is_tty() and work > 20_000) as progress:
         ro = run_simulation(
             tube,
             spec,
@@ -296,24 +277,32 @@ def simulate(
             record_every=stride,
             progress=progress,
         )
-    write_rollouts(
-        out,
-        ro,
-        tube,
-        spec=spec,
-        certificate_status=status,
-        speed_check=None if check is None or check.level == "ok" else check.message,
-        log_start_ns=start_ns,
-    )
+    write_rollouts(out, ro, tube, spec=spec, certificate_status=status, speed_check=warned,
+                   log_start_ns=start_ns)  # fmt: skip
     log_bytes = out.stat().st_size
+    title = escape(spec.name or tube_path.stem)
+    # what is printed: one robot's rollout table, or the fleet's with its agents and pairs
+    show = print_robot if len(ro.agent_rollouts) == 1 else print_fleet
+    json_doc = show(console, ro, title, out, log_bytes, stride * step)
+    code = EXIT_OK if ro.all_satisfied else EXIT_TASK_FAILED
+    if as_json:
+        print_json("simulate", code, ok=ro.all_satisfied, log_path=str(out), log_bytes=log_bytes,
+                   log_state_period_s=stride * step, certificate_status=status,
+                   **json_doc)  # fmt: skip
+    raise typer.Exit(code)
 
+
+def print_robot(console: Any, ro: Any, title: str, out: Path, log_bytes: int,
+                period: float) -> dict[str, Any]:  # fmt: skip
+    """One robot's rollouts: the table, the visits, the failures, the verdict and saturation;
+    returns the rest of the --json document."""
     summary = ro.summary()
     from ..plants import effort_units, input_labels
 
     labels = input_labels(ro.plant, ro.n, ro.order, ro.u.shape[2])
     l1_unit, _ = effort_units([u for _, u in labels])
     limited = ro.input_limits is not None
-    table = Table(title=f"rollouts of {escape(spec.name or tube_path.stem)} ({ro.plant})")
+    table = Table(title=f"rollouts of {title} ({ro.plant})")
     cols = ["rollout", "T-RAS", "worst e1", "min clear [m]", "to target [m]"]
     cols += [f"∫‖u‖dt [{l1_unit}]", *(f"max |{a}| [{u}]" for a, u in labels)]
     cols += ["saturated steps"] if limited else []
@@ -349,26 +338,91 @@ def simulate(
         f"{verdict} the task: {summary['satisfied']}/{summary['rollouts']} rollouts; worst e1 "
         f"{fmt_cell(summary['worst_e1'])}, min clearance {fmt_cell(summary['min_clearance'])} m; "
         f"controller {us:.1f} us/step per rollout; wrote {escape(str(out))} "
-        f"({_size(log_bytes)}, states every {stride * step:.4g} s)",
+        f"({_size(log_bytes)}, states every {period:.4g} s)",
         highlight=False,
     )
     if limited:
         from ..sim.limits import saturation_text
 
         console.print(saturation_text(summary, ro.plant), highlight=False)
-    code = EXIT_OK if ro.all_satisfied else EXIT_TASK_FAILED
-    if as_json:
-        print_json(
-            "simulate",
-            code,
-            ok=ro.all_satisfied,
-            log_path=str(out),
-            log_bytes=log_bytes,
-            log_state_period_s=stride * step,
-            certificate_status=status,
-            plant=ro.plant,
-            inputs=[{"name": a, "unit": u} for a, u in labels],
-            summary=summary,
-            rollouts=[ro.metrics(i) for i in range(ro.count)],
+    return {
+        "plant": ro.plant,
+        "inputs": [{"name": a, "unit": u} for a, u in labels],
+        "summary": summary,
+        "rollouts": [ro.metrics(i) for i in range(ro.count)],
+    }
+
+
+def print_fleet(console: Any, fr: Any, title: str, out: Path, log_bytes: int,
+                period: float) -> dict[str, Any]:  # fmt: skip
+    """A fleet's rollouts (every agent together): the rollout table with the robots' closest
+    pair, the agents' table, the failures and the verdict; returns the rest of the --json
+    document (with each agent's own summary and rollouts)."""
+    from ..plants import input_labels
+
+    summary = fr.summary()
+    first = fr.agent_rollouts[0]
+    labels = input_labels(first.plant, first.n, first.order, first.u.shape[2])
+    table = Table(
+        title=f"rollouts of {title} ({len(fr.agents)} {escape(first.plant)} agents, "
+        f"separation {fr.separation_m:g} m)"
+    )
+    cols = ["rollout", "fleet T-RAS", "agents ok", "min distance [m]", "closest pair",
+            "at t [s]", "in own tubes"]  # fmt: skip
+    for col in cols:
+        table.add_column(escape(col), justify="left" if "T-RAS" in col else "right", no_wrap=True)
+    rows = shown_rollouts(fr.count, fr.satisfied, TABLE_ROWS)  # the first, then the failures
+    for i in rows:
+        m = fr.metrics(i)
+        table.add_row(
+            str(m["rollout"]),
+            "[green]ok[/green]" if m["satisfied"] else "[red]violated[/red]",
+            f"{sum(m['agents_satisfied'])}/{len(fr.agents)}",
+            fmt_cell(m["min_distance"]),
+            escape(" / ".join(m["closest_agents"])),
+            fmt_cell(m["closest_time"]),
+            "yes" if m["in_tubes"] else "no",
         )
-    raise typer.Exit(code)
+    console.print(table)
+    if len(rows) < fr.count:
+        console.print(f"({fr.count - len(rows)} more rollout(s) not shown)")
+    agents = Table(title="agents")
+    for col in ("agent", "T-RAS", "worst e1", "min clear [m]", "to target [m]"):
+        agents.add_column(col, justify="left" if col in ("agent", "T-RAS") else "right")
+    for pa in summary["per_agent"]:
+        ok = pa["satisfied"] == pa["rollouts"]
+        agents.add_row(
+            escape(pa["agent"]),
+            f"[{'green' if ok else 'red'}]{pa['satisfied']}/{pa['rollouts']}[/]",
+            fmt_cell(pa["worst_e1"]),
+            fmt_cell(pa["min_clearance"]),
+            fmt_cell(pa["max_target_distance"]),
+        )
+    console.print(agents)
+    for f in summary["failures"][:10]:
+        console.print(f"rollout {f['rollout']} violated: {escape(f['reason'])}", highlight=False)
+    close = summary["closest"] or {}
+    verdict = "[green]all satisfy[/green]" if fr.all_satisfied else "[red]not all satisfy[/red]"
+    console.print(
+        f"{verdict} the fleet task: {summary['satisfied']}/{summary['rollouts']} rollouts; "
+        f"closest robots {escape(' / '.join(close.get('agents', [])))} "
+        f"{fmt_cell(summary['min_distance'])} m apart at t={fmt_cell(close.get('time'))} s "
+        f"(rollout {close.get('rollout')}); {summary['in_tubes_rollouts']}/{summary['rollouts']} "
+        f"with every robot in its own tube; wrote {escape(str(out))} ({log_bytes / 1e3:.0f} kB, "
+        f"states every {period:.4g} s)",
+        highlight=False,
+    )
+    return {
+        "plant": first.plant,
+        "inputs": [{"name": a, "unit": u} for a, u in labels],
+        "agents": list(fr.agents),
+        "separation_m": fr.separation_m,
+        "agent_seeds": list(fr.agent_seeds),
+        "summary": summary,
+        "rollouts": [fr.metrics(i) for i in range(fr.count)],
+        "agent_rollouts": [
+            {"agent": name, "summary": r.summary(),
+             "rollouts": [r.metrics(i) for i in range(r.count)]}
+            for name, r in zip(fr.agents, fr.agent_rollouts, strict=True)
+        ],
+    }  # fmt: skip

@@ -95,11 +95,6 @@ def train(
     from ..learn.training import train as run_training
 
     budget = spec.tube.epochs if epochs is None else epochs
-    if spec.task.is_fleet:  # one tube per agent, trained together (docs/train.md, "Fleets")
-        from .fleet import train_fleet_command
-
-        with _progress_bar(not quiet and is_tty(), max(budget, 1)) as update:
-            train_fleet_command(spec, out, seed, epochs, device, update, route)
     try:
         with _progress_bar(not quiet and is_tty(), max(budget, 1)) as update:
             result = run_training(
@@ -114,6 +109,8 @@ def train(
         )
         raise typer.Exit(EXIT_TASK_FAILED) from None
     save_tube(result.tube, out)
+    if spec.task.agent_count > 1:  # a fleet's line: its agents, its pairs, its warm start
+        _fleet_line(spec, result, out)
 
     name = escape(spec.name or spec_path.stem)
     where = escape(str(out))
@@ -144,6 +141,40 @@ def train(
         f"{verified}; "
         f"wrote {where} (sha256 {sha}, marked not converged)"
         f"{'; feasibility undecided' if result.route.get('feasibility') == 'undecided' else ''}",
+        highlight=False,
+    )
+    raise typer.Exit(EXIT_TASK_FAILED)
+
+
+def _fleet_line(spec: Any, result: Any, out: Path) -> None:
+    """A fleet's one line (every agent's constraints and every pair met, or not); exits 0
+    converged, 1 not."""
+    from ..learn.checkpoint import file_sha256
+
+    tr = result.tube.metadata["training"]
+    name = escape(spec.name or out.stem)
+    timing = f"{tr['optimization_time_s']:.2f} s optimizing, {tr['wall_time_s']:.2f} s in all"
+    verified = ""
+    if tr.get("verified") is not None:
+        verified = (f"; verifier: {tr['verified']} after {tr['refinement_rounds']} refinement "
+                    "round(s)")  # fmt: skip
+    how = f"; warm start: {escape(str(tr.get('route', {}).get('method', '')))}"
+    sha = file_sha256(out)[:12]
+    agents = spec.task.agent_count
+    if tr["converged"]:
+        console.print(
+            f"[green]converged[/green] {name}: {agents} agents, {tr['epochs']} epochs ({timing}),"
+            f" every constraint and every pair met at the collocation points{verified}{how}; "
+            f"wrote {escape(str(out))} (sha256 {sha})",
+            highlight=False,
+        )
+        raise typer.Exit(EXIT_OK)
+    spent = (f"stalled after {tr['epochs']} epochs (no progress in the last 1000)"
+             if tr.get("stalled") else f"budget of {tr['epochs']} epochs spent")  # fmt: skip
+    console.print(
+        f"[red]not converged[/red] {name}: {agents} agents, {spent} ({timing}), loss "
+        f"{tr['final_loss']:.3e}{verified}{how}; wrote "
+        f"{escape(str(out))} (sha256 {sha}, marked not converged)",
         highlight=False,
     )
     raise typer.Exit(EXIT_TASK_FAILED)

@@ -33,6 +33,89 @@ def _margin(x: float) -> str:
     return "-inf" if x == -math.inf else f"{x:.4g}"
 
 
+def _counterexample(cex: Any) -> str:
+    """'; counterexample: NAME (agents) at t=... s (margin ... m)' of either certificate."""
+    unit = "m/s" if cex.constraint.startswith("speed:") else "m"
+    who = f" ({escape(', '.join(cex.agents))})" if getattr(cex, "agents", None) else ""
+    return (f"; counterexample: {escape(cex.constraint)}{who} at t={cex.time:.6g} s (margin "
+            f"{cex.margin:.4g} {unit})")  # fmt: skip
+
+
+def print_robot(console: Any, tube: Any, cert: Any, title: str) -> str:
+    """One robot's certificate: the constraints, the speed limits, the Lipschitz route; returns
+    the summary line."""
+    table = Table(title=f"constraints of {title}")
+    table.add_column("constraint")
+    table.add_column("proved min margin (m)", justify="right")
+    table.add_column("weakest piece, mid t (s)", justify="right")
+    table.add_column("status")
+    from ..outputs.labels import summarize_constraints
+
+    boxes = tube.spec.task.obstacle_count - len(tube.spec.task.obstacles)  # a map's: one row
+    for c in summarize_constraints([c.to_dict() for c in cert.constraints], boxes):
+        style = STATUS_STYLE.get(c["status"], "")
+        mm = c["min_margin"]
+        table.add_row(
+            escape(c["name"]),
+            _margin(-math.inf if mm is None else mm),
+            f"{c['worst_time']:.4g}",
+            f"[{style}]{c['status']}[/{style}]",
+        )
+    console.print(table)
+    console.print(speed_table(cert, STATUS_STYLE))
+    lip = cert.lipschitz
+    console.print(
+        f"Lipschitz route (paper): L_c={lip.center_bound:.4g} m/s, L_r={lip.radius_bound:.4g} "
+        f"m/s, epsilon={lip.epsilon:.4g} s, eta_hat={lip.eta_hat:.4g} m: condition "
+        + ("holds" if lip.condition_holds else "does not hold"),
+        highlight=False,
+    )
+    style = STATUS_STYLE[cert.status]
+    line = (
+        f"[{style}]{cert.status}[/{style}]: {cert.pieces_proved} piece(s) proved, depth "
+        f"{cert.max_depth_reached}, {cert.elapsed_s:.3f} s"
+    )
+    if cert.counterexample is not None:
+        line += _counterexample(cert.counterexample)
+    elif cert.status == "inconclusive":
+        line += f"; stopped by {cert.reason}, {len(cert.unproved_pieces)} unproved piece(s)"
+    return line
+
+
+def print_fleet(console: Any, tube: Any, cert: Any, title: str) -> str:
+    """A fleet's certificate: each agent's status, weakest margin and proved top speed, the five
+    weakest pairs; returns the summary line."""
+    table = Table(title=f"agents of {title}")
+    table.add_column("agent")
+    table.add_column("proved min margin (m)", justify="right")
+    table.add_column("proved max speed (m/s)", justify="right")
+    table.add_column("status")
+    for name, c in zip(tube.agents, cert.per_agent, strict=True):
+        st = STATUS_STYLE.get(c.status, "")
+        v = c.speed_limit("center")
+        top = "—" if v is None else ("inf" if v.max_speed == math.inf else f"{v.max_speed:.4g}")
+        table.add_row(escape(name), _margin(c.min_margin), top, f"[{st}]{c.status}[/{st}]")
+    console.print(table)
+    pairs = sorted(cert.pairs, key=lambda p: (p.min_margin, p.sampled_margin))
+    ptable = Table(title=f"separation: the {min(5, len(pairs))} weakest of {len(pairs)} pairs")
+    ptable.add_column("pair")
+    ptable.add_column("proved min margin (m)", justify="right")
+    ptable.add_column("weakest piece, mid t (s)", justify="right")
+    ptable.add_column("status")
+    for p in pairs[:5]:
+        st = STATUS_STYLE.get(p.status, "")
+        ptable.add_row(escape(" / ".join(p.agents)), _margin(p.min_margin),
+                       f"{p.worst_time:.4g}", f"[{st}]{p.status}[/{st}]")  # fmt: skip
+    console.print(ptable)
+    st = STATUS_STYLE[cert.status]
+    line = f"[{st}]{cert.status}[/{st}]: {len(tube.agents)} agents, {cert.elapsed_s:.3f} s"
+    if cert.counterexample is not None:
+        line += _counterexample(cert.counterexample)
+    elif cert.status == "inconclusive":
+        line += f"; stopped: {escape(str(cert.reason))}"
+    return line
+
+
 def speed_table(cert: Any, styles: dict[str, str], title: str = "speed limits") -> Table:
     """The proved speed limits of one robot's certificate: limit, proved bound, status."""
     table = Table(title=title)
@@ -119,70 +202,25 @@ def verify(
     from ..proof.certificate import save_certificate
     from ..proof.verification import verify as run_verify
 
-    if tube.agents is not None:  # a fleet: every agent and every pair
-        from .fleet import verify_fleet_command
-
-        console.print(
-            f"fleet proved: {escape(tube.spec.name or '(unnamed)')} (sha256 "
-            f"{spec_sha256(tube.spec)[:12]}), {len(tube.agents)} agents; fleet sha256 "
-            f"{tube.sha256[:12]}",
-            highlight=False,
-        )
-        verify_fleet_command(
-            tube, out, (max_depth, time_budget, max_pieces), as_json, console, STATUS_STYLE
-        )
-
     where = (
         "embedded in the checkpoint"
         if spec_path is None
         else f"the file {spec_path}, the same as embedded in the checkpoint"
     )
+    name, sha = escape(tube.spec.name or "(unnamed)"), spec_sha256(tube.spec)[:12]
+    agents = tube.spec.task.agent_count  # what is printed: one robot's constraints, or a
+    robot = agents == 1  # fleet's agents and weakest pairs (the same proof)
     console.print(
-        f"spec proved: {escape(tube.spec.name or '(unnamed)')} (sha256 "
-        f"{spec_sha256(tube.spec)[:12]}, {escape(where)}); tube sha256 {tube.sha256[:12]}",
+        f"spec proved: {name} (sha256 {sha}, {escape(where)}); tube sha256 {tube.sha256[:12]}"
+        if robot
+        else f"fleet proved: {name} (sha256 {sha}), {agents} agents; fleet sha256 "
+        f"{tube.sha256[:12]}",
         highlight=False,
     )
     cert = run_verify(tube, max_depth=max_depth, time_budget=time_budget, max_pieces=max_pieces)
     save_certificate(cert, out)
-
-    table = Table(title=f"constraints of {escape(tube.spec.name or tube_path.stem)}")
-    table.add_column("constraint")
-    table.add_column("proved min margin (m)", justify="right")
-    table.add_column("weakest piece, mid t (s)", justify="right")
-    table.add_column("status")
-    from ..outputs.labels import summarize_constraints
-
-    boxes = tube.spec.task.obstacle_count - len(tube.spec.task.obstacles)  # a map's: one row
-    for c in summarize_constraints([c.to_dict() for c in cert.constraints], boxes):
-        style = STATUS_STYLE.get(c["status"], "")
-        mm = c["min_margin"]
-        table.add_row(
-            escape(c["name"]),
-            _margin(-math.inf if mm is None else mm),
-            f"{c['worst_time']:.4g}",
-            f"[{style}]{c['status']}[/{style}]",
-        )
-    console.print(table)
-    console.print(speed_table(cert, STATUS_STYLE))
-    lip = cert.lipschitz
-    console.print(
-        f"Lipschitz route (paper): L_c={lip.center_bound:.4g} m/s, L_r={lip.radius_bound:.4g} "
-        f"m/s, epsilon={lip.epsilon:.4g} s, eta_hat={lip.eta_hat:.4g} m: condition "
-        + ("holds" if lip.condition_holds else "does not hold"),
-        highlight=False,
-    )
-    style = STATUS_STYLE[cert.status]
-    line = (
-        f"[{style}]{cert.status}[/{style}]: {cert.pieces_proved} piece(s) proved, depth "
-        f"{cert.max_depth_reached}, {cert.elapsed_s:.3f} s"
-    )
-    if cert.counterexample is not None:
-        cex = cert.counterexample
-        unit = "m/s" if cex.constraint.startswith("speed:") else "m"
-        line += f"; counterexample: {escape(cex.constraint)} at t={cex.time:.6g} s (margin "
-        line += f"{cex.margin:.4g} {unit})"
-    elif cert.status == "inconclusive":
-        line += f"; stopped by {cert.reason}, {len(cert.unproved_pieces)} unproved piece(s)"
+    show = print_robot if robot else print_fleet
+    line = show(console, tube, cert, escape(tube.spec.name or tube_path.stem))
     console.print(f"{line}; wrote {escape(str(out))}", highlight=False)
     code = EXIT_OK if cert.status == "certified" else EXIT_TASK_FAILED
     if as_json:

@@ -17,7 +17,6 @@ from ..errors import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, EXIT_TASK_FAILED, P
 from ..learn.checkpoint import file_sha256
 from ..spec import Spec, load_spec, spec_sha256
 from .artifacts import check_outputs, infeasible_summary, read_rollouts, write_report
-from .fleet_stages import fleet_verify_summary, simulate_fleet_stage
 from .lock import folder_lock
 from .record import (
     CERTIFICATE,
@@ -291,29 +290,7 @@ def _verify_stage(run: _Run, _progress: Any, _sim: Any) -> StageRecord:
     cert = verify(run.tube())
     save_certificate(cert, run.path(CERTIFICATE))
     run._cert = cert
-    if getattr(cert, "agent_certificates", None) is not None:  # a fleet's
-        summary, msg = fleet_verify_summary(cert)
-        outputs = {CERTIFICATE: file_sha256(run.path(CERTIFICATE))}
-        return _finished(run, "verify", cert.certified, inputs, outputs, started, t0, summary, msg)
-    tube_kinds = [c for c in cert.constraints if c.kind in ("workspace", "radius", "obstacle")]
-    weakest = min(tube_kinds, key=lambda c: c.min_margin, default=None)
-    summary = {
-        "status": cert.status,
-        "min_margin": None if weakest is None else weakest.min_margin,
-        "weakest": None if weakest is None else weakest.name,
-        "pieces_proved": cert.pieces_proved,
-        "lipschitz_condition_holds": cert.lipschitz.condition_holds,
-        "elapsed_s": cert.elapsed_s,
-    }
-    if cert.certified:
-        msg = "certified" + (
-            f" (weakest {weakest.name}: {weakest.min_margin:.4g} m)" if weakest else ""
-        )
-    elif cert.counterexample is not None:
-        ce = cert.counterexample
-        msg = f"{cert.status}: {ce.constraint} at t = {ce.time:.6g} s, margin {ce.margin:.3g}"
-    else:
-        msg = f"{cert.status} ({cert.reason or 'unproved pieces left'})"
+    summary, msg = _verify_summary(cert)
     return _finished(
         run,
         "verify",
@@ -327,6 +304,44 @@ def _verify_stage(run: _Run, _progress: Any, _sim: Any) -> StageRecord:
     )
 
 
+def _verify_summary(cert: Any) -> tuple[dict[str, Any], str]:
+    """A certificate's run.json summary and the stage's one-line message: one robot's weakest
+    constraint, or a fleet's agents and weakest pair."""
+    if cert.pairs:
+        w = cert.weakest_pair
+        summary = {
+            "status": cert.status,
+            "agents": list(cert.agents),
+            "agent_statuses": [c.status for c in cert.per_agent],
+            "min_margin": cert.min_margin,
+            "weakest_pair": None if w is None else list(w.agents),
+            "weakest_pair_margin": None if w is None else w.min_margin,
+            "elapsed_s": cert.elapsed_s,
+        }
+        weakest = f" (weakest pair {' / '.join(w.agents)}: {w.min_margin:.4g} m)" if w else ""
+        done = f"certified: {len(cert.agents)} agents{weakest}"
+    else:
+        kinds = [c for c in cert.constraints if c.kind in ("workspace", "radius", "obstacle")]
+        low = min(kinds, key=lambda c: c.min_margin, default=None)
+        summary = {
+            "status": cert.status,
+            "min_margin": None if low is None else low.min_margin,
+            "weakest": None if low is None else low.name,
+            "pieces_proved": cert.pieces_proved,
+            "lipschitz_condition_holds": cert.lipschitz.condition_holds,
+            "elapsed_s": cert.elapsed_s,
+        }
+        done = "certified" + (f" (weakest {low.name}: {low.min_margin:.4g} m)" if low else "")
+    if cert.certified:
+        return summary, done
+    if cert.counterexample is not None:
+        ce = cert.counterexample
+        who = f" ({', '.join(ce.agents)})" if getattr(ce, "agents", None) else ""
+        return summary, (f"{cert.status}: {ce.constraint}{who} at t = {ce.time:.6g} s, "
+                         f"margin {ce.margin:.3g}")  # fmt: skip
+    return summary, f"{cert.status} ({cert.reason or 'unproved pieces left'})"
+
+
 def _simulate_stage(run: _Run, _progress: Any, sim_progress: Any) -> StageRecord:
     tube_sha = run.records["train"].outputs[TUBE]
     inputs = {**run.base_inputs(), TUBE: tube_sha}
@@ -334,8 +349,7 @@ def _simulate_stage(run: _Run, _progress: Any, sim_progress: Any) -> StageRecord
     if prev is not None:
         return prev
     from ..outputs.mcap_log import DEFAULT_LOG_RATE, write_rollouts
-    from ..outputs.report import RolloutData
-    from ..sim.limits import certificate_speeds, speed_check
+    from ..sim.limits import task_speed_checks
     from ..sim.simulation import simulate
 
     started, t0 = now(), time.perf_counter()
@@ -344,14 +358,14 @@ def _simulate_stage(run: _Run, _progress: Any, sim_progress: Any) -> StageRecord
     if run.records.get("verify") is not None and run.certificate_problem() is None:
         cert = run.certificate()  # this tube's and this spec's own certificate
         status = cert.status
-    if run.spec.task.is_fleet:
-        return _simulate_fleet(run, tube, cert, status, inputs, sim_progress, started, t0)
-    # before simulating: can the plant keep up with the tube under its input limits?
-    check = speed_check(run.spec, *certificate_speeds(cert))
-    if check is not None and check.level != "ok":
-        run.log(f"simulate: {check.level}: {check.message}")
+    # before simulating: can each plant keep up with its tube under its input limits?
+    checks = task_speed_checks(run.spec, cert)
+    warned = None
+    for who, check in checks:
+        if check.level != "ok":
+            run.log(f"simulate: {check.level}: {who}{check.message}")
+            warned = warned or f"{who}{check.message}"
     ro = simulate(tube, run.spec, progress=sim_progress)
-    warned = None if check is None or check.level == "ok" else check.message
     write_rollouts(
         run.path(ROLLOUT),
         ro,
@@ -361,19 +375,39 @@ def _simulate_stage(run: _Run, _progress: Any, sim_progress: Any) -> StageRecord
         speed_check=warned,
         log_rate=DEFAULT_LOG_RATE,  # the report uses every step (from memory), the log 50 Hz
     )
-    run._rollouts = replace(RolloutData.from_rollouts(ro), speed_check=warned or "")
-    s = ro.summary()
-    ok = bool(ro.all_satisfied)
-    msg = f"{s['satisfied']}/{s['rollouts']} rollouts satisfy the task"
-    if not ok and s.get("failures"):
-        msg += f" (rollout {s['failures'][0]['rollout']}: {s['failures'][0]['reason']})"
-    if s.get("input_limits") is not None:
-        msg += f"; saturated in {s['saturated_rollouts']} of {s['rollouts']} rollouts"
-    summary = {k: v for k, v in s.items() if k != "failures"}
-    if check is not None:
-        summary["speed_check"] = check.to_dict()
+    run._rollouts, summary, msg = _simulate_record(ro, checks, warned)
     outputs = {ROLLOUT: file_sha256(run.path(ROLLOUT))}
+    ok = bool(ro.all_satisfied)
     return _finished(run, "simulate", ok, inputs, outputs, started, t0, summary, msg)
+
+
+def _simulate_record(ro: Any, checks: list, warned: str | None) -> tuple[Any, dict, str]:
+    """(what the report reads, the run.json summary, the stage's message) of the rollouts:
+    one robot's (with its saturation and its speed check), or a fleet's (with the closest
+    robots)."""
+    s = ro.summary()
+    summary = {k: v for k, v in s.items() if k != "failures"}
+    if len(ro.agent_rollouts) == 1:
+        from ..outputs.report import RolloutData
+
+        data = replace(RolloutData.from_rollouts(ro), speed_check=warned or "")
+        msg = f"{s['satisfied']}/{s['rollouts']} rollouts satisfy the task"
+        if not ro.all_satisfied and s.get("failures"):
+            msg += f" (rollout {s['failures'][0]['rollout']}: {s['failures'][0]['reason']})"
+        if s.get("input_limits") is not None:
+            msg += f"; saturated in {s['saturated_rollouts']} of {s['rollouts']} rollouts"
+        if checks:
+            summary["speed_check"] = checks[0][1].to_dict()
+        return data, summary, msg
+    msg = (
+        f"{s['satisfied']}/{s['rollouts']} rollouts satisfy the fleet task; closest robots "
+        f"{s['min_distance']:.4g} m apart"
+    )
+    if s.get("failures"):
+        msg += f" (rollout {s['failures'][0]['rollout']}: {s['failures'][0]['reason']})"
+    if warned:
+        summary["speed_check"] = warned
+    return ro, summary, msg
 
 
 def _report_stage(run: _Run, animate: bool, figures: bool) -> StageRecord:
@@ -443,25 +477,6 @@ def _report_stage(run: _Run, animate: bool, figures: bool) -> StageRecord:
     return _finished(
         run, "report", True, inputs, outputs, started, t0, {"figures": len(rep.figures)}, msg
     )
-
-
-def _simulate_fleet(
-    run: _Run,
-    tube: Any,
-    cert: Any,
-    status: Any,
-    inputs: dict[str, str],
-    progress: Any,
-    started: str,
-    t0: float,
-) -> StageRecord:
-    fr, summary, msg = simulate_fleet_stage(
-        run.spec, tube, cert, status, run.path(ROLLOUT), progress, run.log
-    )
-    run._rollouts = fr  # the report uses every recorded step (from memory), the log 50 Hz
-    ok = fr.all_satisfied
-    outputs = {ROLLOUT: file_sha256(run.path(ROLLOUT))}
-    return _finished(run, "simulate", ok, inputs, outputs, started, t0, summary, msg)
 
 
 _STAGE_FUNCS = {"train": _train_stage, "verify": _verify_stage, "simulate": _simulate_stage}

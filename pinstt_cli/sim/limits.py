@@ -53,6 +53,23 @@ def certificate_speeds(cert: object) -> tuple[float | None, float | None]:
     return out[0], out[1]
 
 
+def task_speed_checks(spec: Spec, cert: object) -> list[tuple[str, SpeedCheck]]:
+    """Every agent's input-limit check (:func:`speed_check` with its own certificate's proved
+    bounds), as (the words that name the agent: '' for one robot, 'agent NAME: ' in a fleet,
+    the check); agents whose plant has no top speed are left out."""
+    from ..spec import agent_specs
+
+    subs = agent_specs(spec)
+    certs = (None,) * len(subs) if cert is None else cert.per_agent  # type: ignore[attr-defined]
+    names = spec.task.agent_names or ("",) * len(subs)
+    out = []
+    for name, sub, c in zip(names, subs, certs, strict=True):
+        check = speed_check(sub, *certificate_speeds(c))
+        if check is not None:
+            out.append((f"agent {name}: " if name else "", check))
+    return out
+
+
 def speed_check(
     spec: Spec, center_bound: float | None = None, radius_bound: float | None = None
 ) -> SpeedCheck | None:
