@@ -403,11 +403,7 @@ def test_onnx_agrees_with_pinstt(robot, curved, fleet) -> None:
         assert c.shape == want_c.shape and r.shape == want_r.shape, label
         for got, want in ((c, want_c), (r, want_r), (dc, want_dc), (dr, want_dr)):
             assert got.dtype == np.float64 and relative_error(got, want) <= TOL, label
-        meta = (
-            {p.key: p.value for p in session.get_modelmeta().custom_metadata_map.items()}
-            if False
-            else session.get_modelmeta().custom_metadata_map
-        )
+        meta = session.get_modelmeta().custom_metadata_map
         assert meta["certificate_status"] == "absent"
         assert meta.get("tube_sha256", meta.get("fleet_sha256")) == tube.sha256
 

@@ -69,6 +69,20 @@ class Provenance:
     def certified(self) -> bool:
         return self.status == "certified"
 
+    def weakest(self) -> tuple[float, str] | None:
+        """The smallest proved margin of a constraint other than the start and target
+        inclusions (and of the pairs), with its name; None without a certificate."""
+        if self.min_margin is None:
+            return None
+        rows = [
+            (m, f"{'agent ' + str(a.name) + ': ' if a.name else ''}{name}")
+            for a in self.agents
+            for name, kind, m in a.constraints
+            if kind not in ("start", "target")
+        ]
+        rows += [(m, f"pair {i} / {j}") for (i, j), m in self.pair_margins.items()]
+        return min(rows, key=lambda r: r[0]) if rows else (self.min_margin, "all constraints")
+
     def warning(self) -> str | None:
         """The line an uncertified export carries in its header, None when certified."""
         if self.certified:
@@ -93,8 +107,12 @@ class Provenance:
             if self.status in ("certified", "violated", "inconclusive")
             else f"certificate_status: {self.status}",
         ]
-        if self.min_margin is not None:
-            out.append(f"weakest_proved_margin_m: {_num(self.min_margin)}")
+        weakest = self.weakest()
+        if weakest is not None:
+            out.append(
+                f"weakest proved margin: {_num(weakest[0])} m ({weakest[1]}; the start and "
+                "target inclusions aside: the exact ansatz meets S and T with margin 0)"
+            )
         for a in self.agents:
             who = f"agent {a.name}: " if self.fleet else ""
             if self.fleet:
@@ -118,7 +136,9 @@ class Provenance:
             "certificate_status": self.status,
             "certified": self.certified,
             "allow_uncertified": self.allow_uncertified,
-            "weakest_proved_margin_m": _finite(self.min_margin),
+            "min_margin_m": _finite(self.min_margin),  # the certificate's, start and target too
+            "weakest_margin_m": None if self.weakest() is None else _finite(self.weakest()[0]),
+            "weakest_constraint": None if self.weakest() is None else self.weakest()[1],
             "warning": self.warning(),
             **({"fleet_sha256_of_agent": self.part_of} if self.part_of else {}),
         }

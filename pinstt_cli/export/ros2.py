@@ -118,8 +118,9 @@ def _marker(
 
 
 def _ball(n: int, radius: float) -> tuple[int, tuple[float, float, float]]:
+    """A ball's marker: a sphere in 3-D, a flat disc (cylinder) in 1-D and 2-D."""
     d = 2.0 * float(radius)
-    return (SPHERE, (d, d, d)) if n == 3 else (CYLINDER, (d, d if n > 1 else d, FLAT))
+    return (SPHERE, (d, d, d)) if n == 3 else (CYLINDER, (d, d, FLAT))
 
 
 def _obstacle_markers(
@@ -129,7 +130,7 @@ def _obstacle_markers(
     for j in idx:
         if obs.is_box[j]:
             size = [2.0 * float(h) for h in obs.half[j]] + [FLAT] * (3 - n)
-            kind, scale = CUBE, (size[0], size[1] if n > 1 else FLAT, size[2])
+            kind, scale = CUBE, (size[0], size[1], size[2])
         else:
             kind, scale = _ball(n, obs.radius[j])
         out.append(

@@ -47,13 +47,13 @@ class Written:
 def identifiers(names: list[str | None]) -> list[str]:
     """C-identifier-safe, unique versions of the agents' names (topics, symbols, files)."""
     out: list[str] = []
-    for i, name in enumerate(names):
+    for name in names:
         base = re.sub(r"[^A-Za-z0-9_]", "_", str(name if name is not None else "robot"))
         if not base or not (base[0].isalpha() or base[0] == "_"):
             base = f"a{base}"
-        ident = base
+        ident, k = base, 1
         while ident in out:
-            ident = f"{base}_{i}"
+            ident, k = f"{base}_{k}", k + 1
         out.append(ident)
     return out
 
