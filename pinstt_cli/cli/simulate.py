@@ -13,7 +13,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from ..atomic import prepare_output
-from ..errors import EXIT_OK, EXIT_TASK_FAILED, ArtifactError, InputError
+from ..errors import EXIT_OK, EXIT_TASK_FAILED, InputError
 from ..outputs.labels import shown_rollouts
 from . import app
 from .common import (
@@ -57,67 +57,6 @@ def _progress_bar(enabled: bool) -> Iterator[Any]:
             bar.update(task, completed=done, total=total)
 
         yield update
-
-
-def _certificate_status(tube_path: Path, cert_path: Path | None, tube: Any) -> tuple[str, Any]:
-    """The tube's certificate status (certified / violated / inconclusive / absent / ...) and
-    the certificate when it is this tube's (None otherwise).
-
-    Only a certificate that names this tube and its spec (content hashes) counts, and only
-    when the proof, run again, gives what it says (:func:`~pinstt_cli.proof.recheck.recheck`;
-    the status written is that proof's). One given with --certificate that does not is bad
-    input (exit 2); the one found next to TUBE is advisory: a warning, and the status
-    "for-another-tube" or "not-reproduced".
-    """
-    explicit = cert_path is not None
-    path = cert_path if explicit else tube_path.parent / "certificate.json"
-    if not path.exists():
-        if explicit:
-            raise InputError(f"{path}: no such certificate")
-        return "absent", None
-    from ..proof.certificate import certificate_mismatch, load_certificate
-
-    try:
-        cert = load_certificate(path)
-    except ArtifactError as exc:
-        if explicit:
-            raise
-        err_console.print(f"warning: ignoring {escape(str(exc))}", highlight=False)
-        return "unreadable", None
-    why = certificate_mismatch(cert, tube)
-    if why is not None:
-        if explicit:
-            raise InputError(
-                f"{path}: not a certificate of {tube_path}: {why}; verify this tube: "
-                f"pinstt verify {tube_path}"
-            )
-        err_console.print(
-            f"warning: ignoring {escape(str(path))}: not a certificate of this tube: {escape(why)}",
-            highlight=False,
-        )
-        return "for-another-tube", None
-    return str(cert.status), cert
-
-
-def _reproduced(status: str, cert: Any, cert_path: Path | None, tube_path: Path, tube: Any
-                ) -> tuple[str, Any]:  # fmt: skip
-    """The matched certificate's claim proved again (after the output path is checked: it
-    is long work). A claim the proof does not give again is bad input when the certificate
-    was given (--certificate), else a warning and the status "not-reproduced"."""
-    if cert is None:
-        return status, cert
-    from ..proof.recheck import recheck
-
-    path = cert_path if cert_path is not None else tube_path.parent / "certificate.json"
-    try:
-        cert = recheck(cert, tube)
-    except ArtifactError as exc:
-        if cert_path is not None:
-            raise ArtifactError(f"{path}: {exc}") from None
-        err_console.print(f"warning: ignoring {escape(str(path))}: {escape(str(exc))}",
-                          highlight=False)  # fmt: skip
-        return "not-reproduced", None
-    return str(cert.status), cert
 
 
 def _log_start_ns(text: str | None) -> int:
@@ -235,9 +174,16 @@ def simulate(
             "train a tube for it, or change only system, controller and simulation"
         )
     start_ns = _log_start_ns(log_start)
-    status, cert = _certificate_status(tube_path, certificate, tube)
+    from ..proof.recheck import find_certificate, prove_found
+
+    # only this tube's certificate counts, and only what its proof, run again, gives
+    # (proof/recheck.py); the one next to TUBE is advisory: warnings, never an error
+    found = find_certificate(tube, tube_path, certificate)
     out = prepare_output(output if output is not None else tube_path.parent / "rollout.mcap")
-    status, cert = _reproduced(status, cert, certificate, tube_path, tube)
+    found = prove_found(found, tube)  # long work: after the output path is checked
+    for warn in found.warnings:
+        err_console.print(f"warning: {escape(warn)}", highlight=False)
+    status, cert = found.status, found.certificate
     if status != "certified":
         err_console.print(
             f"[yellow]warning:[/yellow] the tube is not certified (certificate {status}); "

@@ -21,7 +21,8 @@ from pathlib import Path
 from typing import Any
 
 from .._version import __version__
-from ..errors import EXIT_TASK_FAILED, ArtifactError, InputError, PinsttError
+from ..errors import EXIT_TASK_FAILED, PinsttError
+from ..proof.recheck import Found, find_certificate, prove_found
 from ..spec import agent_spec, spec_sha256
 from ..tube import tube_sha256
 
@@ -184,50 +185,10 @@ def _finite(v: float | None) -> float | None:
     return None if v is None or not math.isfinite(v) else float(v)
 
 
-@dataclass(frozen=True)
-class Found:
-    """A certificate as found: the status, the certificate (None unless it is this tube's
-    and its claim reproduced) and the warnings for the user."""
-
-    status: str
-    certificate: Any
-    warnings: tuple[str, ...] = ()
-
-
 def certificate_for_export(tube: Any, tube_path: Path, cert_path: Path | None) -> Found:
-    """The tube's certificate, checked and proved again (see the module doc)."""
-    from ..proof.certificate import certificate_mismatch, load_certificate
-    from ..proof.recheck import recheck
-
-    explicit = cert_path is not None
-    path = cert_path if cert_path is not None else tube_path.parent / "certificate.json"
-    if not path.exists():
-        if explicit:
-            raise InputError(f"{path}: no such certificate")
-        return Found(ABSENT, None)
-    try:
-        cert = load_certificate(path)
-    except ArtifactError as exc:
-        if explicit:
-            raise
-        return Found("unreadable", None, (f"ignoring {exc}",))
-    why = certificate_mismatch(cert, tube)
-    if why is not None:
-        if explicit:
-            raise InputError(
-                f"{path}: not a certificate of {tube_path}: {why}; verify this "
-                f"tube: pinstt verify {tube_path}"
-            )
-        return Found(
-            "for-another-tube", None, (f"ignoring {path}: not a certificate of this tube: {why}",)
-        )
-    try:
-        fresh = recheck(cert, tube)
-    except ArtifactError as exc:
-        if explicit:
-            raise ArtifactError(f"{path}: {exc}") from None
-        return Found("not-reproduced", None, (f"ignoring {path}: {exc}",))
-    return Found(str(fresh.status), fresh)
+    """The tube's certificate, checked and proved again, as ``pinstt simulate`` finds it
+    (:func:`~pinstt_cli.proof.recheck.find_certificate`, :func:`~.recheck.prove_found`)."""
+    return prove_found(find_certificate(tube, tube_path, cert_path), tube)
 
 
 def provenance(tube: Any, found: Found, allow_uncertified: bool) -> Provenance:

@@ -9,9 +9,11 @@ deterministic (its default budgets are counted in pieces, not seconds), so ``sim
 
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any
 
-from ..errors import ArtifactError
+from ..errors import ArtifactError, InputError
 from .verification import verify
 
 REVERIFY = "verify the tube again: pinstt verify TUBE"
@@ -68,3 +70,64 @@ def _disagreement(old: Any, new: Any, exact: bool = False) -> str | None:
         extra = sorted(set(mine) ^ set(theirs))
         return f"other rows than the proof has ({extra[0]})"
     return None
+
+
+# ----------------------------------------------------------------------------------------
+# The certificate of a tube file, as simulate and export find it
+@dataclass(frozen=True)
+class Found:
+    """A tube's certificate as found: the status (the proof's once :func:`prove_found` ran:
+    certified | violated | inconclusive; or absent | unreadable | for-another-tube |
+    not-reproduced), the certificate (None unless it is this tube's, and once proved, what the
+    proof gives), the warnings for the user, where it was and whether it was given."""
+
+    status: str
+    certificate: Any
+    warnings: tuple[str, ...] = ()
+    path: Path | None = None
+    explicit: bool = False
+
+
+def find_certificate(tube: Any, tube_path: Path, cert_path: Path | None) -> Found:
+    """The certificate given (``cert_path``), else ``certificate.json`` next to TUBE, read and
+    matched to ``tube`` (both hashes), not yet proved (:func:`prove_found`, long work, comes
+    after the outputs are checked). A given certificate that is missing, unreadable or another
+    tube's is bad input; the one next to TUBE only warns."""
+    from .certificate import certificate_mismatch, load_certificate
+
+    explicit = cert_path is not None
+    path = cert_path if cert_path is not None else tube_path.parent / "certificate.json"
+    if not path.exists():
+        if explicit:
+            raise InputError(f"{path}: no such certificate")
+        return Found("absent", None, (), path, explicit)
+    try:
+        cert = load_certificate(path)
+    except ArtifactError as exc:
+        if explicit:
+            raise
+        return Found("unreadable", None, (f"ignoring {exc}",), path, explicit)
+    why = certificate_mismatch(cert, tube)
+    if why is not None:
+        if explicit:
+            raise InputError(f"{path}: not a certificate of {tube_path}: {why}; verify this "
+                             f"tube: pinstt verify {tube_path}")  # fmt: skip
+        warn = f"ignoring {path}: not a certificate of this tube: {why}"
+        return Found("for-another-tube", None, (warn,), path, explicit)
+    return Found(str(cert.status), cert, (), path, explicit)
+
+
+def prove_found(found: Found, tube: Any) -> Found:
+    """``found``'s claim proved again (:func:`recheck`): the status and certificate become the
+    proof's. A claim that does not reproduce is bad input when the certificate was given, else
+    a warning and the status "not-reproduced"."""
+    if found.certificate is None:
+        return found
+    try:
+        fresh = recheck(found.certificate, tube)
+    except ArtifactError as exc:
+        if found.explicit:
+            raise ArtifactError(f"{found.path}: {exc}") from None
+        warn = f"ignoring {found.path}: {exc}"
+        return replace(found, status="not-reproduced", certificate=None, warnings=(warn,))
+    return replace(found, status=str(fresh.status), certificate=fresh)
