@@ -422,7 +422,7 @@ FLEET_CONTENT_FORMAT = "pinstt-fleet-content/1"  # what :func:`fleet_sha256` cov
 @dataclass(frozen=True)
 class FleetTube(_TubeBasics):
     """The tubes of a fleet (``task.agents``): one :class:`Tube` per agent, for its agent spec
-    (:func:`~pinstt_cli.spec.fleet.agent_spec`), and the fleet spec they were trained for.
+    (:func:`~pinstt_cli.spec.agents.agent_spec`), and the fleet spec they were trained for.
 
     The same API as a single tube, with an agent axis:
       * ``evaluate(t)``: times (T,) -> centers (T, A, n), radii (T, A)

@@ -428,7 +428,7 @@ def _check_given_spec(spec: Spec | None, sha: str, source: str) -> None:
 
 
 def _fleet_from_obj(obj: dict[str, Any], source: str, spec: Spec | None, bad: Any) -> FleetTube:
-    from ..spec.fleet import agent_spec
+    from ..spec.agents import agent_spec
 
     missing = [k for k in ("pinstt_version", "spec", "spec_sha256", "agent_names", "converged",
                            "training", "agents", "payload_sha256") if k not in obj]  # fmt: skip

@@ -1,8 +1,8 @@
 """The spec: what the user wrote, parsed, validated and checked (the models, the YAML reader, the
 error wording, the cross-field checks and the canonical form)."""
 
+from .agents import agent_spec, agent_specs
 from .checks import semantic_problems
-from .fleet import agent_spec, agent_specs
 from .json_schema import spec_json_schema  # the editor's schema (load.py's is the bare one)
 from .load import (
     load_spec,

@@ -7,7 +7,7 @@ import difflib
 from typing import Any
 
 from .. import geometry, plants
-from .fleet import fleet_problems
+from .agents import fleet_problems
 from .model import Spec
 from .visits import visit_problems
 

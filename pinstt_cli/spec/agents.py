@@ -1,14 +1,16 @@
-"""Fleets (``task.agents``): one robot's spec per agent, and the checks across agents.
+"""The agents of a task (A >= 1): one robot's spec per agent, and the checks across agents.
 
-A fleet spec gives ``task.agents`` (at least 2, unique names) in place of ``task.start`` and
-``task.target``. Everything else (workspace, obstacles, map, horizon, the plant, the tube's
-settings) is shared. :func:`agent_spec` is the single-robot spec of one agent: its start and
-target, its ``min_radius`` when it has one (else the task's) and its ``initial_state`` (none:
-the agent starts at its start center; ``system.initial_state`` is refused in a fleet). The
-fleet's checks are each agent's own checks (with their field paths moved under
-``task.agents[i]``) plus the checks across agents: centres of one dimension, starts pairwise
-disjoint, targets pairwise disjoint (with ``separation`` between them: a tube pair that starts
-or ends closer cannot be separated), no visits (for now).
+A one-robot spec (``task.start``, ``task.target``) is its own agent 0: a robot is a fleet of
+one, and every stage loops over :func:`agent_specs`. A fleet spec gives ``task.agents`` (at
+least 2, unique names) in place of ``task.start`` and ``task.target``; everything else
+(workspace, obstacles, map, horizon, the plant, the tube's settings) is shared.
+:func:`agent_spec` is the single-robot spec of one agent: its start and target, its
+``min_radius`` when it has one (else the task's) and its ``initial_state`` (none: the agent
+starts at its start center; ``system.initial_state`` is refused in a fleet). The fleet's
+checks are each agent's own checks (with their field paths moved under ``task.agents[i]``)
+plus the checks across agents: centres of one dimension, starts pairwise disjoint, targets
+pairwise disjoint (with ``separation`` between them: a tube pair that starts or ends closer
+cannot be separated), no visits (for now).
 """
 
 from __future__ import annotations
