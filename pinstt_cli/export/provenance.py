@@ -196,15 +196,15 @@ def provenance(tube: Any, found: Found, allow_uncertified: bool) -> Provenance:
     from ..sim.limits import certificate_speeds
 
     cert = found.certificate
-    fleet = tube.agents is not None
-    subs = list(getattr(cert, "agent_certificates", None) or ([cert] if cert else []))
+    subs = list(cert.per_agent) if cert is not None else []
+    names = tube.spec.task.agent_names or (None,)  # one robot's agent has no name
     agents = []
     for i, sub_tube in enumerate(tube.agent_tubes):
         sub = subs[i] if i < len(subs) else None
         speeds = certificate_speeds(sub) if sub is not None else (None, None)
         agents.append(
             AgentInfo(
-                tube.agents[i] if fleet else None,
+                names[i],
                 spec_sha256(agent_spec(tube.spec, i)),
                 tube_sha256(sub_tube),
                 None if sub is None else float(sub.min_margin),
@@ -217,11 +217,7 @@ def provenance(tube: Any, found: Found, allow_uncertified: bool) -> Provenance:
                 ),
             )
         )
-    pairs = {}
-    if cert is not None and fleet:
-        for c in cert.constraints:
-            if hasattr(c, "agents"):
-                pairs[tuple(c.agents)] = float(c.min_margin)
+    pairs = {tuple(p.agents): float(p.min_margin) for p in (cert.pairs if cert else ())}
     return Provenance(
         spec_name=tube.spec.name,
         spec_sha256=spec_sha256(tube.spec),
@@ -231,7 +227,7 @@ def provenance(tube: Any, found: Found, allow_uncertified: bool) -> Provenance:
         agents=tuple(agents),
         min_margin=None if cert is None else float(cert.min_margin),
         pair_margins=pairs,
-        fleet=fleet,
+        fleet=tube.spec.task.agent_count > 1,  # how the header names the tube: a fleet's hash
     )
 
 

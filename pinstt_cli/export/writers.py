@@ -59,7 +59,8 @@ def identifiers(names: list[str | None]) -> list[str]:
 
 
 def agent_names(tube: Any) -> list[str | None]:
-    return list(tube.agents) if tube.agents is not None else [None]
+    """The agents' names, ``[None]`` for one robot (its agent has no name)."""
+    return list(tube.spec.task.agent_names or (None,))
 
 
 def check_request(tube: Any, req: Request) -> None:
@@ -70,7 +71,7 @@ def check_request(tube: Any, req: Request) -> None:
         raise InputError("--float32 is a variant of the C header: use it with --to c")
     if req.tube_only and req.fmt != "c":
         raise InputError("--tube-only is for --to c (the other formats hold the tube alone)")
-    if req.per_agent and tube.agents is None:
+    if req.per_agent and tube.spec.task.agent_count == 1:
         raise InputError("--per-agent splits a fleet's export by agent; this tube is one robot's")
     if req.fmt == "c":
         from .c_header import check_prefix
