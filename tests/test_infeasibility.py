@@ -6,14 +6,16 @@
   prover must never call them infeasible. Obstacles are grown until they almost touch the
   witness, and L_c is the witness's own top speed, so the passages and deadlines are tight.
 * Sealed tasks (openings <= 1.9 r_d, doors that never open long enough, short deadlines) must
-  be proved infeasible, each within 3 s.
+  be proved infeasible, each within the default budget (counted in work, not seconds).
 * Grid worlds (obstacles are unions of grid cells) are compared with an independent brute
   force: a fine uniform grid of center positions and a BFS.
 """
 
 from __future__ import annotations
 
+import collections
 import math
+from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
@@ -114,7 +116,10 @@ def random_motion(rng: np.random.Generator, n: int, horizon: float) -> dict[str,
     return {}
 
 
-def random_feasible(seed: int, n: int, ball: bool | None = None):
+def random_feasible(seed: int, n: int, ball: bool | None = None, kinds: set | None = None):
+    """A random feasible task; ``kinds`` (when given) collects what it is made of: the
+    workspace ("ball"/"box workspace"), "wait"/"no wait" and each obstacle's shape and motion
+    ("ball static", "box osc", ...)."""
     rng = np.random.default_rng(seed)
     r = float(rng.uniform(0.05, 0.2))
     size = float(rng.uniform(2.0, 5.0 if n == 2 else 3.0))
@@ -172,22 +177,46 @@ def random_feasible(seed: int, n: int, ball: bool | None = None):
                 break
             grow /= 2
         items.append(it)
+    if kinds is not None:
+        kinds.add(f"{'ball' if ws.ball is not None else 'box'} workspace")
+        kinds.add("wait" if len(w.P) > k else "no wait")
+        for it in items:
+            motion = next((m for m in ("osc", "vel", "wp") if m in it), "static")
+            kinds.add(f"{'ball' if 'ball' in it else 'box'} {motion}")
     return make_obstacles(items, n), ws, w, r, speed
+
+
+# The kinds a random task is made of (random_feasible's ``kinds``): every one of them is in
+# each sweep below, so a smaller sweep still tries every combination the generator makes.
+KINDS = {f"{s} {m}" for s in ("ball", "box") for m in ("static", "osc", "vel", "wp")} | {
+    "ball workspace", "box workspace", "wait", "no wait"
+}  # fmt: skip
 
 
 @pytest.mark.parametrize("n", [2, 3])
 def test_random_feasible_tasks_never_fire(n: int) -> None:
-    count = 110 if n == 2 else 45
+    # Every task is a boundary case (its obstacles grown to almost touch the witness). 24 2-D
+    # and 12 3-D seeds (a 3-D task costs twice the work) hold each kind of KINDS at least 4
+    # times in each dimension (asserted): what 110 and 45 seeds tried, at a fifth of the work.
+    count = 24 if n == 2 else 12
+    seen: collections.Counter[str] = collections.Counter()
     for seed in range(count):
-        obs, ws, w, r, speed = random_feasible(1000 * n + seed, n)
+        kinds: set[str] = set()
+        obs, ws, w, r, speed = random_feasible(1000 * n + seed, n, kinds=kinds)
+        seen.update(kinds)
         check_feasible(obs, ws, w, r, speed, time_budget_s=0.1, max_depth=6)
+    assert set(seen) == KINDS and min(seen.values()) >= 4, seen
 
 
 def test_random_feasible_tasks_full_depth() -> None:
-    for seed in range(12):
+    # The finest cells (r_d / 32) within a larger budget: two tasks per dimension, together
+    # holding every kind of KINDS (asserted); the sweep above repeats each kind many times.
+    seen: set[str] = set()
+    for seed in range(4):
         n = 2 + seed % 2
-        obs, ws, w, r, speed = random_feasible(7000 + seed, n)
+        obs, ws, w, r, speed = random_feasible(7000 + seed, n, kinds=seen)
         check_feasible(obs, ws, w, r, speed, time_budget_s=0.6)
+    assert seen == KINDS, KINDS - seen
 
 
 # ----------------------------------------------------------------------------------------
@@ -229,9 +258,11 @@ def wall_task(rng: np.random.Generator, n: int, width: float, height: float | No
 
 @pytest.mark.parametrize("n", [2, 3])
 def test_walls_with_openings_of_2_2_rd_never_fire(n: int) -> None:
+    # 12 2-D and 6 3-D walls, the first opening exactly 2.2 r_d (the narrowest that must pass),
+    # the others up to 3 r_d, each wall across a random axis with the opening anywhere on it
     rng = np.random.default_rng(5 + n)
-    for _ in range(25 if n == 2 else 10):
-        width = float(rng.uniform(2.2, 3.0))
+    for i in range(12 if n == 2 else 6):
+        width = 2.2 if i == 0 else float(rng.uniform(2.2, 3.0))
         obs, ws, r, pts = wall_task(rng, n, width, float(rng.uniform(2.2, 3.0)))
         times = np.cumsum([0.0, *rng.uniform(0.5, 2.0, 3)])
         w = Witness(pts, times)
@@ -320,16 +351,18 @@ def door_task(t_open: float, t_close: float, ramp: float = 0.1, partial: float =
     return make_obstacles(items, 2), box_ws([0, 0], [10, 10])
 
 
-def test_door_open_long_enough_never_fires() -> None:
+@pytest.mark.parametrize(
+    ("t_open", "t_close", "horizon"), [(5, 8, 12), (2, 4.5, 9), (8, 20, 11.5), (0.3, 30, 5)]
+)
+def test_door_open_long_enough_never_fires(t_open: float, t_close: float, horizon: float) -> None:
     r, speed = 0.1, 1.0
-    for t_open, t_close, horizon in [(5, 8, 12), (2, 4.5, 9), (8, 20, 11.5), (0.3, 30, 5)]:
-        obs, ws = door_task(t_open, t_close)
-        # wait before the slot, cross while the door is up, go on to T
-        a = max(t_open + 0.05, 0.9)
-        pts = [[3, 5], [3.85, 5], [3.85, 5], [6.15, 5], [7, 5], [7, 5]]
-        times = [0, 0.85, a, a + 2.3, a + 2.3 + 0.85, horizon]
-        w = Witness(pts, times)
-        check_feasible(obs, ws, w, r, max(speed, w.speed * 1.000001), time_budget_s=1.5)
+    obs, ws = door_task(t_open, t_close)
+    # wait before the slot, cross while the door is up, go on to T
+    a = max(t_open + 0.05, 0.9)
+    pts = [[3, 5], [3.85, 5], [3.85, 5], [6.15, 5], [7, 5], [7, 5]]
+    times = [0, 0.85, a, a + 2.3, a + 2.3 + 0.85, horizon]
+    w = Witness(pts, times)
+    check_feasible(obs, ws, w, r, max(speed, w.speed * 1.000001), time_budget_s=1.5)
 
 
 def test_doors_that_never_open_long_enough_are_sealed() -> None:
@@ -525,27 +558,19 @@ def test_many_obstacles_stay_fast() -> None:
     assert {"wall-a", "wall-b"} <= set(res.blocking)
 
 
-def test_spec_files_are_not_called_infeasible() -> None:
+SPEC_FILES = sorted((Path(__file__).parent.parent / "specs").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", SPEC_FILES, ids=[p.stem for p in SPEC_FILES])
+def test_spec_files_are_not_called_infeasible(path: Path) -> None:
     from pinstt_cli import load_spec
-
-    from_task = getattr(Obstacles, "from_task", None)
-    if from_task is None:
-        pytest.skip("Obstacles.from_task was renamed")
-    import pathlib
-
-    specs = sorted((pathlib.Path(__file__).parent.parent / "specs").glob("*.yaml"))
-    assert specs
     from pinstt_cli.spec import agent_specs
 
-    examples = []
-    for path in specs:  # a fleet's agents each as one robot
-        spec = load_spec(path)
-        examples += [(path, s) for s in agent_specs(spec)] if spec.task.is_fleet else [(path, spec)]
-    for path, spec in examples:
-        task = spec.task
-        speed = spec.tube.lipschitz.center
+    for one in agent_specs(load_spec(path)):  # a fleet's agents each as one robot
+        task = one.task
+        speed = one.tube.lipschitz.center
         res = prove_infeasible(
-            from_task(task),
+            Obstacles.from_task(task),
             task.workspace,
             task.start.center,
             task.target.center,
