@@ -18,7 +18,9 @@ from pinstt_cli.geometry import Obstacles
 from pinstt_cli.proof.infeasibility import prove_infeasible
 from pinstt_cli.spec import spec_from_dict
 
-SEEDS = range(5)
+# A family's variant is chosen by seed mod its number of variants, three at most (door): seeds
+# 0-2 give every variant of every family, feasible and sealed (test_the_seeds_give_every_variant).
+SEEDS = range(3)
 
 hard = load_benchmark("hard_tasks")
 
@@ -49,3 +51,11 @@ def test_no_feasible_generated_task_is_called_infeasible(family: str, seed: int)
     assert task.feasible and task.witness is not None
     res = _prove(task, time_budget_s=0.5)
     assert res.status == "undecided", (task.name, res.reason)  # it has a witness
+
+
+def test_the_seeds_give_every_variant() -> None:
+    for family, variants in hard.FEASIBLE_VARIANTS.items():
+        assert {hard.generate(family, s).variant for s in SEEDS} == set(variants), family
+    for family, variants in hard.SEALED_VARIANTS.items():
+        sealed = {hard.generate(family, s, feasible=False).variant for s in SEEDS}
+        assert sealed == set(variants), family

@@ -94,16 +94,6 @@ def test_a_plan_for_a_walled_task_has_distinct_routes_that_clear_the_obstacles(h
     assert sd.min() >= spec.task.min_radius  # the base curve's centre keeps r_d from walls
 
 
-def test_the_prover_never_fires_on_the_generated_feasible_family(hard):
-    from pinstt_cli.geometry import Obstacles
-    from pinstt_cli.proof.infeasibility import prove_infeasible
-
-    for family in hard.FAMILIES:
-        for seed in range(2):
-            spec = spec_from_dict(hard.generate(family, seed).spec)
-            t = spec.task
-            res = prove_infeasible(
-                Obstacles.from_task(t), t.workspace, t.start.center, t.target.center,
-                t.horizon, t.min_radius, spec.tube.lipschitz.center, time_budget_s=0.2,
-            )  # fmt: skip
-            assert res.status == "undecided", (family, seed, res.reason)  # it has a witness
+# The prover on the generated feasible families (what this file once checked on seeds 0 and 1 at
+# time_budget_s=0.2): tests/test_infeasibility_families.py, every family on seeds 0-2 at 0.5
+# (every variant), and tests/test_infeasibility.py's random sweeps at 0.1 (coarse trees).
