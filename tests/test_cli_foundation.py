@@ -125,35 +125,37 @@ def _python(code: str) -> subprocess.CompletedProcess[str]:
 COMMANDS = sorted(c.name or c.callback.__name__.replace("_", "-") for c in app.registered_commands)
 
 
-@pytest.mark.parametrize(
-    "argv",
-    [["--help"], ["validate", *map(str, SPECS)], ["schema"]] + [[c, "--help"] for c in COMMANDS],
-    ids=lambda argv: " ".join(argv[:2])[:30],
-)
-def test_cli_does_not_import_heavy_modules(argv: list[str]) -> None:
+ARGVS = [["--help"], ["validate", *map(str, SPECS)], ["schema"]] + [[c, "--help"] for c in COMMANDS]
+
+
+def test_cli_does_not_import_heavy_modules() -> None:
+    """One fresh interpreter: `import pinstt_cli` (and its load_spec), then each command line
+    in turn, the heavy modules listed after each. None may appear: a command that imported one
+    is named (and every later line would list it too)."""
     code = f"""
 import sys
+HEAVY = {HEAVY!r}
+
+def heavy():
+    return sorted(m for m in sys.modules if m.split(".")[0] in HEAVY)
+
+import pinstt_cli
+pinstt_cli.load_spec
+print("HEAVY import pinstt_cli:", heavy())
 from pinstt_cli.cli import app
-try:
-    app({argv!r}, prog_name="pinstt")
-except SystemExit as exc:
-    assert exc.code in (0, None), exc.code
-heavy = sorted(m for m in sys.modules if m.split(".")[0] in {HEAVY!r})
-print("HEAVY:", heavy)
+for argv in {ARGVS!r}:
+    try:
+        app(argv, prog_name="pinstt")
+    except SystemExit as exc:
+        assert exc.code in (0, None), (argv, exc.code)
+    print("HEAVY", " ".join(argv[:2])[:40] + ":", heavy(), flush=True)
 """
     proc = _python(code)
     assert proc.returncode == 0, proc.stderr
-    assert "HEAVY: []" in proc.stdout, proc.stdout[-500:]
-
-
-def test_import_pinstt_cli_is_light() -> None:
-    proc = _python(
-        "import sys, pinstt_cli\n"
-        "pinstt_cli.load_spec\n"
-        f"print(sorted(m for m in sys.modules if m.split('.')[0] in {HEAVY!r}))"
-    )
-    assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.strip() == "[]"
+    rows = [ln for ln in proc.stdout.splitlines() if ln.startswith("HEAVY")]
+    assert len(rows) == 1 + len(ARGVS), proc.stdout[-2000:]
+    for row in rows:
+        assert row.endswith(": []"), row
 
 
 def test_python_m_pinstt_cli_help() -> None:
