@@ -162,12 +162,15 @@ def test_run_json(tiny_run: tuple) -> None:
 
 def test_run_piped_prints_plain_lines(tiny_run: tuple) -> None:
     spec, run, _doc = tiny_run
-    code, out, _ = invoke("run", str(spec), "--out", str(run), "--quiet", env={"COLUMNS": "40"})
+    (run / "report.html").unlink()  # the report runs again (without figures), the rest skip
+    args = ["run", str(spec), "--out", str(run), "--quiet", "--no-figures"]
+    code, out, _ = invoke(*args, env={"COLUMNS": "40"})
     assert code == 0
     lines = out.splitlines()
     for stage in ("train", "verify", "simulate", "report"):
         row = next(line for line in lines if re.match(rf"{stage}: ok( \(skipped\))?, ", line))
         assert row.endswith(" s") or "; " in row  # time and message on the stage's line
+        assert ("(skipped)" in row) == (stage != "report"), row
     assert max(map(len, lines)) > 40  # not wrapped at the terminal's 40 columns
     assert not any(line.startswith(("━", "─", " ")) for line in lines)
 
