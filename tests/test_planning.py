@@ -71,9 +71,9 @@ def test_an_impossible_deadline_is_proved_at_once():
         deadline_check(spec_from_dict(data))
 
 
-def test_the_paper_specs_never_search():
+def test_the_paper_specs_never_search(trained):
     for name in ("omnibot-dynamic", "quadrotor-static"):
-        res = train(load_spec(ROOT / f"specs/{name}.yaml"))
+        res = trained(name).result  # train(spec), once per session (conftest.py)
         assert res.converged and res.tube.base is None
         assert res.route["method"] == "straight line"
         assert res.epochs <= 50

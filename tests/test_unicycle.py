@@ -116,15 +116,10 @@ def test_unicycle_follows_a_straight_tube_within_its_limits() -> None:
 
 
 @pytest.fixture(scope="module")
-def crossing(tmp_path_factory: pytest.TempPathFactory):
-    """The example scene trained and verified once (about a second)."""
-    from pinstt_cli.learn.training import train
-    from pinstt_cli.proof.verification import verify
-
-    spec = load_spec(EXAMPLE)
-    tube = train(spec).tube
-    cert = verify(tube)
-    return spec, tube, cert
+def crossing(trained):
+    """The example scene trained and verified once per session (conftest.py)."""
+    example = trained(EXAMPLE.stem)
+    return example.spec, example.tube, example.certificate
 
 
 def test_the_example_scene_is_certified_and_all_200_rollouts_hold(crossing) -> None:

@@ -428,13 +428,8 @@ def test_covering_radius() -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(p.stem for p in SPECS.glob("*.yaml")))
-def test_every_example_spec_trains_to_a_certified_tube(name: str) -> None:
-    from pinstt_cli.learn.training import train
-    from pinstt_cli.proof.verification import verify  # a fleet's too
-    from pinstt_cli.spec import load_spec
-
-    spec = load_spec(SPECS / f"{name}.yaml")
-    cert = verify(train(spec).tube)
+def test_every_example_spec_trains_to_a_certified_tube(name: str, trained) -> None:
+    cert = trained(name).certificate  # train(spec), then verify(tube): a fleet's too (conftest)
     assert cert.status == "certified", (cert.counterexample, cert.reason)
     for c in getattr(cert, "agent_certificates", None) or (cert,):  # the benchmark times it
         assert c.reason is None and c.pieces_evaluated < 1 << 16

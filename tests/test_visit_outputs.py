@@ -210,15 +210,13 @@ def test_the_log_shows_each_region_only_in_its_window(logged):
     assert back.metrics(0)["visits"] == ro.metrics(0)["visits"]
 
 
-def test_the_report_has_the_visit_table_and_draws_the_regions():
+def test_the_report_has_the_visit_table_and_draws_the_regions(trained):
     from test_visits import WITHIN
 
-    from pinstt_cli import train, verify
     from pinstt_cli.outputs.report import RolloutData, build_report
-    from pinstt_cli.spec import load_spec_text
 
-    tube = train(load_spec_text(WITHIN)).tube
-    cert = verify(tube).to_dict()
+    tube = trained(WITHIN).tube  # train, then verify: once per session (conftest.py)
+    cert = trained(WITHIN).certificate.to_dict()
     ro = simulate(tube, rollouts=2)
     data = RolloutData.from_rollouts(ro)
     rep = build_report(tube.spec, tube=tube, certificate=cert, rollouts=data, animate=False)

@@ -20,7 +20,7 @@ import pytest
 import torch
 from bench_helpers import load_benchmark
 
-from pinstt_cli import load_spec, train, verify
+from pinstt_cli import train, verify
 from pinstt_cli.errors import SpecError, TaskInfeasible
 from pinstt_cli.learn.checkpoint import _digest, load_tube, save_tube, tube_to_dict
 from pinstt_cli.proof.certificate import Certificate
@@ -53,16 +53,14 @@ def _with(text: str, old: str, new: str) -> str:
 
 
 @pytest.fixture(scope="module")
-def stl():
-    spec = load_spec(ROOT / "specs" / "stl-five-stage.yaml")
-    res = train(spec)
-    return spec, res.tube
+def stl(trained):
+    """specs/stl-five-stage.yaml and its tube (trained once per session: conftest.py)."""
+    return trained("stl-five-stage").spec, trained("stl-five-stage").tube
 
 
 @pytest.fixture(scope="module")
-def within_tube():
-    res = train(load_spec_text(WITHIN))
-    return res.tube
+def within_tube(trained):
+    return trained(WITHIN).tube
 
 
 def test_empty_visits_keep_the_hash():
@@ -94,9 +92,8 @@ def test_bad_visits_are_refused_with_the_reason(old, new, reason):
         load_spec_text(_with(WITHIN, old, new))
 
 
-def test_stl_five_stage_is_certified(stl):
-    spec, tube = stl
-    cert = verify(tube)
+def test_stl_five_stage_is_certified(trained):
+    cert = trained("stl-five-stage").certificate  # verify(tube), shared with other tests
     assert cert.status == "certified", cert.counterexample
     visits = [c for c in cert.constraints if c.kind == "visit"]
     assert len(visits) == 6 and all(c.status == "proved" and c.min_margin >= 0 for c in visits)
@@ -136,15 +133,15 @@ def test_enclosure_against_brute_force_on_random_tubes(stl):
         del seed
 
 
-def test_within_times_lie_in_their_windows(within_tube, tmp_path):
-    tube = within_tube
+def test_within_times_lie_in_their_windows(trained, tmp_path):
+    tube = trained(WITHIN).tube
     spec = tube.spec
     taus = tube.base.visit_times
     assert len(taus) == 2
     for tau, v in zip(taus, spec.task.visit_list, strict=True):
         a, b = v.window
         assert a <= tau <= b
-    cert = verify(tube)
+    cert = trained(WITHIN).certificate  # verify(tube)
     assert cert.status == "certified", cert.counterexample
     rec = {c.name: c for c in cert.constraints if c.kind == "visit"}
     assert rec["visit check"].worst_time == taus[0]
@@ -163,10 +160,10 @@ def _tamper(tube: Tube, path: Path, taus: list) -> Tube:
     return load_tube(path)
 
 
-def test_a_tampered_tau_is_caught_by_verify(within_tube, tmp_path):
-    tube = within_tube
+def test_a_tampered_tau_is_caught_by_verify(trained, tmp_path):
+    tube = trained(WITHIN).tube
     taus = list(tube.base.visit_times)
-    good = verify(tube)
+    good = trained(WITHIN).certificate  # verify(tube)
     assert good.certified
     outside = _tamper(tube, tmp_path / "a.pt", [taus[0], 9.5])  # outside [6, 8]
     cert = verify(outside)
@@ -184,8 +181,8 @@ def test_windows_too_close_for_the_speed_bound_are_infeasible():
         train(load_spec_text(text))
 
 
-def test_visit_kinds_need_schema_3(stl):
-    data = copy.deepcopy(verify(stl[1]).to_dict())
+def test_visit_kinds_need_schema_3(trained):
+    data = copy.deepcopy(trained("stl-five-stage").certificate.to_dict())
     data["schema_version"] = 2
     data.pop("payload_sha256", None)
     data.pop("speed_limits")  # not a field of version 2
