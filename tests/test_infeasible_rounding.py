@@ -48,6 +48,13 @@ def _spec(cs, ct, horizon, speed, visits=None, r_d=0.1, radius=0.4, boundary="ex
     })  # fmt: skip
 
 
+def _with_speed(spec, speed: float):
+    """``spec`` with tube.lipschitz.center = ``speed``, the rest as validated (a validation
+    costs 200 times the deadline test; this test makes 2000 specs that differ in L_c only)."""
+    lip = spec.tube.lipschitz.model_copy(update={"center": speed})
+    return spec.model_copy(update={"tube": spec.tube.model_copy(update={"lipschitz": lip})})
+
+
 def _dist2(a, b) -> Q:
     return sum(((Q(x) - Q(y)) ** 2 for x, y in zip(a, b, strict=True)), Q(0))
 
@@ -66,17 +73,19 @@ def test_deadline_check_never_refuses_an_exact_speed_within_l_c() -> None:
         horizon = 10.0 ** rng.uniform(-1, 3)
         d2 = _dist2(ct, cs)
         v = math.sqrt(float(d2)) / horizon
+        spec = _spec(cs, ct, horizon, v)
+        assert spec.tube.lipschitz.center == v
         for speed in (v, math.nextafter(v, math.inf), math.nextafter(v, 0.0)):
             if d2 > (Q(speed) * Q(horizon)) ** 2:
                 continue  # exactly above L_c: either answer is right
             tried += 1
             try:
-                deadline_check(_spec(cs, ct, horizon, speed))
+                deadline_check(_with_speed(spec, speed))
             except TaskInfeasible as exc:
                 refused.append((cs, ct, horizon, speed, exc.reason))
         slow = v * (1.0 - 1e-6)  # clearly too slow: must be refused
         with pytest.raises(TaskInfeasible, match="needs a speed of at least") as err:
-            deadline_check(_spec(cs, ct, horizon, slow))
+            deadline_check(_with_speed(spec, slow))
         m = re.search(r"at least (\S+) m/s, above L_c = [^=]*= (\S+) m/s", err.value.reason)
         assert m and Decimal(m.group(1)) > Decimal(m.group(2)), err.value.reason
     assert tried > 400
