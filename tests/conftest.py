@@ -1,9 +1,12 @@
-"""What the test files share: one thread per xdist worker, and tubes trained once per session.
+"""What the test files share: one thread per xdist worker, the plants' entry points read once,
+and tubes trained once per session.
 
 * ``make test`` runs one pytest-xdist worker per core. torch's and OpenBLAS's own threads on
   top of that oversubscribe the cores (their workers spin while the other pytest worker
   computes): each worker runs single-threaded unless the environment already says otherwise.
   A plain ``pytest`` (no workers) keeps the libraries' defaults.
+* The ``pinstt.plants`` entry points are read once per session (see
+  :func:`_read_plant_entry_points_once`).
 * ``trained``: a spec trained with ``train(spec)`` (and verified with ``verify(tube)`` when a
   test asks for the certificate) once per session, that is once per xdist worker that needs
   it. What it returns is shared: read it, never change it (copy a file or a tube to change it).
@@ -24,6 +27,33 @@ if os.environ.get("PYTEST_XDIST_WORKER"):  # before numpy and torch are imported
         os.environ.setdefault(_var, "1")
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def _read_plant_entry_points_once() -> None:
+    """pinstt reads its plants' entry points on every spec validation (plants.plant_names): a
+    scan of every installed distribution, 5 ms in the dev environment, 4400 times a session
+    (a tenth of the suite's CPU). The distributions do not change during a session, so that
+    one group is read once; every other group, and a test that replaces
+    ``importlib.metadata.entry_points`` itself (test_plants), get the real function."""
+    import importlib.metadata as md
+    import sys
+
+    real = md.entry_points
+    found: list[Any] = []
+
+    @functools.wraps(real)
+    def entry_points(**params: Any) -> Any:
+        plants = sys.modules.get("pinstt_cli.plants")
+        if plants is None or params != {"group": plants.ENTRY_POINT_GROUP}:
+            return real(**params)
+        if not found:
+            found.append(real(**params))
+        return found[0]
+
+    md.entry_points = entry_points
+
+
+_read_plant_entry_points_once()
 
 
 @dataclass(frozen=True)
