@@ -105,9 +105,11 @@ def test_simulate_json_and_report_on_a_fleet(fleet_run: Path, tmp_path: Path) ->
     assert len(doc["rollouts"]) == 2 and len(doc["agent_rollouts"]) == 2
     assert doc["rollouts"][0]["closest_agents"] == ["east", "west"]
     assert doc["summary"]["separated_rollouts"] == 2 and doc["summary"]["in_tubes_rollouts"] == 2
-    res = CliRunner().invoke(
-        app, ["report", str(fleet_run), "--rollout", str(out), "-o", str(tmp_path / "rep")]
-    )
+    res = CliRunner().invoke(  # the report reads the new log: its text, not its figures
+        app,
+        ["report", str(fleet_run), "--rollout", str(out), "-o", str(tmp_path / "rep"),
+         "--no-figures"],
+    )  # fmt: skip
     assert res.exit_code == 0, res.output
     assert "2/2 rollouts satisfy the fleet task" in (tmp_path / "rep" / "report.md").read_text()
 
