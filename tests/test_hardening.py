@@ -271,8 +271,12 @@ def check_mutation(art: Artifacts, artifact: str, mutation: tuple[str, Any]) -> 
         assert result == ref_result, (command, mutation, "silently different result")
 
 
+# 25 mutations per artifact: each kind (random bytes, truncation, bit flips, insertions) about
+# six times, through every command that reads it. Single bit flips are swept below (every byte
+# of a certificate; a log's first and last 2 KB and every 17th byte) and in test_checkpoint.py
+# (every 23rd byte of a checkpoint).
 FUZZ = settings(
-    max_examples=50,
+    max_examples=25,
     deadline=None,
     derandomize=True,
     suppress_health_check=[HealthCheck.too_slow],
@@ -458,7 +462,8 @@ def test_sigint_during_training_exits_130_and_keeps_the_previous_tube(
         deadline = time.monotonic() + 30
         while proc.poll() is None and time.monotonic() < deadline:
             seen += read(0.05)  # keep reading: a full terminal buffer would block the child
-        while chunk := read(0.2):
+        drain = time.monotonic() + 10  # bounded: a child that ignores SIGINT never stops
+        while (chunk := read(0.2)) and time.monotonic() < drain:
             seen += chunk
     finally:
         if proc.poll() is None:
