@@ -1,0 +1,144 @@
+"""Every Python and shell snippet of README.md and docs/*.md runs (issue 23).
+
+The blocks are read from the Markdown files themselves, not copied: a fenced block whose info
+string is ``python``, ``sh`` or ``bash`` runs, in the order of its file, in a temporary folder
+of its own file where ``specs/`` is the repository's (a link). The python blocks of a file share
+one namespace and run in this process; the sh and bash blocks run through ``bash -e`` with
+.venv/bin first on PATH, so ``pinstt`` is the installed entry point. A block may use what an
+earlier block of its file made (a tube file, a variable).
+
+A block that does not claim to run (an illustration, a benchmark of minutes, ``make demo``, a
+placeholder name) is marked on the line right before its fence::
+
+    <!-- not run: REASON -->
+
+and the reason is required. Every other block runs and must succeed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import re
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+RUNS = {"python": "python", "sh": "bash", "bash": "bash"}  # info string -> how it runs
+FENCE = re.compile(r"^(?P<indent> {0,3})(?P<fence>`{3,}|~{3,})\s*(?P<info>[^`\s]*)")
+NOT_RUN = re.compile(r"^\s*<!--\s*not run\b:?(?P<reason>.*?)-->\s*$")
+
+
+@dataclass(frozen=True)
+class Block:
+    path: Path
+    line: int  # 1-based line of the opening fence
+    info: str  # the fence's language, lower case
+    code: str
+    not_run: str | None  # the marker's reason; None when the block runs
+
+    @property
+    def where(self) -> str:
+        return f"{self.path.relative_to(ROOT)}:{self.line}"
+
+
+def blocks(path: Path) -> list[Block]:
+    """The fenced blocks of a Markdown file, with the `not run` marker right before each."""
+    lines = path.read_text(encoding="utf-8").splitlines()
+    for i, line in enumerate(lines):  # a marker is a line of its own, right before a fence
+        if NOT_RUN.match(line):
+            after = lines[i + 1] if i + 1 < len(lines) else ""
+            assert FENCE.match(after), f"{path.name}:{i + 1}: no fence right after the marker"
+    out: list[Block] = []
+    i = 0
+    while i < len(lines):
+        m = FENCE.match(lines[i])
+        if not m:
+            i += 1
+            continue
+        fence, indent = m["fence"], len(m["indent"])
+        end = i + 1
+        while end < len(lines) and not lines[end].strip().startswith(fence):
+            end += 1
+        assert end < len(lines), f"{path.name}:{i + 1}: the block is never closed"
+        marker = NOT_RUN.match(lines[i - 1]) if i else None
+        body = "\n".join(ln[indent:] if ln[:indent].isspace() else ln for ln in lines[i + 1 : end])
+        reason = marker["reason"].strip() if marker else None
+        out.append(Block(path, i + 1, m["info"].lower(), body + "\n", reason))
+        i = end + 1
+    return out
+
+
+ALL = {path: blocks(path) for path in DOCS}
+
+
+def test_every_not_run_marker_gives_a_reason_and_marks_a_block_that_would_run() -> None:
+    for bs in ALL.values():
+        for b in bs:
+            if b.not_run is not None:
+                assert b.not_run, f"{b.where}: `<!-- not run: REASON -->` needs its reason"
+                assert b.info in RUNS, f"{b.where}: a {b.info or 'plain'} block never runs"
+
+
+def test_the_snippets_are_found() -> None:
+    """The parser sees the README's library snippet and the docs' shell blocks."""
+    readme = [b for b in ALL[ROOT / "README.md"] if b.info == "python"]
+    assert readme and "from pinstt_cli import" in readme[0].code and readme[0].not_run is None
+    assert sum(b.info in RUNS and b.not_run is None for bs in ALL.values() for b in bs) >= 12
+
+
+def _run_python(block: Block, namespace: dict) -> None:
+    code = compile(block.code, block.where, "exec")
+    out = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(out):
+            exec(code, namespace)  # noqa: S102 - the documentation's own code
+    except Exception as exc:  # noqa: BLE001 - say which block failed, with its output
+        raise AssertionError(f"{block.where} failed: {exc!r}\n{out.getvalue()[-2000:]}") from exc
+
+
+@pytest.fixture(scope="session")
+def shell_env(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
+    """.venv/bin first on PATH; pinstt's bytecode cached for the session's processes in a
+    temporary folder (PYTHONPYCACHEPREFIX), not next to the sources."""
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    env["PYTHONPYCACHEPREFIX"] = str(tmp_path_factory.mktemp("pycache"))
+    return env
+
+
+def _run_shell(block: Block, folder: Path, env: dict[str, str]) -> None:
+    done = subprocess.run(
+        ["bash", "-e", "-o", "pipefail", "-c", block.code],
+        cwd=folder,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, f"{block.where} exited {done.returncode}:\n{block.code}\n" + (
+        done.stdout[-2000:] + done.stderr[-2000:]
+    )
+
+
+@pytest.mark.parametrize("path", DOCS, ids=[p.name for p in DOCS])
+def test_the_snippets_run(
+    path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, shell_env: dict[str, str]
+) -> None:
+    runnable = [b for b in ALL[path] if b.info in RUNS and b.not_run is None]
+    if not runnable:
+        return  # nothing in this file claims to run (every such block is marked)
+    (tmp_path / "specs").symlink_to(ROOT / "specs", target_is_directory=True)
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {"__name__": "__doc_snippet__"}
+    for block in runnable:
+        if RUNS[block.info] == "python":
+            _run_python(block, namespace)
+        else:
+            _run_shell(block, tmp_path, shell_env)
