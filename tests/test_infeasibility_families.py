@@ -18,11 +18,18 @@ from pinstt_cli.geometry import Obstacles
 from pinstt_cli.proof.infeasibility import prove_infeasible
 from pinstt_cli.spec import spec_from_dict
 
-# A family's variant is chosen by seed mod its number of variants, three at most (door): seeds
-# 0-2 give every variant of every family, feasible and sealed (test_the_seeds_give_every_variant).
-SEEDS = range(3)
-
 hard = load_benchmark("hard_tasks")
+
+
+def _seeds(variants: dict[str, tuple[str, ...]]) -> list[tuple[str, int]]:
+    """(family, seed) pairs: a family's variant is chosen by seed mod its number of variants,
+    so seeds 0 .. max(2, variants) - 1 give every variant of every family and at least two
+    layouts of each (test_the_seeds_give_every_variant)."""
+    return [(f, s) for f in sorted(variants) for s in range(max(2, len(variants[f])))]
+
+
+FEASIBLE = _seeds(hard.FEASIBLE_VARIANTS)
+SEALED = _seeds(hard.SEALED_VARIANTS)
 
 
 def _prove(task, **kw):
@@ -34,8 +41,7 @@ def _prove(task, **kw):
     )  # fmt: skip
 
 
-@pytest.mark.parametrize("seed", SEEDS)
-@pytest.mark.parametrize("family", sorted(hard.SEALED_VARIANTS))
+@pytest.mark.parametrize(("family", "seed"), SEALED)
 def test_every_sealed_generated_task_is_proved(family: str, seed: int) -> None:
     task = hard.generate(family, seed, feasible=False)
     assert not task.feasible and task.reason
@@ -44,8 +50,7 @@ def test_every_sealed_generated_task_is_proved(family: str, seed: int) -> None:
     assert res.reason
 
 
-@pytest.mark.parametrize("seed", SEEDS)
-@pytest.mark.parametrize("family", sorted(hard.FAMILIES))
+@pytest.mark.parametrize(("family", "seed"), FEASIBLE)
 def test_no_feasible_generated_task_is_called_infeasible(family: str, seed: int) -> None:
     task = hard.generate(family, seed)
     assert task.feasible and task.witness is not None
@@ -54,8 +59,10 @@ def test_no_feasible_generated_task_is_called_infeasible(family: str, seed: int)
 
 
 def test_the_seeds_give_every_variant() -> None:
-    for family, variants in hard.FEASIBLE_VARIANTS.items():
-        assert {hard.generate(family, s).variant for s in SEEDS} == set(variants), family
-    for family, variants in hard.SEALED_VARIANTS.items():
-        sealed = {hard.generate(family, s, feasible=False).variant for s in SEEDS}
-        assert sealed == set(variants), family
+    assert sorted(hard.FEASIBLE_VARIANTS) == sorted(hard.FAMILIES)
+    for cases, variants, feasible in ((FEASIBLE, hard.FEASIBLE_VARIANTS, True),
+                                      (SEALED, hard.SEALED_VARIANTS, False)):  # fmt: skip
+        for family in variants:
+            seeds = [s for f, s in cases if f == family]
+            got = {hard.generate(family, s, feasible=feasible).variant for s in seeds}
+            assert got == set(variants[family]) and len(seeds) >= 2, family
