@@ -16,11 +16,23 @@ from __future__ import annotations
 
 import functools
 import os
+import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import pytest
+
+if sys.dont_write_bytecode and sys.pycache_prefix is None:
+    # PYTHONDONTWRITEBYTECODE keeps __pycache__ folders out of the work tree; without any cache
+    # every worker re-rewrites the test modules' asserts and every process compiles pinstt
+    # again (3 s per worker, 0.25 s per subprocess). The cache goes to a temporary folder
+    # instead, for this process and the processes the tests start.
+    sys.pycache_prefix = os.path.join(tempfile.gettempdir(), f"pinstt-pycache-{os.getuid()}")
+    sys.dont_write_bytecode = False
+    os.environ["PYTHONPYCACHEPREFIX"] = sys.pycache_prefix
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
 
 if os.environ.get("PYTEST_XDIST_WORKER"):  # before numpy and torch are imported
     for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -36,7 +48,6 @@ def _read_plant_entry_points_once() -> None:
     one group is read once; every other group, and a test that replaces
     ``importlib.metadata.entry_points`` itself (test_plants), get the real function."""
     import importlib.metadata as md
-    import sys
 
     real = md.entry_points
     found: list[Any] = []

@@ -103,17 +103,8 @@ def _run_python(block: Block, namespace: dict) -> None:
         raise AssertionError(f"{block.where} failed: {exc!r}\n{out.getvalue()[-2000:]}") from exc
 
 
-@pytest.fixture(scope="session")
-def shell_env(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
-    """.venv/bin first on PATH; pinstt's bytecode cached for the session's processes in a
-    temporary folder (PYTHONPYCACHEPREFIX), not next to the sources."""
+def _run_shell(block: Block, folder: Path) -> None:
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
-    env.pop("PYTHONDONTWRITEBYTECODE", None)
-    env["PYTHONPYCACHEPREFIX"] = str(tmp_path_factory.mktemp("pycache"))
-    return env
-
-
-def _run_shell(block: Block, folder: Path, env: dict[str, str]) -> None:
     done = subprocess.run(
         ["bash", "-e", "-o", "pipefail", "-c", block.code],
         cwd=folder,
@@ -128,9 +119,7 @@ def _run_shell(block: Block, folder: Path, env: dict[str, str]) -> None:
 
 
 @pytest.mark.parametrize("path", DOCS, ids=[p.name for p in DOCS])
-def test_the_snippets_run(
-    path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, shell_env: dict[str, str]
-) -> None:
+def test_the_snippets_run(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     runnable = [b for b in ALL[path] if b.info in RUNS and b.not_run is None]
     if not runnable:
         return  # nothing in this file claims to run (every such block is marked)
@@ -141,4 +130,4 @@ def test_the_snippets_run(
         if RUNS[block.info] == "python":
             _run_python(block, namespace)
         else:
-            _run_shell(block, tmp_path, shell_env)
+            _run_shell(block, tmp_path)
