@@ -12,7 +12,8 @@ placeholder name) is marked on the line right before its fence::
 
     <!-- not run: REASON -->
 
-and the reason is required. Every other block runs and must succeed.
+and the reason is required. Every other block runs and must succeed. A plain (unlabelled) block
+holds no command line a reader would paste: commands are labelled sh.
 """
 
 from __future__ import annotations
@@ -84,6 +85,19 @@ def test_every_not_run_marker_gives_a_reason_and_marks_a_block_that_would_run() 
             if b.not_run is not None:
                 assert b.not_run, f"{b.where}: `<!-- not run: REASON -->` needs its reason"
                 assert b.info in RUNS, f"{b.where}: a {b.info or 'plain'} block never runs"
+
+
+# a command line as a reader would paste it (not a synopsis: those hold [OPTIONS]-like brackets)
+COMMAND = re.compile(r"^(\.venv/bin/|make |pip |python |pinstt [a-z][^\[]*$)")
+
+
+def test_plain_blocks_hold_no_commands() -> None:
+    """A block of commands says it is shell (and then runs, or says why not)."""
+    for bs in ALL.values():
+        for b in bs:
+            if b.info in ("", "text"):
+                for line in b.code.splitlines():
+                    assert not COMMAND.match(line), f"{b.where}: label it sh: {line!r}"
 
 
 def test_the_snippets_are_found() -> None:
