@@ -132,7 +132,8 @@ def map_run(tmp_path_factory: pytest.TempPathFactory):
     text = MW.spec_text(world, "maps/office.yaml", obstacles=walker, name="office")
     text = text.replace("system:", "simulation: {dt: 0.01}\nsystem:")
     (base / "office.yaml").write_text(text)
-    record = run_pipeline(base / "office.yaml", base / "run", log=lambda _: None)
+    # the figures (the map drawn as one image), not the animation: no test here reads a GIF
+    record = run_pipeline(base / "office.yaml", base / "run", animate=False, log=lambda _: None)
     return base, record
 
 
