@@ -98,7 +98,14 @@ def test_separation_proof_is_sound_against_brute_force(xs: list[float], sep: flo
         return
     fleet = _straight_fleet(spec)
     proof = prove_separation(list(fleet.tubes), sep, time_budget=10.0)
-    t = np.linspace(0.0, HORIZON, 20001)
+    # brute force: the tubes are straight (the network's last layer zero), so c_0 - c_1 is
+    # affine in t and its norm is convex, smallest at the closest approach t*; the samples are
+    # a grid plus t* itself, so their minimum is the true minimum (a 20001-point grid alone
+    # missed it by up to 1e-7 and cost ten times as much)
+    ends, _ = fleet.evaluate(np.array([0.0, HORIZON]))
+    d0, dv = ends[0, 0] - ends[0, 1], (ends[1, 0] - ends[1, 1]) - (ends[0, 0] - ends[0, 1])
+    closest = HORIZON * np.clip(-(d0 @ dv) / max(dv @ dv, 1e-300), 0.0, 1.0)
+    t = np.sort(np.append(np.linspace(0.0, HORIZON, 2001), closest))
     c, r = fleet.evaluate(t)
     true = np.linalg.norm(c[:, 0] - c[:, 1], axis=1) - r[:, 0] - r[:, 1] - sep
     if proof.status == "certified":
@@ -234,7 +241,10 @@ def test_load_certificate_reads_a_fleet_certificate(crossing_fleet: FleetTube, t
 def test_an_impossible_swap_stops_on_a_stall_not_converged(monkeypatch) -> None:
     from pinstt_cli.learn import training
 
-    monkeypatch.setattr(training, "FLEET_STALL_EPOCHS", 100)  # the test's patience
+    # the test's patience: 40 epochs without progress (the product's is 1000); the stall
+    # detector fires the same way at any patience, and the swap stops near epoch 100 instead
+    # of 240 (with 100); a detector that never fires runs the 4000 epochs and fails below
+    monkeypatch.setattr(training, "FLEET_STALL_EPOCHS", 40)
     # a corridor 0.36 m wide: two balls of radius >= 0.1 cannot pass each other in it, so the
     # swap is impossible for any horizon; training says "not converged" (exit 1), early
     yaml = (
