@@ -65,8 +65,11 @@ def test_a_fleet(tmp_path) -> None:
     spec = load_spec_text(_fleet_yaml([([-5, 1], [5, 1], 0.3), ([5, -1], [-5, -1], 0.3),
                                        ([0, -5], [0, 5], 0.3)], 0.1))  # fmt: skip
     fleet = _straight_fleet(spec)
-    ro = simulate(fleet, rollouts=2, seed=3)
-    path = write_rollouts(tmp_path / "fleet.mcap", ro, fleet, log_rate=20.0)
+    # three agents, two rollouts, a subsampled log (5 Hz of a 100 Hz simulation): what the
+    # two readings must agree on is the agents' interleaving and names, not the step size
+    # (the default 1 kHz cost ten times the steps and four times the messages)
+    ro = simulate(fleet, rollouts=2, seed=3, dt=0.01)
+    path = write_rollouts(tmp_path / "fleet.mcap", ro, fleet, log_rate=5.0)
     _same_both_ways(path)
     assert set(read_rollouts(path).agent.tolist()) == set(spec.task.agent_names)
 
