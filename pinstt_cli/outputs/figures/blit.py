@@ -2,10 +2,14 @@
 then at each time only the moving parts are drawn over a copy of it. The animation
 (:func:`.top_view.planes_gif`) and the frames' strip (:func:`.strip.frame_strip`) are made so:
 axes, ticks, labels, the workspace, the map, the start and the target cost one drawing, not one
-per frame."""
+per frame. A frame's title, which changes each time, is stamped on the frame's pixels with
+Pillow (:func:`stamped`): matplotlib's text layout and glyph rendering of each new string were
+40 % of an animation's drawing."""
 
 from __future__ import annotations
 
+import functools
+import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -15,6 +19,49 @@ from ...spec import Spec
 from .style import DPI, setup_matplotlib
 
 KEEP = "pinstt:keep"  # gid of a moving artist kept for the next time (moved, not remade)
+_STAMPED = "pinstt_stamped"  # attribute of a text stamped with Pillow (:func:`stamped`)
+_H_ANCHOR = {"left": "l", "center": "m", "right": "r"}
+_V_ANCHOR = {"bottom": "d", "baseline": "s", "top": "a", "center": "m", "center_baseline": "m"}
+
+
+def stamped(text: Any) -> Any:
+    """Mark a moving Text artist (unrotated, outside what moves, like a frame's title) to be
+    drawn on each frame by Pillow (:func:`_stamp`) instead of by matplotlib: in its font (the
+    file matplotlib finds for it), size, colour and alignment, antialiased. Returns it."""
+    setattr(text, _STAMPED, True)
+    return text
+
+
+@functools.cache
+def _font(path: str, px: float) -> Any:
+    from PIL import ImageFont
+
+    return ImageFont.truetype(path, size=px, layout_engine=ImageFont.Layout.BASIC)
+
+
+def _stamp(frame: np.ndarray, text: Any, dpi: float) -> None:
+    """Draw the Text artist ``text`` (:func:`stamped`) on ``frame`` (H, W, 4) uint8 in place,
+    where matplotlib would: at its position, with its horizontal and vertical alignment."""
+    from matplotlib import colors, font_manager
+    from PIL import Image, ImageDraw
+
+    s = text.get_text()
+    if not s or not text.get_visible():
+        return
+    font = _font(font_manager.findfont(text.get_fontproperties()), text.get_fontsize() * dpi / 72)
+    anchor = _H_ANCHOR[text.get_horizontalalignment()] + _V_ANCHOR[text.get_verticalalignment()]
+    x, y = text.get_transform().transform(text.get_unitless_position())
+    y = frame.shape[0] - y  # rows count from the top
+    left, top, right, bottom = font.getbbox(s, anchor=anchor)
+    x0, y0 = max(0, math.floor(x + left) - 1), max(0, math.floor(y + top) - 1)
+    x1 = min(frame.shape[1], math.ceil(x + right) + 1)
+    y1 = min(frame.shape[0], math.ceil(y + bottom) + 1)
+    if x1 <= x0 or y1 <= y0:
+        return
+    rgba = tuple(round(255 * v) for v in colors.to_rgba(text.get_color(), text.get_alpha()))
+    im = Image.fromarray(frame[y0:y1, x0:x1], "RGBA")
+    ImageDraw.Draw(im).text((x - x0, y - y0), s, font=font, fill=rgba, anchor=anchor)
+    frame[y0:y1, x0:x1] = np.asarray(im)
 
 
 def planes(spec: Spec) -> list[tuple[int, int]]:
@@ -34,7 +81,8 @@ def blit_frames(
     of ``shown`` side by side, ``static(ax, plane)`` drawn once, then at each of ``times``
     ``moving(ax, plane, t)`` (the artists it added or moved, the title included) drawn over
     it in z-order; each artist is then removed, except those whose gid is :data:`KEEP` (moved
-    by the next call). Each frame is the canvas's RGBA buffer as it is."""
+    by the next call). Each frame is the canvas's RGBA buffer as it is, with the texts marked
+    :func:`stamped` drawn on it last."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -51,16 +99,21 @@ def blit_frames(
     frames = None
     for f, t in enumerate(times):
         canvas.restore_region(background)
-        added = []
+        added, stamps = [], []
         for ax, plane in zip(axes, shown, strict=True):
             mine = moving(ax, plane, float(t))
             for artist in sorted(mine, key=lambda a: a.get_zorder()):
-                ax.draw_artist(artist)
+                if getattr(artist, _STAMPED, False):
+                    stamps.append(artist)
+                else:
+                    ax.draw_artist(artist)
             added += mine
         rgba = np.asarray(canvas.buffer_rgba())
         if frames is None:
             frames = np.empty((len(times), *rgba.shape), np.uint8)
         frames[f] = rgba
+        for text in stamps:
+            _stamp(frames[f], text, fig.dpi)
         for artist in added:
             if artist.get_gid() != KEEP:
                 artist.remove()

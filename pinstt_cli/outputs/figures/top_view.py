@@ -15,7 +15,7 @@ import numpy as np
 from ...geometry import Obstacles, workspace_bounds
 from ...spec import Spec
 from ..labels import labelled
-from .blit import KEEP, blit_frames, planes
+from .blit import KEEP, blit_frames, planes, stamped
 from .gif import gif_bytes
 from .style import (
     CMAP,
@@ -312,8 +312,9 @@ def frame_title(ax: Any, spec: Spec, t: float, plane: tuple[int, int], blit: boo
     artist, redrawn with the frame's moving parts (an animation's title changes each frame)."""
     label = _plane_label(spec, *plane)
     title = f"t = {t:.2f} s" + (f", {label}" if label else "")
-    if blit:
-        ax.text(0.5, 1.01, title, transform=ax.transAxes, ha="center", va="bottom", fontsize=10)
+    if blit:  # stamped on each frame by Pillow (.blit.stamped)
+        stamped(ax.text(0.5, 1.01, title, transform=ax.transAxes, ha="center", va="bottom",
+                        fontsize=10))  # fmt: skip
     else:
         ax.set_title(title)
 
