@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..atomic import atomic_write_bytes, atomic_write_text, prepare_output
+from ..atomic import atomic_write_bytes, atomic_write_text, folder_syncs_deferred, prepare_output
 from ..errors import ArtifactError, InputError, PinsttError
 from ..learn.checkpoint import file_sha256
 from ..spec import Spec, load_spec, spec_from_dict, spec_sha256
@@ -252,9 +252,15 @@ def write_report(
     with more artifacts) are removed, so report.md never links a stale picture. With
     ``figures_key`` (:func:`.figure_reuse.figures_key` of the report's inputs) the figures'
     manifest is written beside them, so that the next report of the same inputs reuses them;
-    without, any manifest is removed.
+    without, any manifest is removed. Each file is fsynced before its rename; the two
+    folders once each at the end (:func:`~pinstt_cli.atomic.folder_syncs_deferred`), not
+    after every file.
     """
-    out = Path(out_dir)
+    with folder_syncs_deferred():
+        return _write_report(report, Path(out_dir), figures_key)
+
+
+def _write_report(report: Any, out: Path, figures_key: str | None) -> dict[str, Path]:
     figdir = out / FIGURES
     written: dict[str, Path] = {}
     keep = set()
