@@ -370,12 +370,14 @@ def speed_conflicts(spec: Spec) -> str | None:
     """Why no tube can meet the visits at speed L_c, or None: a proof by distances.
 
     The centre is in the eroded region E_i at some time of window W_i (every time, for
-    ``during``), at c_S at t = 0 and at c_T at t_c (with ``tube.boundary: penalty``, within
-    r_S - r_d and r_T - r_d of them), and moves at most L_c: so for every two of
-    these, dist(E_i, E_j) <= L_c * |t_i - t_j| at the best times the modes allow
-    (:func:`best_time_gap`: the least gap for two ``during`` windows, the largest for two
-    ``within``). A pair whose proved least speed (the regions rounded outward, their distance
-    rounded down, the time gap up: :func:`speed_lo`) is above L_c proves the task infeasible.
+    ``during``; with a ``hold``, at τ in [a, b] and again at τ + hold in [a + hold, b + hold]:
+    two items, so a dwell that cannot begin by b is refused), at c_S at t = 0 and at c_T at
+    t_c (with ``tube.boundary: penalty``, within r_S - r_d and r_T - r_d of them), and moves
+    at most L_c: so for every two of these, dist(E_i, E_j) <= L_c * |t_i - t_j| at the best
+    times the modes allow (:func:`best_time_gap`: the least gap for two ``during`` windows,
+    the largest for two ``within``). A pair whose proved least speed (the regions rounded
+    outward, their distance rounded down, the time gap up: :func:`speed_lo`) is above L_c
+    proves the task infeasible.
     """
     task = spec.task
     t_c, r_d, speed = float(task.horizon), float(task.min_radius), float(spec.tube.lipschitz.center)
@@ -389,9 +391,16 @@ def speed_conflicts(spec: Spec) -> str | None:
         items.append((name, Region.ball(ball.center, room), (t, t), "during"))
     for i, v in enumerate(task.visit_list):
         er = eroded(Region.of(v), r_d)
-        if er is not None:  # a hold: in the region at some time of [a, b + hold] (weaker)
-            w = (v.window[0], add_hi(v.window[1], v.hold_s)) if v.hold else v.window
-            items.append((f"visit {task.visit_name(i)}", er, w, v.mode))
+        if er is None:
+            continue
+        name = f"visit {task.visit_name(i)}"
+        items.append((name, er, v.window, v.mode))
+        if v.hold:  # in the region on all of [τ, τ + hold], τ in [a, b] (hold: within only):
+            # at τ in [a, b] (above) and at τ + hold in [a + hold, b + hold], each a condition
+            # every tube meets (the window rounded outward)
+            a, b = v.window
+            w = (add_lo(a, v.hold_s), add_hi(b, v.hold_s))
+            items.append((f"{name} at the end of its hold", er, w, "within"))
     for i in range(len(items)):
         for j in range(i + 1, len(items)):
             (ni, ri, wi, mi), (nj, rj, wj, mj) = items[i], items[j]
