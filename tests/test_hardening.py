@@ -516,50 +516,72 @@ def test_sigint_during_training_exits_130_and_keeps_the_previous_tube(
 
 # ----------------------------------------------------------------------------------------
 # 3. Determinism in separate processes (with different PYTHONHASHSEEDs: the orders of sets of
-# strings differ between them, as between two runs)
+# strings differ between them, as between two runs). One process is this one (long-lived, after
+# whatever tests ran in it before), the other a fresh interpreter: the pair is as demanding as
+# two fresh ones, and it starts torch once instead of twice (issue 23: the test's CPU was two
+# interpreters importing torch, 2 s each; the training itself is 22 epochs).
 PIPELINE = """
 import pathlib, sys, time
 from pinstt_cli.cli import app
-spec, own, shared, out = sys.argv[1:]
 
-def pinstt(*args):
-    print(args[0], app(list(args), prog_name="pinstt", standalone_mode=False), flush=True)
+def pipeline(spec, own, shared, out):
+    def pinstt(*args):
+        print(args[0], app(list(args), prog_name="pinstt", standalone_mode=False), flush=True)
 
-pinstt("train", spec, "-o", own, "--seed", "7", "-q")
-deadline = time.monotonic() + 60
-while not pathlib.Path(shared).exists() and time.monotonic() < deadline:
-    time.sleep(0.01)  # both processes verify and simulate the first one's tube file
-pinstt("verify", shared, "-o", out + "/certificate.json")
-# its own certificate: the one next to the shared tube is the other process's, written when it
-# gets there (simulate records the certificate's status: "absent" had raced "certified")
-pinstt("simulate", shared, "-o", out + "/rollout.mcap", "--rollouts", "3", "--seed", "4",
-       "--certificate", out + "/certificate.json")
+    pinstt("train", spec, "-o", own, "--seed", "7", "-q")
+    deadline = time.monotonic() + 60
+    while not pathlib.Path(shared).exists() and time.monotonic() < deadline:
+        time.sleep(0.01)  # both processes verify and simulate the first one's tube file
+    pinstt("verify", shared, "-o", out + "/certificate.json")
+    # its own certificate: the one next to the shared tube is the other process's, written when
+    # it gets there (simulate records the certificate's status: "absent" had raced "certified")
+    pinstt("simulate", shared, "-o", out + "/rollout.mcap", "--rollouts", "3", "--seed", "4",
+           "--certificate", out + "/certificate.json")
+
+if __name__ == "__main__":
+    print("hash", hash("pinstt-hash-probe"), flush=True)
+    pipeline(*sys.argv[1:])
 """
+STAGE_CODES = re.compile(r"^(train|verify|simulate) (\d+)$", re.MULTILINE)
 
 
 def test_same_spec_and_seed_give_identical_artifacts_in_separate_processes(
-    art: Artifacts, tmp_path: Path
+    art: Artifacts, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """Two processes, started together: each runs train (its own tube), then verify and
-    simulate on the first process's tube file."""
+    """Two processes at once, this one and a fresh one with another hash seed, run the same
+    code (PIPELINE): each trains its own tube (seed 7), then verifies and simulates this
+    process's tube file. Fails when a tube's weights or values, the training record, the
+    certificate (all but its timing) or the rollout log (states bitwise, scenes, metadata)
+    differ between the processes, or when seed 7 gives seed 0's weights."""
     tubes = [tmp_path / "a" / "tube.pt", tmp_path / "b" / "tube.pt"]
     outs = [tmp_path / "a", tmp_path / "b"]
-    procs = [
-        subprocess.Popen(
-            [sys.executable, "-c", PIPELINE, str(art.spec), str(tube), str(tubes[0]), str(out)],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-            env={**os.environ, "PYTHONHASHSEED": str(i + 1)},
-        )  # fmt: skip
-        for i, (tube, out) in enumerate(zip(tubes, outs, strict=True))
-    ]
-    for p in procs:
-        stdout, stderr = p.communicate(timeout=300)
-        assert "Traceback" not in stdout + stderr, stdout + stderr
-        codes = re.findall(r"^(train|verify|simulate) (\d+)$", stdout, re.MULTILINE)
-        assert p.returncode == 0, stderr
-        assert codes == [("train", "0"), ("verify", "0"), ("simulate", "0")], stdout + stderr
+    for out in outs:
+        out.mkdir()
+    # a hash seed other than this process's (a set's order differs: the probe hashes differ)
+    child_seed = str(int(os.environ.get("PYTHONHASHSEED", "0").replace("random", "0")) + 1)
+    child = subprocess.Popen(
+        [sys.executable, "-c", PIPELINE, str(art.spec), str(tubes[1]), str(tubes[0]),
+         str(outs[1])],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONHASHSEED": child_seed},
+    )  # fmt: skip
+    try:
+        capsys.readouterr()
+        here: dict[str, Any] = {"__name__": "here"}
+        exec(compile(PIPELINE, "PIPELINE", "exec"), here)  # noqa: S102 - the child's own code
+        here["pipeline"](str(art.spec), str(tubes[0]), str(tubes[0]), str(outs[0]))
+        own = capsys.readouterr().out
+    finally:
+        stdout, stderr = child.communicate(timeout=300)
+    assert STAGE_CODES.findall(own) == [("train", "0"), ("verify", "0"), ("simulate", "0")], own
+    assert "Traceback" not in stdout + stderr, stdout + stderr
+    assert child.returncode == 0, stderr
+    codes = STAGE_CODES.findall(stdout)
+    assert codes == [("train", "0"), ("verify", "0"), ("simulate", "0")], stdout + stderr
+    (probe,) = re.findall(r"^hash (-?\d+)$", stdout, re.MULTILINE)
+    assert int(probe) != hash("pinstt-hash-probe")  # the two processes hash strings apart
 
     ta, tb = (load_tube(p) for p in tubes)
     for x, y in zip(ta.weights + ta.biases, tb.weights + tb.biases, strict=True):
