@@ -48,6 +48,7 @@ the refusals) with --list or when there are more than N, and exits 1 then.
 from __future__ import annotations
 
 import ast
+import functools
 import sys
 from pathlib import Path
 
@@ -192,16 +193,28 @@ def fleet_branches(
 ) -> list[tuple[int, str]]:
     """(line, text) of every branch on "is this a fleet" in ``source`` (``refusals``: the
     refusals on it instead, which are not counted)."""
+    return list(_fleet_branches(source, filename, refusals))
+
+
+_CHOICES = (ast.If, ast.IfExp, ast.While, ast.comprehension, ast.Match)  # what _tests reads
+
+
+@functools.lru_cache(maxsize=1024)
+def _fleet_branches(source: str, filename: str, refusals: bool) -> tuple[tuple[int, str], ...]:
+    """:func:`fleet_branches`, kept per source text (tests run the check on the package more
+    than once in a process; a module parsed once)."""
     tree = ast.parse(source, filename)
     lines = source.splitlines()
     out = []
     for node in ast.walk(tree):
+        if not isinstance(node, _CHOICES):  # no tests: neither a branch nor a refusal
+            continue
         if _none_propagation(node) or _refusal(node) != refusals:
             continue
         if any(asks_fleet(t) for t in _tests(node)):
             line = getattr(node, "lineno", None) or node.target.lineno  # comprehension: target
             out.append((line, lines[line - 1].strip()))
-    return sorted(set(out))
+    return tuple(sorted(set(out)))
 
 
 def main(argv: list[str]) -> int:
