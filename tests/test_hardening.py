@@ -23,6 +23,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -306,8 +307,24 @@ def test_the_harmless_mutations_give_the_same_result(art: Artifacts, artifact: s
         check_mutation(art, artifact, ("insert", [(raw.index(b'"status"'), b"  \n\t")]))
 
 
-def _single_flips(raw: bytes, stride: int) -> list[tuple[int, int]]:
-    return [(pos, pos % 8) for pos in range(0, len(raw), stride)]
+def flipped_in_place(path: Path, raw: bytes, positions: Iterable[int]) -> Iterator[tuple[int, int]]:
+    """For each position: ``path`` holds ``raw`` with bit ``pos % 8`` of byte ``pos`` flipped
+    (what ``mutate(raw, ("flip", [(pos, pos % 8)]))`` gives) while the loop's body reads it;
+    yields (pos, bit). The one byte is written in place and put back: writing the whole file
+    anew for every flip was a third of these sweeps' CPU (issue 23). Every 500th file is
+    read back and compared with ``mutate``'s bytes, and the file is ``raw`` again at the end."""
+    path.write_bytes(raw)
+    with open(path, "r+b", buffering=0) as fh:
+        for n, pos in enumerate(positions):
+            bit = pos % 8
+            fh.seek(pos)
+            fh.write(bytes([raw[pos] ^ (1 << bit)]))
+            if n % 500 == 0:
+                assert path.read_bytes() == mutate(raw, ("flip", [(pos, bit)]))
+            yield pos, bit
+            fh.seek(pos)
+            fh.write(raw[pos : pos + 1])
+    assert path.read_bytes() == raw
 
 
 def test_every_single_flip_of_a_certificate_is_refused_or_harmless(art: Artifacts) -> None:
@@ -318,8 +335,7 @@ def test_every_single_flip_of_a_certificate_is_refused_or_harmless(art: Artifact
     refused = 0
     with tempfile.TemporaryDirectory() as tmp:
         p = Path(tmp) / "certificate.json"
-        for pos, bit in _single_flips(raw, 1):
-            p.write_bytes(mutate(raw, ("flip", [(pos, bit)])))
+        for pos, bit in flipped_in_place(p, raw, range(len(raw))):
             try:
                 got = load_certificate(p)
             except ArtifactError as exc:
@@ -341,9 +357,7 @@ def test_every_single_flip_of_a_rollout_log_is_refused_or_harmless(art: Artifact
         # the last 2 KB (summary, footer), every 17th byte of the chunks in between
         positions = sorted(set(range(2048)) | set(range(len(raw) - 2048, len(raw)))
                            | set(range(0, len(raw), 17)))  # fmt: skip
-        for pos in positions:
-            bit = pos % 8
-            p.write_bytes(mutate(raw, ("flip", [(pos, bit)])))
+        for pos, bit in flipped_in_place(p, raw, positions):
             try:
                 got = log_content(p)
             except ArtifactError as exc:
