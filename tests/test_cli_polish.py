@@ -89,12 +89,20 @@ def test_bash_completion_script(instruction: str) -> None:
 
 
 def test_completion_completes_commands_and_options() -> None:
-    env = {"_PINSTT_COMPLETE": "complete_bash", "COMP_WORDS": "pinstt va", "COMP_CWORD": "1"}
-    done = cli(env=env)
-    assert done.returncode == 0 and done.stdout.split() == ["validate"], done
-    env = {"COMP_WORDS": "pinstt simulate --log-", "COMP_CWORD": "2"}
-    done = cli(env={"_PINSTT_COMPLETE": "complete_bash", **env})
-    assert "--log-every" in done.stdout.split(), done
+    """What bash's completion function gets back for a word: the click command as the
+    installed ``pinstt`` runs it (prog_name "pinstt", so the same _PINSTT_COMPLETE variable),
+    in this process; that the installed entry point answers the variable at all is
+    test_bash_completion_script's (issue 23: two interpreter starts, 1.3 s of CPU)."""
+
+    def complete(words: str, cword: str) -> tuple[int, list[str]]:
+        env = {"_PINSTT_COMPLETE": "complete_bash", "COMP_WORDS": words, "COMP_CWORD": cword}
+        result = CliRunner().invoke(app, [], env=env, prog_name="pinstt")
+        assert "Traceback" not in result.output, result.output
+        return result.exit_code, result.output.split()
+
+    assert complete("pinstt va", "1") == (0, ["validate"])
+    code, words = complete("pinstt simulate --log-", "2")
+    assert code == 0 and "--log-every" in words, words
 
 
 def test_show_completion_and_install_completion_are_offered() -> None:
