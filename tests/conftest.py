@@ -173,3 +173,19 @@ def trained(tmp_path_factory: pytest.TempPathFactory) -> Any:
         return cache[source]
 
     return get
+
+
+@pytest.fixture(scope="session")
+def made_once(tmp_path_factory: pytest.TempPathFactory) -> Any:
+    """``made_once(name, make)``: ``make()`` once per session for every xdist worker together
+    (as ``trained``: under a file lock, pickled for the others), by ``name``; for what several
+    test files only read (a report drawn from the same inputs). Read it, never change it."""
+    cache: dict[str, Any] = {}
+    folder = _shared_folder(tmp_path_factory)
+
+    def get(name: str, make: Any) -> Any:
+        if name not in cache:
+            cache[name] = _train_once(folder, f"made_once\n{name}", make)
+        return cache[name]
+
+    return get

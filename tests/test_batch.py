@@ -109,20 +109,37 @@ def test_spec_files_folders_and_a_torn_index_line(tmp_path: Path) -> None:
 # a real batch: one certified variant, one proved infeasible, a bad spec twice
 @pytest.fixture(scope="module")
 def real_batch(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, dict]:
+    """The four jobs on one real worker process (spawned, pinstt imported: 2.5 s of CPU a
+    worker before its first job): the bad spec's two jobs come first (find_specs sorts), so the
+    same worker goes on after them to the tiny spec's. A pool of two workers, its records in
+    the order they finish and its index, is checked on the stand-in workers below."""
     base = tmp_path_factory.mktemp("batch")
     specs = base / "specs"
     specs.mkdir()
     (specs / "tiny.yaml").write_text(tiny_run_yaml(dt=0.02))
     (specs / "bad.yaml").write_text("version: 1\ntask:\n  horizon: -1\n")
     out = base / "runs"
-    code, doc = batch(str(specs), "--out", str(out), "-j", "2", "--sweep", "task.horizon=0.3,2",
+    code, doc = batch(str(specs), "--out", str(out), "-j", "1", "--sweep", "task.horizon=0.3,2",
                       "--no-figures")  # fmt: skip
     return specs, out, {"code": code, "doc": doc}
+
+
+@pytest.fixture(scope="module")
+def cluster() -> object:
+    """A Dask LocalCluster in this process (one worker thread): run_job here, no process to
+    start and import pinstt in."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as c:  # fmt: skip
+        yield c
 
 
 def test_batch_records_every_run_and_goes_on_after_a_bad_spec(real_batch) -> None:
     _specs, out, res = real_batch
     assert res["code"] == 2  # a bad spec is the worst outcome here
+    order = [(Path(r["spec_path"]).stem, r["variant"]["task.horizon"]) for r in res["doc"]["runs"]]
+    assert order[:2] == [("bad", 0.3), ("bad", 2)]  # the worker went on after them
+    assert len({r["worker_pid"] for r in res["doc"]["runs"]}) == 1
     runs = {
         (Path(r["spec_path"]).stem, r["variant"]["task.horizon"]): r for r in res["doc"]["runs"]
     }
@@ -163,10 +180,15 @@ def test_a_variant_is_its_own_spec_and_pinstt_run_reproduces_its_folder(real_bat
     assert all(s.skipped for s in again.stages)
 
 
-def test_rerun_resumes_and_redoes_only_what_is_missing(real_batch) -> None:
+def test_rerun_resumes_and_redoes_only_what_is_missing(real_batch, cluster) -> None:
+    """The jobs the index holds as done with their folders intact are not run again, and the
+    one whose report.md was lost reruns its report stage only. The rerun goes to the
+    in-process Dask cluster (run_batch decides what is pending before it picks local workers
+    or a cluster, and a job runs run_job either way): no worker process to start and import
+    pinstt in. The local pool's resume is checked on the stand-in workers below."""
     specs, out, first = real_batch
-    args = (str(specs), "--out", str(out), "-j", "1", "--sweep", "task.horizon=0.3,2",
-            "--no-figures")  # fmt: skip
+    args = (str(specs), "--out", str(out), "--sweep", "task.horizon=0.3,2", "--no-figures",
+            "--scheduler", cluster.scheduler_address)  # fmt: skip
     (out / "tiny" / H2 / "report.md").unlink()
     code, doc = batch(*args)
     assert code == 2 and len(doc["runs"]) == 4
@@ -196,6 +218,10 @@ def test_a_crash_and_a_timeout_are_recorded_and_the_rest_go_on(tmp_path: Path) -
     assert got == {"crash": ("crashed", 70), "hang": ("timeout", 1), "a": ("error", 2),
                    "b": ("error", 2), "c": ("error", 2)}  # fmt: skip
     assert res.exit_code == 70 and not multiprocessing.active_children()
+    # two workers answer (and their replacements): the index holds the records as they came
+    assert len({r["worker_pid"] for r in res.records}) >= 2
+    index = read_index(tmp_path / "runs" / "index.jsonl")
+    assert [r["key"] for r in index] == [r["key"] for r in res.records]
     # a rerun takes the crash and the timeout again, not the runs the index holds as done
     again = run_batch(jobs, tmp_path / "runs", workers=1, timeout=1.5, worker_target=fake_worker)
     assert sorted(Path(r["spec_path"]).stem for r in again.records) == ["crash", "hang"]
@@ -221,14 +247,11 @@ def test_interrupt_stops_the_workers_and_a_rerun_resumes(tmp_path: Path) -> None
 
 # ----------------------------------------------------------------------------------------
 # Dask
-def test_dask_local_cluster_gives_the_same_tube(real_batch, tmp_path: Path) -> None:
-    distributed = pytest.importorskip("distributed")
+def test_dask_local_cluster_gives_the_same_tube(real_batch, cluster, tmp_path: Path) -> None:
     specs, out, res = real_batch
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster:  # fmt: skip
-        code, doc = batch(str(specs / "tiny.yaml"), "--out", str(tmp_path), "--sweep",
-                          "task.horizon=2", "--no-figures", "--scheduler",
-                          cluster.scheduler_address)  # fmt: skip
+    code, doc = batch(str(specs / "tiny.yaml"), "--out", str(tmp_path), "--sweep",
+                      "task.horizon=2", "--no-figures", "--scheduler",
+                      cluster.scheduler_address)  # fmt: skip
     assert code == 0
     (rec,) = doc["runs"]
     local = next(r for r in res["doc"]["runs"] if r["out_dir"] == str(out / "tiny" / H2))

@@ -7,10 +7,10 @@ import json
 
 import numpy as np
 import pytest
+from figure_helpers import stand_in_png
 from test_report import make_spec, straight_tube
 
 from pinstt_cli.learn.checkpoint import save_tube
-from pinstt_cli.outputs import figures as F
 from pinstt_cli.pipeline import generate_report
 from pinstt_cli.pipeline.figure_reuse import MANIFEST
 from pinstt_cli.tube import Tube
@@ -18,15 +18,14 @@ from pinstt_cli.tube import Tube
 
 @pytest.fixture
 def drawn(monkeypatch: pytest.MonkeyPatch) -> list[int]:
-    """The number of figures rendered to PNG so far (one entry per render)."""
+    """The number of figures rendered to PNG so far (one entry per render). What is checked
+    here is which figures are reused and which drawn again, not their pixels: each figure is
+    built as a report builds it and given its digest (figure_helpers.stand_in_png: the same
+    inputs the same bytes, a changed tube other bytes) instead of Agg's PNG, four fifths of a
+    figure's CPU. The reports of a folder with only a tube are rendered for real in
+    tests/test_pipeline.py, and the reuse of real PNG files by ``pinstt run`` there too."""
     calls: list[int] = []
-    real = F.png
-
-    def counting(fig, *a, **kw):  # noqa: ANN001, ANN002, ANN003
-        calls.append(1)
-        return real(fig, *a, **kw)
-
-    monkeypatch.setattr(F, "png", counting)
+    stand_in_png(monkeypatch, calls)
     return calls
 
 
@@ -92,18 +91,18 @@ def test_no_figures_removes_the_manifest(tmp_path, drawn) -> None:
     assert not (run / "figures" / MANIFEST).exists()
 
 
-def test_figures_drawn_on_two_processes_are_the_same_bytes() -> None:
+def test_figures_drawn_on_two_processes_are_the_same_bytes(made_once) -> None:
     """build_report(workers=2) renders the figures (the GIF too) on a fork pool: the same
-    figures, in the same order, byte for byte, as drawn one after another here."""
-    from test_report import synthetic_rollouts
+    figures, in the same order, byte for byte, as drawn one after another in one process
+    (test_report's full report of the same inputs, drawn once per session, maybe by another
+    xdist worker)."""
+    from test_report import full_inputs, full_report
 
     from pinstt_cli.outputs.report import build_report
 
-    spec = make_spec(moving=True)
-    tube = _tube(spec)
-    ro = synthetic_rollouts(spec, tube)
-    one = build_report(spec, tube=tube, rollouts=ro, workers=1).figures
-    two = build_report(spec, tube=tube, rollouts=ro, workers=2).figures
+    one = full_report(made_once).figures
+    inputs = full_inputs()
+    two = build_report(inputs.pop("spec"), workers=2, **inputs).figures
     assert [f.key for f in two] == [f.key for f in one] and len(one) >= 6
     assert any(f.gif for f in one)
     for a, b in zip(one, two, strict=True):

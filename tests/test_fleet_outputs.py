@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from figure_helpers import stand_in_png
 from PIL import Image
 from test_fleet import _straight_fleet
 from typer.testing import CliRunner
@@ -136,7 +137,13 @@ def test_the_fleet_report_has_its_animation(fleet_run: Path) -> None:
     assert "data:image/gif;base64," in html and "Animation of the frames above" in html
 
 
-def test_no_animation_gives_a_fleet_report_without_a_gif(fleet_run: Path, tmp_path: Path) -> None:
+def test_no_animation_gives_a_fleet_report_without_a_gif(
+    fleet_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """--no-animation: the frames (a PNG strip, drawn for real) and no GIF anywhere. The other
+    figures are built and given their digests (figure_helpers.stand_in_png): the fleet run's
+    report renders them for real."""
+    stand_in_png(monkeypatch)
     out = tmp_path / "rep"
     res = CliRunner().invoke(app, ["report", str(fleet_run), "--no-animation", "-o", str(out)])
     assert res.exit_code == 0, res.output

@@ -15,6 +15,7 @@ import tempfile
 from pathlib import Path
 
 import pytest
+from figure_helpers import stand_in_png
 from typer.testing import CliRunner
 
 from pinstt_cli.cli import app
@@ -343,7 +344,10 @@ def _chromium(*args: str, profile: str) -> subprocess.CompletedProcess[str]:
 def test_chromium_renders_the_report(first: tuple, tmp_path: Path) -> None:
     """Load report.html headless, as a person would open it: every image loads, no console
     error, and the screenshot is not blank. CI (.ci/run installs Debian's chromium) fails
-    without Chromium; elsewhere the test skips and says how to install it."""
+    without Chromium; elsewhere the test skips and says how to install it. One Chromium
+    process prints the DOM and takes the screenshot (a second one cost 1.1 s of CPU): the
+    page shot is the report with the probe's two scripts, which draw nothing, and its one
+    line of results appended after the report's last section."""
     from PIL import Image, ImageStat
 
     if CHROMIUM is None:
@@ -358,11 +362,8 @@ def test_chromium_renders_the_report(first: tuple, tmp_path: Path) -> None:
     )
     png = tmp_path / "report.png"
     with tempfile.TemporaryDirectory() as profile:
-        dom = _chromium(
-            "--virtual-time-budget=20000", "--dump-dom", probed.as_uri(), profile=profile
-        )
-        _chromium(f"--screenshot={png}", "--window-size=1280,2400",
-                  (out / "report.html").resolve().as_uri(), profile=profile)  # fmt: skip
+        dom = _chromium("--virtual-time-budget=20000", "--dump-dom", f"--screenshot={png}",
+                        "--window-size=1280,2400", probed.as_uri(), profile=profile)  # fmt: skip
     found = re.search(r"<pre id=\"pinstt-probe\">(.*?)</pre>", dom.stdout, re.S)
     assert found, "the probe did not run: the page did not finish loading"
     probe = json.loads(found.group(1).replace("&quot;", '"').replace("&amp;", "&"))
@@ -393,11 +394,13 @@ def test_a_proved_infeasible_task_ends_the_run_and_still_reports(tmp_path: Path)
 
 
 def test_a_rerun_report_reuses_its_figures_and_a_changed_input_redraws(
-    first: tuple, tmp_path: Path
+    first: tuple, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """The report stage run again on unchanged inputs (here: its report.html lost) reads the
     figures of figures/manifest.json instead of drawing them; another input (the figures
-    without the animation) draws them again."""
+    without the animation) draws them again: every figure goes through the renderer again
+    (given its digest here, figure_helpers.stand_in_png: this part counts what is drawn, the
+    first part compares the real PNG files)."""
     spec_path, out, _lines, _record = first
     run = copy_run(out, tmp_path / "run")
     before = {p.name: p.read_bytes() for p in (run / "figures").glob("*.png")}
@@ -411,6 +414,9 @@ def test_a_rerun_report_reuses_its_figures_and_a_changed_input_redraws(
     assert {p.name: p.read_bytes() for p in (run / "figures").glob("*.png")} == before
     assert (run / "report.html").is_file() and (run / "figures" / "frames.gif").is_file()
 
+    drawn: list[int] = []
+    stand_in_png(monkeypatch, drawn)
     record = run_pipeline(spec_path, run, animate=False)
     assert record.stage("report").summary["figures_reused"] == 0
+    assert len(drawn) == len(before)  # each figure drawn again, none read
     assert not (run / "figures" / "frames.gif").exists()

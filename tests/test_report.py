@@ -200,11 +200,28 @@ def test_clearance_figure_draws_each_certified_bound() -> None:
     assert round(ws, 9) in drawn  # the nearest face's bound
 
 
-def test_full_report_has_every_figure_and_is_self_contained() -> None:
+def full_inputs() -> dict:
+    """The full report's inputs: a 2-D task with a moving ball, a certificate, three rollouts
+    (one failed)."""
     spec = make_spec()
     tube = straight_tube(spec)
     ro = synthetic_rollouts(spec, tube, k=3, fail=True)
-    rep = build_report(spec, tube=tube, certificate=certificate_for(spec, tube), rollouts=ro)
+    return {"spec": spec, "tube": tube, "certificate": certificate_for(spec, tube), "rollouts": ro}
+
+
+def full_report(made_once) -> object:  # noqa: ANN001 - conftest's made_once fixture
+    """build_report of :func:`full_inputs` in one process, once per session (every figure and
+    the GIF: 2 s of CPU); tests/test_figure_reuse.py compares the fork pool's to it."""
+
+    def make() -> object:
+        inputs = full_inputs()
+        return build_report(inputs.pop("spec"), workers=1, **inputs)
+
+    return made_once("test_report.full_report", make)
+
+
+def test_full_report_has_every_figure_and_is_self_contained(made_once) -> None:
+    rep = full_report(made_once)
     assert {f.key for f in rep.figures} == FIGURES_2D_DYNAMIC
     html = rep.html()
     for key in FIGURES_2D_DYNAMIC:

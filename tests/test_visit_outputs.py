@@ -270,15 +270,25 @@ def test_the_log_shows_each_region_only_in_its_window(logged):
     assert back.metrics(0)["visits"] == ro.metrics(0)["visits"]
 
 
-def test_the_report_has_the_visit_table_and_draws_the_regions(trained):
+def test_the_report_has_the_visit_table_and_draws_the_regions(trained, monkeypatch):
+    """The visit table, and a report with visits builds every figure; the overview, which
+    draws the regions in space-time and in the top view, is rendered to PNG here, the others
+    are given their digests (figure_helpers.stand_in_png: they are rendered for real in the
+    reports of tasks without visits)."""
+    from figure_helpers import SIGNATURE, figure_digest, stand_in_png
     from test_visits import WITHIN
 
+    from pinstt_cli.outputs import figures as F
     from pinstt_cli.outputs.report import RolloutData, build_report
 
     tube = trained(WITHIN).tube  # train, then verify: once per session (conftest.py)
     cert = trained(WITHIN).certificate.to_dict()
     ro = simulate(tube, rollouts=2)
     data = RolloutData.from_rollouts(ro)
+    real_png = F.png
+    overview = real_png(F.overview(tube.spec, tube, data))
+    assert overview.startswith(SIGNATURE) and len(overview) > 10_000
+    stand_in_png(monkeypatch)
     rep = build_report(tube.spec, tube=tube, certificate=cert, rollouts=data, animate=False)
     (table,) = next(s for s in rep.sections if s.title == "Visits").tables
     assert table.headers[:4] == ("visit", "mode", "window [s]", "τ [s]")
@@ -298,6 +308,9 @@ def test_the_report_has_the_visit_table_and_draws_the_regions(trained):
     md = rep.markdown()
     assert "| check | within | [3, 6] |" in md and "## Visits" in md
     assert {"overview", "tube"} <= {f.key for f in rep.figures}
+    # the report's overview is the figure rendered above
+    drawn = next(f.png for f in rep.figures if f.key == "overview")
+    assert drawn == figure_digest(F.overview(tube.spec, tube, data))
     # a certificate of another tube proves nothing here: no margins in the table
     other = build_report(tube.spec, tube=tube, certificate=cert, certificate_problem="other",
                          rollouts=data, figures=False)  # fmt: skip
