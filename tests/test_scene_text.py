@@ -66,7 +66,9 @@ def test_a_fleet_of_two() -> None:
     extra = "  obstacles:\n    - {name: post, ball: {center: [0, 4], radius: 0.5}}\n"
     spec = load_spec_text(_fleet_yaml([([-5, 1], [5, 1], 0.3), ([5, -1], [-5, -1], 0.3)],
                                       extra=extra))  # fmt: skip
-    fro = simulate(_straight_fleet(spec), spec, rollouts=2, record_every=20)
+    # dt 0.01 and every 2nd step: the 601 recorded samples of dt 0.001 and every 20th, in a
+    # tenth of the steps (the scenes compared do not depend on the step; issue 23)
+    fro = simulate(_straight_fleet(spec), spec, rollouts=2, dt=0.01, record_every=2)
     ros, subs = fro.agent_rollouts, agent_specs(spec)
     prefixes = [f"agent/{n}/" for n in fro.agents]
     palettes = [agent_palette(a) for a in range(len(ros))]
