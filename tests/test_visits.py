@@ -249,10 +249,13 @@ system: {plant: single_integrator}
 
 def test_overlapping_windows_and_a_within_inside_a_hold():
     """Windows of meeting regions overlap (one anchor in both), a `within` instant falls inside
-    that hold, a moving obstacle: the base curve stays within L_c and the mission certifies."""
+    that hold, a moving obstacle: the base curve stays within L_c and the mission certifies.
+    The tube is trained on 200 collocation points (the task's own: the windows, the hold, the
+    obstacle are the same; "auto" gives this task 1038, 421 epochs of 5 s of CPU instead of
+    202 epochs of 2 s): the proof covers the whole horizon whatever the points."""
     from pinstt_cli.learn.visits import visit_base_curve
 
-    spec = load_spec_text(OVERLAP)
+    spec = load_spec_text(OVERLAP + "tube: {collocation_points: 200}\n")
     base, _ = visit_base_curve(spec)
     _, d = base.evaluate(np.linspace(0.0, 1.0, 100_001))
     assert (np.linalg.norm(d[:, :-1], axis=1) / spec.task.horizon).max() <= 5.0
