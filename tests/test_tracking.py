@@ -73,17 +73,21 @@ def _rollout(b: TrackingBounds, omega: float, rng, dt=1e-3):
     d = rng.standard_normal(2)
     eps = b.eps0 * d / np.linalg.norm(d)
     worst_gap, worst_u = -np.inf, 0.0
-    c2 = b.a_c * np.array([math.cos(0.7), math.sin(0.7)])
+    # the plane's two components as Python floats (the same Euler steps as 2-vectors, a fifth
+    # of the CPU: numpy's per-call cost on 2 numbers was the whole of this loop's)
+    (ex, ey), (vx, vy) = map(float, e), map(float, eps)
+    cx, cy = b.a_c * math.cos(0.7), b.a_c * math.sin(0.7)
+    k2, k1 = omega**2, 2 * omega
     for k in range(n):
         t = k * dt
-        u_fb = -(omega**2) * e - 2 * omega * eps
-        worst_u = max(worst_u, float(np.linalg.norm(c2 + u_fb)))
-        gap = float(np.linalg.norm(e)) - max(b.r0 - b.l_r * t, b.r_min)
-        worst_gap = max(worst_gap, gap)
+        ux, uy = -k2 * ex - k1 * vx, -k2 * ey - k1 * vy
+        worst_u = max(worst_u, math.hypot(cx + ux, cy + uy))
+        norm_e = math.hypot(ex, ey)
+        worst_gap = max(worst_gap, norm_e - max(b.r0 - b.l_r * t, b.r_min))
         # the worst disturbance pushes the error outward
-        out = e / max(np.linalg.norm(e), 1e-12)
-        w1, w2 = b.w1 * out, b.w2 * out
-        e, eps = e + dt * (eps + w1), eps + dt * (u_fb + w2)
+        ox, oy = ex / max(norm_e, 1e-12), ey / max(norm_e, 1e-12)
+        ex, ey, vx, vy = (ex + dt * (vx + b.w1 * ox), ey + dt * (vy + b.w1 * oy),
+                          vx + dt * (ux + b.w2 * ox), vy + dt * (uy + b.w2 * oy))  # fmt: skip
     return worst_gap, worst_u
 
 
