@@ -16,7 +16,7 @@ import yaml
 
 from pinstt_cli.errors import SpecError
 from pinstt_cli.plants import BUILTIN_PLANTS
-from pinstt_cli.spec import load_spec_text, spec_json_schema
+from pinstt_cli.spec import load_spec_text, spec_from_dict, spec_json_schema
 from pinstt_cli.spec.field_docs import FIELDS
 from pinstt_cli.spec.json_schema import SCHEMA_ID, field_docs_from_markdown
 
@@ -33,8 +33,17 @@ def schema_ok(data: Any) -> bool:
 
 
 def validate_ok(data: Any, base: Path = ROOT / "specs") -> bool:
+    """Whether ``pinstt validate`` accepts the data. Without a ``task.map`` (whose files the
+    text's route reads) the data is validated as it is: what parse_yaml gives for the data's
+    YAML dump is the data itself, and a YAML dump and parse per mutant was 99 % of this
+    function's CPU (the same verdict on each of the 348 mutants of the three bases both ways
+    when this changed; tests/test_bad_specs.py sends mutated YAML text through validate)."""
+    task = data.get("task") if isinstance(data, dict) else None
     try:
-        load_spec_text(yaml.safe_dump(data, sort_keys=False), "<mutant>", base=base)
+        if isinstance(task, dict) and "map" not in task:
+            spec_from_dict(data, "<mutant>")
+        else:
+            load_spec_text(yaml.safe_dump(data, sort_keys=False), "<mutant>", base=base)
     except SpecError:
         return False
     return True
