@@ -12,13 +12,15 @@ from pinstt_cli.outputs.figures import gif as G
 
 
 def _brute_table(palette: np.ndarray) -> np.ndarray:
-    """Nearest palette entry (first of ties) of each 5-bit bin centre, key r | g << 5 | b << 10."""
+    """Nearest palette entry (first of ties) of each 5-bit bin centre, key r | g << 5 | b << 10:
+    every key against every entry, the integer differences squared and summed (the table
+    expands the square into one product of floats and builds its keys by a meshgrid). All
+    32 768 keys at once rather than one at a time (0.3 s of CPU): the same sums."""
     levels = np.arange(32) * 8 + 4
-    out = np.empty(32**3, np.uint8)
-    for key in range(32**3):
-        rgb = np.array([levels[key & 31], levels[(key >> 5) & 31], levels[key >> 10]])
-        out[key] = int(((palette - rgb) ** 2).sum(1).argmin())
-    return out
+    key = np.arange(32**3)
+    rgb = np.stack([levels[key & 31], levels[(key >> 5) & 31], levels[key >> 10]], axis=1)
+    dist = ((palette[None, :, :].astype(np.int64) - rgb[:, None, :]) ** 2).sum(2)
+    return dist.argmin(1).astype(np.uint8)  # argmin: the first of equal distances
 
 
 def test_lookup_table_is_the_nearest_entry_with_ties_to_the_first() -> None:
