@@ -23,8 +23,10 @@ holds no command line a reader would paste: commands are labelled sh.
 from __future__ import annotations
 
 import contextlib
+import functools
 import glob
 import io
+import json
 import os
 import re
 import shlex
@@ -32,6 +34,7 @@ import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -196,7 +199,65 @@ def _run_shell(block: Block, folder: Path) -> None:
     )
 
 
+@functools.cache
+def _example_stems() -> dict[str, str]:
+    """specs/*.yaml by content (the spec's JSON) -> the file's stem."""
+    from pinstt_cli.spec import load_spec
+
+    return {load_spec(p).model_dump_json(): p.stem for p in sorted((ROOT / "specs").glob("*.yaml"))}
+
+
+_SIMULATED: dict[str, Any] = {}  # the rollouts of simulate's calls so far, by their inputs
+
+
+@pytest.fixture
+def shared_work(trained: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The snippets run as written; two of their costliest calls give a result computed once
+    (issue 23: several snippets train and simulate the same example, 12 s of CPU in all):
+
+    * ``train(spec)`` of an example spec of specs/ with no argument but ``progress`` is the
+      session's ``trained(stem).result`` (tests/conftest.py: training is deterministic given
+      the spec, so it is the tube, hash for hash, that training again gives; the fleet example
+      is trained there for other tests too). Any other argument trains for real.
+    * ``simulate`` with the same tube (by its hash), spec (by content) and arguments as an
+      earlier call of this module gives that call's rollouts (seeded: the same arrays); a
+      progress callback is called once at the end, with the total.
+    Every other step (verify, the reports, the writers, the CLI) runs for real."""
+    import inspect
+
+    from pinstt_cli.learn import training
+    from pinstt_cli.sim import simulation
+
+    real_train, real_simulate = training.train, simulation.simulate
+    defaults = {
+        name: param.default
+        for name, param in inspect.signature(real_train).parameters.items()
+        if param.kind is param.KEYWORD_ONLY
+    }
+
+    def train(spec: Any, **kwargs: Any) -> Any:
+        stem = _example_stems().get(spec.model_dump_json())
+        given = {k: v for k, v in kwargs.items() if k != "progress"}
+        if stem is None or any(v is not defaults[k] and v != defaults[k] for k, v in given.items()):
+            return real_train(spec, **kwargs)
+        return trained(stem).result
+
+    def simulate(tube: Any, spec: Any = None, **kwargs: Any) -> Any:
+        progress = kwargs.pop("progress", None)
+        key = json.dumps([tube.sha256, None if spec is None else spec.model_dump_json(),
+                          sorted(kwargs.items())], default=repr)  # fmt: skip
+        if key not in _SIMULATED:
+            _SIMULATED[key] = real_simulate(tube, spec, progress=progress, **kwargs)
+        elif progress is not None:
+            progress(1, 1)
+        return _SIMULATED[key]
+
+    monkeypatch.setattr(training, "train", train)
+    monkeypatch.setattr(simulation, "simulate", simulate)
+
+
 @pytest.mark.parametrize("path", DOCS, ids=[p.name for p in DOCS])
+@pytest.mark.usefixtures("shared_work")
 def test_the_snippets_run(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     runnable = [b for b in ALL[path] if b.info in RUNS and b.not_run is None]
     if not runnable:
