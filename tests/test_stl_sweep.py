@@ -2,14 +2,21 @@
 
 * a dwell whose region cannot be reached by the window's end b is proved infeasible (the
   speed test used to allow the whole [a, b + hold]); the closed form: the start is 7.85 m from
-  the region's ball centres at L_c = 1, so b = 7.84 is refused and b = 7.86 is not.
+  the region's ball centres at L_c = 1, so b = 7.84 is refused and b = 7.86 is not;
+* the diagnosis of a tube that did not converge does not name a door as blocking after its
+  key's τ (DoorPuzzle-3 at 60 s was told 'blocked: obstacle door-1' at 57.3 s, 43 s after the
+  door was gone).
 """
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
+import numpy as np
 import pytest
 
 from pinstt_cli.errors import TaskInfeasible
+from pinstt_cli.learn.diagnosis import diagnose
 from pinstt_cli.learn.planning import deadline_check
 from pinstt_cli.spec import load_spec_text
 from pinstt_cli.spec.visits import speed_conflicts
@@ -51,3 +58,44 @@ def test_the_end_of_a_hold_is_a_condition_too() -> None:
     )
     reason = speed_conflicts(load_spec_text(text))
     assert reason is not None and "at the end of its hold" in reason
+
+
+DOOR = """
+task:
+  horizon: 12
+  workspace: {box: {lower: [0, 0], upper: [10, 4]}}
+  start: {center: [1, 2], radius: 0.3}
+  target: {center: [9, 2], radius: 0.3}
+  min_radius: 0.1
+  obstacles:
+    - {name: wall-low, box: {lower: [5, 0], upper: [5.5, 1.4]}}
+    - {name: wall-high, box: {lower: [5, 2.6], upper: [5.5, 4]}}
+    - {name: door, box: {lower: [5, 1.4], upper: [5.5, 2.6]}, until: key}
+  visits:
+    - {name: key, box: {lower: [2, 3], upper: [3, 4]}, within: [0, 12]}
+tube: {lipschitz: {center: 3.0}}
+system: {plant: single_integrator}
+"""
+
+
+class _Line:
+    """c(t) from (1, 2) to (9, 2) over [0, 12] (through the door at t = 6 to 6.75), r = 0.2;
+    its base curve's τ of the key given."""
+
+    def __init__(self, tau: float) -> None:
+        self.base = SimpleNamespace(visit_times=(tau,))
+        self.agent_tubes = (self,)
+
+    def evaluate(self, t):
+        t = np.asarray(t, float)
+        return np.stack([1 + 8 * t / 12, 2 + 0 * t], -1), np.full(t.shape, 0.2)
+
+    def derivative(self, t):
+        t = np.asarray(t, float)
+        return np.stack([8 / 12 + 0 * t, 0 * t], -1), np.zeros(t.shape)
+
+
+@pytest.mark.parametrize(("tau", "blocked"), [(3.0, False), (8.0, True)])
+def test_a_door_blocks_in_the_diagnosis_only_until_its_keys_tau(tau, blocked) -> None:
+    text = diagnose(load_spec_text(DOOR), _Line(tau)).text()
+    assert ("obstacle 'door'" in text) == blocked, text

@@ -120,6 +120,7 @@ def _agent_blockers(spec: Any, tube: Any) -> list[Blocker]:
     obs = Obstacles.from_task(task)
     if obs.count:
         d = obs.signed_distance(c, t) - r[:, None]  # (T, K)
+        d = np.where(t[:, None] > _gone_after(task, tube, obs.count)[None, :], np.inf, d)
         j = int(np.unravel_index(np.argmin(d), d.shape)[1])
         worst(f"obstacle '{task.obstacle_name(j)}'", d[:, j])
     ws = workspace_margins(c, r, task.workspace)
@@ -132,6 +133,21 @@ def _agent_blockers(spec: Any, tube: Any) -> list[Blocker]:
           l_c, "m/s")  # fmt: skip
     worst(f"radius rate <= L_r = {_fmt(l_r)} m/s", l_r - np.abs(dr), "|dr/dt|", l_r, "m/s")
     return sorted(out, key=lambda b: b.margin)
+
+
+def _gone_after(task: Any, tube: Any, count: int) -> np.ndarray:
+    """(K,): the time after which each obstacle is gone — a door's (``until``) τ of its key,
+    as the tube's base curve chose it; +inf for every other obstacle (a union's gaps, a map's
+    boxes after the user's obstacles) and while no τ is known."""
+    from ..spec.visits import until_times
+
+    out = np.full(count, np.inf)
+    if not getattr(task, "obstacles", None):
+        return out
+    gone = until_times(task, getattr(getattr(tube, "base", None), "visit_times", None))
+    k = min(count, len(gone))
+    out[:k] = gone[:k]
+    return out
 
 
 def _route_speed(route: dict[str, Any]) -> float | None:
