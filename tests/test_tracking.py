@@ -12,14 +12,17 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.integrate import quad
-from scipy.linalg import expm
 
 from pinstt_cli.sim.tracking import TrackingBounds, _kernels, check, choose_bandwidth
 
 
 @pytest.mark.parametrize("omega", [0.3, 1.7, 12.0])
 def test_the_kernels_are_the_matrix_exponential_and_its_integrals(omega):
+    # imported here: scipy.integrate (0.9 s, scipy.optimize with it) is this test's alone, and
+    # every xdist worker imports every test module when it collects
+    from scipy.integrate import quad
+    from scipy.linalg import expm
+
     a = np.array([[0.0, 1.0], [-(omega**2), -2.0 * omega]])
     for t in (0.0, 0.1, 0.9 / omega, 1.0 / omega, 2.5 / omega, 7.0):
         k = _kernels(omega, np.array([t]))
