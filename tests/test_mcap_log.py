@@ -67,8 +67,13 @@ def test_round_trip_with_mcap_reader(logged):
     schema = states[0][1]
     assert states[0][0] == "pinstt.State"
     t = np.array([m[3]["t"] for m in states])
+    # what jsonschema.validate(msg, schema) does, with the schema checked once for the 100
+    # messages (validate checks it again on every call: most of this test's CPU)
+    cls = jsonschema.validators.validator_for(schema)
+    cls.check_schema(schema)
+    validator = cls(schema)
     for _name, _schema, log_time, msg in states[:50] + states[-50:]:
-        jsonschema.validate(msg, schema)
+        validator.validate(msg)
         assert log_time == round(msg["t"] * 1e9)
         assert msg["y"] == msg["x"][:2]
     c, r = tube.evaluate(t)  # the logged tube is the tube at the logged times
