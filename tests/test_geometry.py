@@ -139,6 +139,15 @@ def ref_inflated_box(d: np.ndarray, half: np.ndarray, radius: float) -> float:
     return ref_box_distance(d, -half, half) - radius
 
 
+def ref_inflated_boxes(d: np.ndarray, half: np.ndarray, radius: float) -> np.ndarray:
+    """:func:`ref_inflated_box` of every row of d (S, n) at once, written out the same way
+    (outside: the distance to the clipped point; inside: minus the nearest face's distance)."""
+    clipped = np.clip(d, -half, half)
+    outside = np.any(clipped != d, axis=1)
+    inside = -np.min(np.minimum(d + half, half - d), axis=1)
+    return np.where(outside, np.linalg.norm(d - clipped, axis=1), inside) - radius
+
+
 # ----------------------------------------------------------------------------------------
 # Signed distance
 @PROPS
@@ -353,7 +362,7 @@ def test_signed_distance_lower_bounds_and_is_attained(n: int, k: int, data: Any)
         samples = np.concatenate(
             [dlo[j] + rng.uniform(size=(300, n)) * (dhi[j] - dlo[j]), corners.T]
         )
-        sds = np.array([ref_inflated_box(d, half[j], radius[j]) for d in samples])
+        sds = ref_inflated_boxes(samples, half[j], radius[j])  # the 304 samples at once
         assert lower[j] <= sds.min() + 1e-12
         nearest = np.clip(0.0, dlo[j], dhi[j])  # the point of the box closest to the center
         assert lower[j] == pytest.approx(ref_inflated_box(nearest, half[j], radius[j]), abs=1e-12)
@@ -371,12 +380,12 @@ def workspaces(draw: st.DrawFn, n: int) -> WorkspaceSpec:
     return WorkspaceSpec.model_validate({"ball": {"center": c, "radius": draw(reals(0.5, 8))}})
 
 
-def ref_point_margin(p: np.ndarray, ws: WorkspaceSpec) -> float:
-    """How far inside the workspace the point p is (negative: outside)."""
+def ref_point_margins(p: np.ndarray, ws: WorkspaceSpec) -> np.ndarray:
+    """How far inside the workspace each point (row of p) is (negative: outside)."""
     if ws.ball is not None:
-        return ws.ball.radius - float(np.linalg.norm(p - np.asarray(ws.ball.center)))
+        return ws.ball.radius - np.linalg.norm(p - np.asarray(ws.ball.center), axis=1)
     lo, hi = np.asarray(ws.box.lower), np.asarray(ws.box.upper)
-    return float(np.min(np.minimum(p - lo, hi - p)))
+    return np.min(np.minimum(p - lo, hi - p), axis=1)
 
 
 @PROPS
@@ -401,7 +410,7 @@ def test_workspace_margins_vs_sampled_ball_boundary(n: int, data: Any) -> None:
         rand = rng.normal(size=(200, n))
         dirs += list(rand / np.linalg.norm(rand, axis=1, keepdims=True))
         pts = c[q] + r[q] * np.array(dirs)
-        brute = min(ref_point_margin(p, ws) for p in pts)
+        brute = ref_point_margins(pts, ws).min()
         assert margins[q].min() == pytest.approx(brute, abs=1e-9)
         assert geometry.ball_in_workspace_margin(c[q], float(r[q]), ws) == pytest.approx(brute)
     if ws.box is not None:  # column meaning: c_i - r - lower_i, then upper_i - c_i - r

@@ -12,7 +12,6 @@
 
 from __future__ import annotations
 
-import heapq
 import math
 from functools import reduce
 from pathlib import Path
@@ -20,6 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from bench_helpers import load_benchmark
+from scipy import ndimage, sparse
+from scipy.sparse import csgraph
 
 from pinstt_cli import load_spec
 
@@ -36,8 +37,19 @@ FEASIBLE = [(f, s) for f in ht.FAMILIES for s in SEEDS]
 SEALED = [(f, s) for f in ht.SEALED_VARIANTS for s in SEEDS]
 
 
+_LOADED: dict[str, object] = {}  # spec text -> what load_spec made of it, in this process
+
+
 def _validated(task, tmp_path: Path):
-    spec = load_spec(ht.write_spec(task, tmp_path / f"{task.name}.yaml"))
+    """The task's spec written as YAML and read back by the real loader (file, parser and
+    validation). The same text is loaded once per process: load_spec is a pure function of
+    the file's text, and the generator's seed-0 tasks are written by two tests (a warehouse
+    spec's 700-800 obstacles take the YAML parser 0.5-0.8 s)."""
+    path = ht.write_spec(task, tmp_path / f"{task.name}.yaml")
+    text = path.read_text(encoding="utf-8")
+    if text not in _LOADED:
+        _LOADED[text] = load_spec(path)
+    spec = _LOADED[text]
     assert spec.name == task.name
     return spec
 
@@ -87,49 +99,39 @@ def _grid(ts: dict, h: float):
     return clear, index(ts["start"]["center"]), index(ts["target"]["center"])
 
 
-def _fill_axis(free: np.ndarray, reach: np.ndarray, axis: int) -> np.ndarray:
-    """Every run of free cells along ``axis`` that holds a reached cell becomes reached."""
-    f, r = np.moveaxis(free, axis, -1), np.moveaxis(reach, axis, -1)
-    shape = f.shape
-    f2, r2 = f.reshape(-1, shape[-1]), r.reshape(-1, shape[-1])
-    starts = f2 & ~np.concatenate([np.zeros((f2.shape[0], 1), bool), f2[:, :-1]], axis=1)
-    ids = np.cumsum(starts.ravel()).reshape(f2.shape)
-    hit = np.zeros(int(ids.max()) + 2, bool)
-    hit[ids[f2 & r2]] = True
-    return np.moveaxis((f2 & hit[ids]).reshape(shape), -1, axis)
-
-
 def _connected(free: np.ndarray, a: tuple, b: tuple) -> bool:
-    """Whether cells a and b are joined by free cells (face neighbours)."""
-    reach = np.zeros_like(free)
-    reach[a] = free[a]
-    count = -1
-    while reach.sum() != count:
-        count = reach.sum()
-        for ax in range(free.ndim):
-            reach = _fill_axis(free, reach, ax)
-    return bool(reach[b])
+    """Whether cells a and b are joined by free cells (face neighbours): scipy's connected
+    component labelling (its default structure joins the 2 n face neighbours), a flood fill
+    in C that is independent of pinstt (a numpy flood fill repeated to its fixed point took
+    0.2-0.3 s per 3-D window grid)."""
+    if not (free[a] and free[b]):
+        return False
+    labels, _ = ndimage.label(free)
+    return bool(labels[a] == labels[b])
 
 
 def _grid_shortest(free: np.ndarray, a: tuple, b: tuple, h: float) -> float:
-    """Shortest 8-connected path length between two cells of a 2-D grid (Dijkstra)."""
-    best = np.full(free.shape, np.inf)
-    best[a] = 0.0
-    heap = [(0.0, a)]
-    steps = [(di, dj, h * math.hypot(di, dj)) for di in (-1, 0, 1) for dj in (-1, 0, 1)]
-    while heap:
-        d, (i, j) = heapq.heappop(heap)
-        if (i, j) == b:
-            return d
-        if d > best[i, j]:
-            continue
-        for di, dj, w in steps:
-            p = (i + di, j + dj)
-            inside = 0 <= p[0] < free.shape[0] and 0 <= p[1] < free.shape[1]
-            if inside and free[p] and d + w < best[p]:
-                best[p] = d + w
-                heapq.heappush(heap, (d + w, p))
-    return math.inf
+    """Shortest 8-connected path length between two cells of a 2-D grid: scipy's Dijkstra on
+    the graph of free cells, each joined to its free neighbours at h and h sqrt(2)."""
+    index = np.full(free.shape, -1, np.int64)
+    index[free] = np.arange(int(free.sum()))
+    rows, cols, weights = [], [], []
+    ni, nj = free.shape
+    for di, dj in ((0, 1), (1, 0), (1, 1), (1, -1)):  # each undirected edge once
+        src = index[max(0, -di) : ni - max(0, di), max(0, -dj) : nj - max(0, dj)]
+        dst = index[max(0, di) : ni + min(0, di) or None, max(0, dj) : nj + min(0, dj) or None]
+        both = (src >= 0) & (dst >= 0)
+        rows.append(src[both])
+        cols.append(dst[both])
+        weights.append(np.full(int(both.sum()), h * math.hypot(di, dj)))
+    if not (free[a] and free[b]):
+        return math.inf
+    graph = sparse.coo_matrix(
+        (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+        shape=(index.max() + 1,) * 2,
+    ).tocsr()
+    dist = csgraph.dijkstra(graph, directed=False, indices=int(index[a]))
+    return float(dist[index[b]])
 
 
 # ----------------------------------------------------------------------------------------

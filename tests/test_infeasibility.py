@@ -513,11 +513,15 @@ def test_grid_worlds_agree_with_brute_force(n: int, cells: int, step: float) -> 
         if world is None:
             continue
         obs, occ, cs, ct = world
-        strict = brute_force_connected(obs, occ, cs, ct, r, step, margin=step)
-        if decided[strict] >= want[strict]:
+        # a world whose kind is already counted is skipped before its brute force (the cell
+        # BFS is cheap; the two brute forces take 20-30 ms a world): the worlds checked are
+        # those the brute force would have picked, as every world asserts the three agree
+        cells_joined = cell_connected(occ, cs, ct)
+        if decided[cells_joined] >= want[cells_joined]:
             continue
+        strict = brute_force_connected(obs, occ, cs, ct, r, step, margin=step)
         loose = brute_force_connected(obs, occ, cs, ct, r, step, margin=-step)
-        assert strict == loose == cell_connected(occ, cs, ct)  # a clear-cut case
+        assert strict == loose == cells_joined  # a clear-cut case
         budget = 0.15 if strict else 2.5  # an unprovable case runs until its budget
         res = prove_infeasible(
             obs, box_ws(np.zeros(n), np.ones(n)), cs, ct, 100.0, r, 10.0, time_budget_s=budget

@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -40,8 +41,17 @@ scale = _load_scale()
 
 
 def _scene_spec(k: int, n: int = 2, horizon: float = 10.0, seed: int = 0, **tube):
+    return _scene_spec_once(k, n, horizon, seed, tuple(sorted(tube.items())))
+
+
+@functools.cache
+def _scene_spec_once(k: int, n: int, horizon: float, seed: int, tube: tuple):
+    """One generated scene per arguments and process (50-70 ms each; _tubes asks for three
+    seeds ten times): the generator is deterministic, and the tests only read the spec and
+    the witness's side vector."""
     data, side = scale.scene_with_witness(k, horizon, n, seed, moving=0.6)
-    data["tube"] = {"hidden": [8], **tube}
+    data["tube"] = {"hidden": [8], **dict(tube)}
+    side.setflags(write=False)
     return spec_from_dict(data), side
 
 

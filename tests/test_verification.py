@@ -34,8 +34,11 @@ SPECS = Path(__file__).resolve().parents[1] / "specs"
 def dense_margins_at(tube: Tube, t: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Brute force, independent of the verifier: every margin at the times t."""
     task = tube.spec.task
+    # one forward pass gives c, r and their forward-mode derivatives: the numbers of
+    # tube.evaluate and tube.derivative, bit for bit (both return parts of Tube._all), at
+    # half the cost of calling each on 100 001 times
     with _single_threaded_blas():  # OpenBLAS threads on a busy 2-core machine: 50x slower
-        c, r = tube.evaluate(t)
+        c, r, dc, dr = tube._all(t)
     out: dict[str, np.ndarray] = {}
     ws = workspace_margins(c, r, task.workspace)
     if task.workspace.box is not None:
@@ -51,8 +54,7 @@ def dense_margins_at(tube: Tube, t: np.ndarray) -> tuple[np.ndarray, dict[str, n
         sd = obs.signed_distance(c, t) - r[:, None]
         for j, name in enumerate(obs.names):
             out[f"obstacle:{name}"] = sd[:, j]
-    with _single_threaded_blas():
-        dc, dr = tube.derivative(t)  # the forward-mode derivative, not the interval code
+    # (dc, dr: the forward-mode derivative from above, not the interval code)
     lip = tube.spec.tube.lipschitz
     out["speed:center"] = lip.center - np.linalg.norm(dc, axis=1)
     out["speed:radius"] = lip.radius - np.abs(dr)
