@@ -5,7 +5,9 @@
   the region's ball centres at L_c = 1, so b = 7.84 is refused and b = 7.86 is not;
 * the diagnosis of a tube that did not converge does not name a door as blocking after its
   key's τ (DoorPuzzle-3 at 60 s was told 'blocked: obstacle door-1' at 57.3 s, 43 s after the
-  door was gone).
+  door was gone);
+* a key inside a closed ring of walls (a leg with no route) is proved out of reach by the
+  sound prover (learn/visit_reach.py), and the same ring with a side open proves nothing.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import pytest
 from pinstt_cli.errors import TaskInfeasible
 from pinstt_cli.learn.diagnosis import diagnose
 from pinstt_cli.learn.planning import deadline_check
+from pinstt_cli.learn.visit_reach import NO_ROUTE, unreachable_visit
 from pinstt_cli.spec import load_spec_text
 from pinstt_cli.spec.visits import speed_conflicts
 
@@ -99,3 +102,36 @@ class _Line:
 def test_a_door_blocks_in_the_diagnosis_only_until_its_keys_tau(tau, blocked) -> None:
     text = diagnose(load_spec_text(DOOR), _Line(tau)).text()
     assert ("obstacle 'door'" in text) == blocked, text
+
+
+RING = """
+task:
+  horizon: 12
+  workspace: {box: {lower: [0, 0], upper: [10, 4]}}
+  start: {center: [1, 2], radius: 0.3}
+  target: {center: [1, 3.4], radius: 0.3}
+  min_radius: 0.1
+  obstacles:
+    - {name: south, box: {lower: [6.5, 1.0], upper: [8.5, 1.2]}}
+    - {name: north, box: {lower: [6.5, 2.8], upper: [8.5, 3.0]}}
+    - {name: west, box: {lower: [6.5, 1.0], upper: [6.7, 3.0]}}
+    - {name: east, box: {lower: [8.3, 1.0], upper: [8.5, 3.0]}}
+  visits:
+    - {name: key, box: {lower: [7, 1.5], upper: [8, 2.5]}, within: [0, 10]}
+tube: {lipschitz: {center: 3.0}}
+system: {plant: single_integrator}
+"""
+
+
+def test_a_key_inside_closed_walls_is_proved_out_of_reach() -> None:
+    spec = load_spec_text(RING)
+    unreachable_visit(spec, {"legs": ["taut"]})  # every leg routed: nothing is asked
+    with pytest.raises(TaskInfeasible) as err:
+        unreachable_visit(spec, {"legs": [NO_ROUTE]})
+    assert "visit key: no centre path from the start reaches its region by t = 10 s" in str(
+        err.value
+    )
+    opened = load_spec_text(RING.replace("    - {name: west, box: {lower: [6.5, 1.0], upper: "
+                                         "[6.7, 3.0]}}\n", ""))  # fmt: skip
+    assert len(opened.task.obstacles) == 3
+    unreachable_visit(opened, {"legs": [NO_ROUTE]})  # a way in: nothing proved

@@ -166,6 +166,10 @@ def robot_candidates(
 
         t0 = time.perf_counter()
         base, rec = visit_base_curve(spec, route)
+        if route:  # a leg with no way: is its visit out of reach in time? (proved or nothing)
+            from .visit_reach import unreachable_visit
+
+            unreachable_visit(spec, rec, PROOF_BUDGET_S)
         took = time.perf_counter() - t0
         return [(base,)], {**rec, "feasibility": "route found"}, {"time_s": took, "search_s": took}
     if not route:

@@ -1,0 +1,104 @@
+"""A visit that no centre path reaches in time, proved by the sound prover when a leg has no way.
+
+Called by the planner (``learn/planning.robot_candidates``) only when the mission's base curve
+has a leg with no route (``straight (no route)``), so routable missions pay nothing. For each
+visit in turn and each member R of it (one, or every ``any_of`` member), E = R eroded by r_d
+(the centres of balls of radius >= r_d inside R, rounded outward):
+
+* a tube that meets the visit has c(τ) in E at some τ <= b (``within [a, b]``, also with a
+  ``hold``), or at τ = a (``during [a, b]``), with c(0) = c_S (``tube.boundary: exact``);
+* when E lies inside F (every point of it at distance >= r_d from every lasting obstacle, and
+  inside the box workspace shrunk by r_d; proved on E's outward-rounded box or ball, distances
+  rounded down), the centre can go on from c(τ) straight to E's centre c_E inside E (convex)
+  within ρ_E / L_c, ρ_E an upper bound of the farthest point of E from c_E, and wait there;
+* so a centre path from c_S at 0 to c_E at h = τ_max + ρ_E / L_c (rounded up) exists in F,
+  obstacles with ``until`` left out (a superset of the free space: a door that opens only
+  helps). When :func:`~pinstt_cli.proof.infeasibility.prove_infeasible` proves that none does
+  for every member, no tube meets the visit: TaskInfeasible, with the prover's reason.
+
+Anything else (a union or ball workspace, a map, moving obstacles, E not proved free, any
+member undecided) proves nothing and training goes on as before. Never a guess: the prover
+errs on the side of "reachable", and each step above is a necessary condition of a tube.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..errors import TaskInfeasible
+from ..geometry import Obstacles
+from ..spec import Spec
+from ..spec.visits import Region, add_hi, eroded, region_gap, sub_hi
+
+NO_ROUTE = "straight (no route)"
+
+
+def _reach_hi(e: Region) -> float:
+    """An upper bound of the distance from E's centre to its farthest point."""
+    if e.kind == "ball":
+        return math.nextafter(float(e.radius), math.inf)
+    half = [sub_hi(float(h), float(c)) for h, c in zip(e.upper, e.center, strict=True)]
+    total = 0.0
+    for x in half:
+        total = add_hi(total, math.nextafter(abs(x) * abs(x), math.inf))
+    return math.nextafter(math.sqrt(total), math.inf)
+
+
+def _free(e: Region, task: Any, lasting: list[Any], r_d: float) -> bool:
+    """Is every point of E an admissible centre (proved: distances rounded down)?"""
+    ws = task.workspace.box
+    lo_ok = all(float(x) >= add_hi(float(w), r_d) for x, w in zip(e.lower, ws.lower, strict=True))
+    hi_ok = all(add_hi(float(x), r_d) <= float(w) for x, w in zip(e.upper, ws.upper, strict=True))
+    if not (lo_ok and hi_ok):
+        return False
+    return all(region_gap(e, Region.of(ob)) > r_d for ob in lasting)
+
+
+def unreachable_visit(spec: Spec, record: dict[str, Any], budget_s: float = 2.5) -> None:
+    """Raise TaskInfeasible when a visit is proved out of reach in time (module docstring);
+    return otherwise. ``record``: the mission's planning record (its ``legs``); ``budget_s``:
+    each prover run's budget (counted in work, as the planner's)."""
+    if NO_ROUTE not in record.get("legs", ()):
+        return
+    task, cfg = spec.task, spec.tube
+    ws = task.workspace
+    if (cfg.boundary != "exact" or ws is None or ws.box is None or ws.union is not None
+            or task.map is not None or task.dim not in (2, 3)):  # fmt: skip
+        return
+    lasting = [ob for ob in task.obstacles if ob.until is None]
+    if any(ob.motion is not None for ob in task.obstacles):
+        return
+    from ..proof.infeasibility import prove_infeasible
+
+    relaxed = task.model_copy(update={"obstacles": tuple(lasting)})
+    obs = Obstacles.from_task(relaxed)
+    r_d, speed = float(task.min_radius), float(cfg.lipschitz.center)
+    c_s = np.asarray(task.start.center, float)
+    for i, v in enumerate(task.visit_list):
+        by = v.window[1] if v.mode == "within" else v.window[0]
+        members = range(len(v.any_of)) if v.any_of is not None else (None,)
+        why = []
+        for k in members:
+            e = eroded(Region.of(v, k), r_d)
+            if e is None or not _free(e, task, lasting, r_d):
+                break
+            horizon = add_hi(float(by), math.nextafter(_reach_hi(e) / speed, math.inf))
+            proof = prove_infeasible(obs, ws, c_s, e.center, horizon, r_d, speed,
+                                     time_budget_s=budget_s)  # fmt: skip
+            if proof.status != "infeasible":
+                break
+            why.append(proof.reason.replace("joins S to T", "joins the start to it"))
+        else:
+            name = task.visit_name(i)
+            which = "any member of its any_of" if v.any_of is not None else "its region"
+            raise TaskInfeasible(
+                f"visit {name}: no centre path from the start reaches {which} by t = {by:g} s "
+                f"(the sound prover, run from the start to the centre of each region shrunk by "
+                f"r_d at t = {by:g} s plus the time to cross it, obstacles with until left "
+                f"out: {'; '.join(why)})",
+                blocking=(),
+                record={"method": "visit reach test", "feasibility": "infeasible"},
+            )
