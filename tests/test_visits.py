@@ -44,7 +44,10 @@ task:
     - {name: check, ball: {center: [2, 8], radius: 0.6}, within: [3, 6]}
     - {name: pick, box: {lower: [7, 1], upper: [8, 2]}, within: [6, 8]}
 system: {plant: single_integrator}
+tube: {collocation_points: 300}
 """
+# 300 collocation points, not auto's 567: the same τ and a certificate in 86 epochs instead of
+# 215 (shared by this file and tests/test_visit_outputs.py); the proof covers every t anyway
 
 
 def _with(text: str, old: str, new: str) -> str:
