@@ -22,8 +22,8 @@ def drawn(monkeypatch: pytest.MonkeyPatch) -> list[int]:
     here is which figures are reused and which drawn again, not their pixels: each figure is
     built as a report builds it and given its digest (figure_helpers.stand_in_png: the same
     inputs the same bytes, a changed tube other bytes) instead of Agg's PNG, four fifths of a
-    figure's CPU. The reports of a folder with only a tube are rendered for real in
-    tests/test_pipeline.py, and the reuse of real PNG files by ``pinstt run`` there too."""
+    figure's CPU. The figures are rendered for real in the full reports of test_report and
+    test_pipeline, and the reuse of real PNG files by ``pinstt run`` is checked there too."""
     calls: list[int] = []
     stand_in_png(monkeypatch, calls)
     return calls

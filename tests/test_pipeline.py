@@ -227,7 +227,13 @@ def test_failed_training_stops_and_still_reports(tmp_path: Path) -> None:
     assert again.stage("train").skipped is False and again.exit_code == 1
 
 
-def test_report_from_a_folder_with_only_a_tube(first: tuple, tmp_path: Path) -> None:
+def test_report_from_a_folder_with_only_a_tube(
+    first: tuple, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """pinstt report on a folder with only tube.pt: what is missing, and the figures a tube
+    alone gives (built, and given their digests: figure_helpers.stand_in_png; without a
+    certificate and rollouts each draws a part of what the first run's report renders)."""
+    stand_in_png(monkeypatch)
     _spec, out, _lines, _record = first
     only = tmp_path / "only"
     only.mkdir()
