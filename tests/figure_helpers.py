@@ -8,12 +8,11 @@ report draws is also rendered for real elsewhere in the suite, with at least the
 test here builds (tests/test_report.py's full report and its 1-D and 3-D overviews,
 tests/test_pipeline.py's first run, tests/test_fleet_outputs.py's fleet run,
 tests/test_map_outputs.py's map run, the overview of tests/test_visit_outputs.py's task with
-visits); a
-test that only reads which figures there are can build them and skip the rendering.
-:func:`stand_in_png` builds the same figures (so a figure that fails to build still fails the
-test) and gives each the bytes of a digest of what it draws: the data of every artist (lines,
-collections, patches, images, texts), so the same inputs give the same bytes and a changed
-tube changes the bytes of the figures that show it.
+visits); a test that only reads which figures there are can build them and skip the
+rendering. :func:`stand_in_png` builds the same figures (so a figure that fails to build still
+fails the test) and gives each the bytes of a digest of what it draws: the data of every
+artist (lines, collections, patches, images, texts), so the same inputs give the same bytes
+and a changed tube changes the bytes of the figures that show it.
 """
 
 from __future__ import annotations
