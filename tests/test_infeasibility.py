@@ -222,6 +222,16 @@ def test_random_feasible_tasks_full_depth() -> None:
 
 
 # ----------------------------------------------------------------------------------------
+# The prover's work on the hand-built feasible tasks below (walls with 2.2 r_d openings, doors
+# open long enough, the moving gap, the example specs), as a factor of the budgets they had
+# (1.0, 1.5, 1.5 and 1.0 s). Traced line to line (`tools/prover_arcs.py --scale 1 0.5 --tests
+# ... --keep ...`, the command in docs/architecture.md), those four tests at half their
+# budgets with the rest of this file run all 1024 arcs of proof/infeasibility that the file
+# ran at full budgets; at a quarter they miss the finer bucket grid (prover.py 312-315).
+HALF = 0.5
+
+
+# ----------------------------------------------------------------------------------------
 # Walls with openings
 def wall_task(rng: np.random.Generator, n: int, width: float, height: float | None = None):
     """A wall across axis a of a box workspace with one opening (2-D) or window (3-D)."""
@@ -268,7 +278,7 @@ def test_walls_with_openings_of_2_2_rd_never_fire(n: int) -> None:
         obs, ws, r, pts = wall_task(rng, n, width, float(rng.uniform(2.2, 3.0)))
         times = np.cumsum([0.0, *rng.uniform(0.5, 2.0, 3)])
         w = Witness(pts, times)
-        check_feasible(obs, ws, w, r, w.speed * (1 + 1e-6), time_budget_s=1.0)
+        check_feasible(obs, ws, w, r, w.speed * (1 + 1e-6), time_budget_s=1.0 * HALF)
 
 
 @pytest.mark.parametrize("n", [2, 3])
@@ -364,7 +374,7 @@ def test_door_open_long_enough_never_fires(t_open: float, t_close: float, horizo
     pts = [[3, 5], [3.85, 5], [3.85, 5], [6.15, 5], [7, 5], [7, 5]]
     times = [0, 0.85, a, a + 2.3, a + 2.3 + 0.85, horizon]
     w = Witness(pts, times)
-    check_feasible(obs, ws, w, r, max(speed, w.speed * 1.000001), time_budget_s=1.5)
+    check_feasible(obs, ws, w, r, max(speed, w.speed * 1.000001), time_budget_s=1.5 * HALF)
 
 
 def test_doors_that_never_open_long_enough_are_sealed() -> None:
@@ -397,7 +407,7 @@ def test_moving_wall_with_a_moving_gap() -> None:
             # the gap center is 5 + 1.5 sin(2 pi t / 8); cross the wall following it
             y1, y2 = (5 + 1.5 * math.sin(2 * math.pi * t / 8) for t in (3.9, 4.1))
             w = Witness([[1, 5], [4.7, y1], [5.3, y2], [9, 5]], [0, 3.9, 4.1, 7.8])
-            check_feasible(obs, ws, w, r, w.speed * 1.000001, time_budget_s=1.5)
+            check_feasible(obs, ws, w, r, w.speed * 1.000001, time_budget_s=1.5 * HALF)
         else:
             check_sealed(obs, ws, [1, 5], [9, 5], 10, r, 2.0)
 
@@ -583,6 +593,6 @@ def test_spec_files_are_not_called_infeasible(path: Path) -> None:
             task.horizon,
             task.min_radius,
             speed,
-            time_budget_s=1.0,
+            time_budget_s=1.0 * HALF,
         )
         assert res.status == "undecided", (path.name, res.reason)

@@ -54,10 +54,11 @@ def test_every_sealed_generated_task_is_proved(family: str, seed: int) -> None:
 def test_no_feasible_generated_task_is_called_infeasible(family: str, seed: int) -> None:
     task = hard.generate(family, seed)
     assert task.feasible and task.witness is not None
-    # A quarter of a second of work: the 19 tasks run every line-to-line step (arc) of
-    # proof/infeasibility that they run at 0.5 s (`tools/prover_arcs.py --families 0.5 0.25`:
-    # 853 of 853), at half the work; a false "infeasible" is an answer one of those steps gives
-    res = _prove(task, time_budget_s=0.25)
+    # 0.15 s of work: the 19 tasks run every line-to-line step (arc) of proof/infeasibility
+    # that they run at 0.5 and 0.25 s (`tools/prover_arcs.py --families 0.25 0.15`: 853 of
+    # 853), at 0.3 of the first's work; a false "infeasible" is an answer one of those steps
+    # gives
+    res = _prove(task, time_budget_s=0.15)
     assert res.status == "undecided", (task.name, res.reason)  # it has a witness
 
 

@@ -12,6 +12,14 @@ every branch the larger sweep tested (issue 23). Minutes; not part of make test.
 
 traces tests/test_infeasibility_families.py's feasible tasks at each prover budget instead
 and prints the arcs each budget runs and how many of the largest budget's it misses.
+
+    .venv/bin/python tools/prover_arcs.py --scale 1 0.5 --tests test_gap_between_two_balls
+
+runs tests of tests/test_infeasibility.py (every parametrized case) with each explicit prover
+budget of theirs times each factor, and prints the arcs each factor runs and how many of the
+largest factor's it misses (the test's own assertions still run: a false "infeasible" fails);
+``--keep TEST...`` adds the arcs of other tests of the file at their own budgets to every
+factor's (what the rest of the file runs anyway), and the missing arcs are listed.
 """
 
 from __future__ import annotations
@@ -62,10 +70,19 @@ def main() -> None:
         "--families", type=float, nargs="+", metavar="BUDGET",
         help="trace the generated families' feasible tasks at these budgets instead",
     )  # fmt: skip
+    ap.add_argument(
+        "--scale", type=float, nargs="+", metavar="FACTOR",
+        help="trace --tests of tests/test_infeasibility.py with their budgets times FACTOR",
+    )  # fmt: skip
+    ap.add_argument("--tests", nargs="+", default=[], help="test function names (with --scale)")
+    ap.add_argument("--keep", nargs="+", default=[], help="tests run at their own budgets")
     args = ap.parse_args()
     sys.path.insert(0, str(ROOT / "tests"))
     if args.families:
         families(args.families)
+        return
+    if args.scale:
+        scaled(args.scale, args.tests, args.keep)
         return
     import test_infeasibility as sweep  # the test's own task generator and check
 
@@ -103,6 +120,58 @@ def families(budgets: list[float]) -> None:
     print(f"{len(fam.FEASIBLE)} feasible tasks\n  budget  arcs  missing")
     for budget in budgets:
         print(f"  {budget:6.3f}  {len(ran[budget]):4d}  {len(top - ran[budget]):7d}")
+
+
+def _cases(fn: Any) -> list[tuple[Any, ...]]:
+    """Every argument tuple of a test function's parametrize marks (their product)."""
+    import itertools
+
+    marks = [m for m in getattr(fn, "pytestmark", []) if m.name == "parametrize"]
+    axes = []
+    for m in marks:
+        names, values = m.args[0], m.args[1]
+        one = isinstance(names, str) and "," not in names
+        axes.append([(v,) if one else tuple(v) for v in values])
+    return [sum(combo, ()) for combo in itertools.product(*axes)]
+
+
+def scaled(factors: list[float], tests: list[str], keep: list[str] = ()) -> None:
+    """The arcs of tests of test_infeasibility.py with their explicit budgets times a factor
+    (with those of the ``keep`` tests at their own budgets)."""
+    import test_infeasibility as mod
+
+    prove = mod.prove_infeasible
+    ran: dict[float, set[tuple[str, int, int]]] = {}
+    kept: set[tuple[str, int, int]] = set()
+    for factor in (None, *factors):
+        if factor is None and not keep:
+            continue
+        arcs: set[tuple[str, int, int]] = kept if factor is None else set()
+
+        def traced(*a: Any, _f: float | None = factor, _arcs: Any = arcs, **kw: Any) -> Any:
+            if "time_budget_s" in kw and _f is not None:
+                kw["time_budget_s"] *= _f
+            out: list[Any] = []
+            _arcs |= traced_arcs(lambda: out.append(prove(*a, **kw)))
+            return out[0]
+
+        mod.prove_infeasible = traced
+        try:
+            for name in keep if factor is None else tests:
+                fn = getattr(mod, name)
+                for case in _cases(fn) or [()]:
+                    fn(*case)
+        finally:
+            mod.prove_infeasible = prove
+        if factor is not None:
+            ran[factor] = arcs | kept
+    top = ran[max(factors)]
+    print(f"{', '.join(tests)} (kept at their budgets: {', '.join(keep) or 'none'})")
+    print("  factor  arcs  missing")
+    for factor in factors:
+        print(f"  {factor:6.3f}  {len(ran[factor]):4d}  {len(top - ran[factor]):7d}")
+        for file, a, b in sorted(top - ran[factor]):
+            print(f"          {Path(file).name}: {a} -> {b}")
 
 
 if __name__ == "__main__":
