@@ -393,8 +393,10 @@ def _dense_check(tube: Any, spec: Any, k: int = 20001) -> str:
 
 
 def _flood(spec: Any, h: float = 0.01) -> bool:
-    """Are the start and target centres in one 4-connected piece of the union's grid points?"""
-    from scipy.ndimage import label
+    """Are the start and target centres in one 4-connected piece of the union's grid points
+    whose disc of radius r_d - 2h lies in the union (grid distances to the nearest point
+    outside it; the 2h allowance keeps every true centre of a ball of radius r_d in it)?"""
+    from scipy.ndimage import distance_transform_edt, label
 
     ws = spec.task.workspace
     lo = np.array([m.box.lower for m in ws.union])
@@ -405,7 +407,8 @@ def _flood(spec: Any, h: float = 0.01) -> bool:
     inside = np.zeros(X.shape, bool)
     for a, b in zip(lo, hi, strict=True):
         inside |= (a[0] <= X) & (b[0] >= X) & (a[1] <= Y) & (b[1] >= Y)
-    lab, _ = label(inside)
+    room = distance_transform_edt(np.pad(inside, 1))[1:-1, 1:-1] * h
+    lab, _ = label(inside & (room >= float(spec.task.min_radius) - 2 * h))
 
     def at(p: Any) -> int:
         i = np.round((np.asarray(p, float) - x0) / h).astype(int)

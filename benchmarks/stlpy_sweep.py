@@ -274,7 +274,11 @@ def check_witness(spec: dict, w: Any, folder: Path) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--only", default="", help="the variants whose name holds this text")
+    ap.add_argument(
+        "--only",
+        default="",
+        help="the variants whose name holds one of these texts (comma-separated)",
+    )
     ap.add_argument("--list", action="store_true", help="print the variants, train none")
     ap.add_argument("--keep", type=Path, default=None, help="write the specs and tubes here")
     ap.add_argument("--accel", type=float, default=sb.A_MAX, metavar="A",
@@ -287,7 +291,7 @@ def main(argv: list[str] | None = None) -> int:
         folder.mkdir(parents=True, exist_ok=True)
         for make, T, sealed in families():
             spec, w, note = variant(make, T, sealed)
-            if args.only not in spec["name"]:
+            if args.only and not any(x in spec["name"] for x in args.only.split(",")):
                 continue
             if sealed is None and w is None:
                 skipped.append(spec["name"])

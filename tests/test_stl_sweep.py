@@ -7,7 +7,10 @@
   key's τ (DoorPuzzle-3 at 60 s was told 'blocked: obstacle door-1' at 57.3 s, 43 s after the
   door was gone);
 * a key inside a closed ring of walls (a leg with no route) is proved out of reach by the
-  sound prover (learn/visit_reach.py), and the same ring with a side open proves nothing.
+  sound prover (learn/visit_reach.py), and the same ring with a side open proves nothing;
+* a run through three keys timed for the acceleration bound keeps it on its spline (stlpy's
+  DoorPuzzle with three pairs at 60 s: 0.69 m/s² at key 2's τ with A = 0.5, where a uniform
+  knot fell 0.08 s from the instant's knot), by second differences of dense samples.
 """
 
 from __future__ import annotations
@@ -16,11 +19,14 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+import yaml
+from bench_helpers import load_benchmark
 
 from pinstt_cli.errors import TaskInfeasible
 from pinstt_cli.learn.diagnosis import diagnose
 from pinstt_cli.learn.planning import deadline_check
 from pinstt_cli.learn.visit_reach import NO_ROUTE, unreachable_visit
+from pinstt_cli.learn.visits import visit_base_curve
 from pinstt_cli.spec import load_spec_text
 from pinstt_cli.spec.visits import speed_conflicts
 
@@ -135,3 +141,14 @@ def test_a_key_inside_closed_walls_is_proved_out_of_reach() -> None:
                                          "[6.7, 3.0]}}\n", ""))  # fmt: skip
     assert len(opened.task.obstacles) == 3
     unreachable_visit(opened, {"legs": [NO_ROUTE]})  # a way in: nothing proved
+
+
+def test_a_run_through_three_keys_keeps_its_acceleration_bound() -> None:
+    sb = load_benchmark("stlpy")
+    spec = load_spec_text(yaml.safe_dump(sb.door_puzzle(pairs=3, T=60.0), sort_keys=False))
+    base, rec = visit_base_curve(spec)
+    assert "pulled taut" in rec["method"]
+    t = np.linspace(0.0, 60.0, 60001)
+    c = base.evaluate(t / 60.0)[0][:, :2]
+    acc = np.linalg.norm(c[2:] - 2 * c[1:-1] + c[:-2], axis=1) / (t[1] - t[0]) ** 2
+    assert acc.max() <= float(spec.tube.lipschitz.acceleration)

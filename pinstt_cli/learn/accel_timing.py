@@ -257,7 +257,12 @@ def run_knots(
     count = int(np.clip(math.ceil(float(arc[-1]) / LEG_KNOT_SPACING) + 1, 3,
                         LEG_MAX_KNOTS * (len(at) + 1)))  # fmt: skip
     sk = np.round(np.linspace(s0, s1, count) / KNOT_QUANTUM) * KNOT_QUANTUM
-    sk = np.unique(np.concatenate([sk, s_tau]))
+    # a uniform knot within half a spacing of an instant's knot goes: a short interval there
+    # bends the spline through the path's turn at the instant far beyond the profile's
+    # acceleration (the sweep's DoorPuzzle-3 at 60 s: 0.69 m/s² at key 2 with A = 0.5)
+    gap = 0.5 * (s1 - s0) / max(count - 1, 1)
+    near = np.any(np.abs(sk[:, None] - np.asarray(s_tau)[None, :]) < gap, axis=1)
+    sk = np.unique(np.concatenate([sk[~near | (sk <= s0) | (sk >= s1)], s_tau]))
     sk = np.concatenate([[s0], sk[(sk > s0) & (sk < s1)], [s1]])
     a_k = np.interp(sk * t_c, t, arc)
     pts = np.stack([np.interp(a_k, arc, path[:, i]) for i in range(path.shape[1])], axis=1)
