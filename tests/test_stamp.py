@@ -44,3 +44,18 @@ def test_a_stamped_title_is_where_matplotlib_draws_it(ha: str, va: str, colour: 
         a, b = drawn[k][:40].reshape(-1, 4), stamp[k][:40].reshape(-1, 4)
         pa, pb = a[a[:, :3].astype(int).sum(1).argmin()], b[b[:, :3].astype(int).sum(1).argmin()]
         assert np.abs(pa.astype(int) - pb.astype(int)).max() <= 3
+
+
+@pytest.mark.parametrize("kind", ["rotated", "mathtext", "two lines"])
+def test_a_text_pillow_cannot_draw_as_matplotlib_is_drawn_by_matplotlib(kind: str) -> None:
+    text = {"mathtext": "$t_1$ = 1 s", "two lines": "t = 1 s\nx-y plane"}.get(kind, "t = 1 s")
+
+    def frames(stamp: bool) -> np.ndarray:
+        def moving(ax, plane, t: float) -> list:  # noqa: ANN001
+            a = ax.text(0.5, 1.01, text, transform=ax.transAxes, ha="center", va="bottom",
+                        rotation=90 if kind == "rotated" else 0)  # fmt: skip
+            return [stamped(a) if stamp else a]
+
+        return blit_frames([(0, 1)], lambda ax, plane: None, moving, [0.0], (3.0, 2.5))
+
+    assert np.array_equal(frames(True), frames(False))

@@ -25,30 +25,56 @@ _V_ANCHOR = {"bottom": "d", "baseline": "s", "top": "a", "center": "m", "center_
 
 
 def stamped(text: Any) -> Any:
-    """Mark a moving Text artist (unrotated, outside what moves, like a frame's title) to be
-    drawn on each frame by Pillow (:func:`_stamp`) instead of by matplotlib: in its font (the
-    file matplotlib finds for it), size, colour and alignment, antialiased. Returns it."""
+    """Mark a moving Text artist (outside what moves, like a frame's title) to be drawn on each
+    frame by Pillow (:func:`_stamp`) instead of by matplotlib: in its font (the file matplotlib
+    finds for it), size, colour and alignment, antialiased. A text Pillow cannot draw as
+    matplotlib would (rotated, several lines, mathtext or TeX, a font file Pillow cannot open)
+    is drawn by matplotlib as before. Returns it."""
     setattr(text, _STAMPED, True)
     return text
 
 
 @functools.cache
 def _font(path: str, px: float) -> Any:
+    """Pillow's font of the file ``path`` at ``px`` pixels; None when Pillow cannot open it."""
     from PIL import ImageFont
 
-    return ImageFont.truetype(path, size=px, layout_engine=ImageFont.Layout.BASIC)
+    try:
+        return ImageFont.truetype(path, size=px, layout_engine=ImageFont.Layout.BASIC)
+    except (OSError, ValueError):
+        return None
 
 
-def _stamp(frame: np.ndarray, text: Any, dpi: float) -> None:
-    """Draw the Text artist ``text`` (:func:`stamped`) on ``frame`` (H, W, 4) uint8 in place,
-    where matplotlib would: at its position, with its horizontal and vertical alignment."""
-    from matplotlib import colors, font_manager
+def _stamp_font(text: Any, dpi: float) -> Any:
+    """The Pillow font to stamp ``text`` with (:func:`stamped`), or None: draw it with
+    matplotlib (not marked, rotated, several lines, mathtext or TeX, an alignment or a font
+    Pillow does not have)."""
+    from matplotlib import cbook, font_manager
+
+    s = text.get_text()
+    if (
+        not getattr(text, _STAMPED, False)
+        or text.get_rotation() % 360 != 0
+        or "\n" in s
+        or text.get_usetex()
+        or cbook.is_math_text(s)
+        or text.get_horizontalalignment() not in _H_ANCHOR
+        or text.get_verticalalignment() not in _V_ANCHOR
+    ):
+        return None
+    return _font(font_manager.findfont(text.get_fontproperties()), text.get_fontsize() * dpi / 72)
+
+
+def _stamp(frame: np.ndarray, text: Any, font: Any) -> None:
+    """Draw the Text artist ``text`` on ``frame`` (H, W, 4) uint8 in place with Pillow's
+    ``font`` (:func:`_stamp_font`), where matplotlib would: at its position, with its
+    horizontal and vertical alignment."""
+    from matplotlib import colors
     from PIL import Image, ImageDraw
 
     s = text.get_text()
     if not s or not text.get_visible():
         return
-    font = _font(font_manager.findfont(text.get_fontproperties()), text.get_fontsize() * dpi / 72)
     anchor = _H_ANCHOR[text.get_horizontalalignment()] + _V_ANCHOR[text.get_verticalalignment()]
     x, y = text.get_transform().transform(text.get_unitless_position())
     y = frame.shape[0] - y  # rows count from the top
@@ -103,8 +129,9 @@ def blit_frames(
         for ax, plane in zip(axes, shown, strict=True):
             mine = moving(ax, plane, float(t))
             for artist in sorted(mine, key=lambda a: a.get_zorder()):
-                if getattr(artist, _STAMPED, False):
-                    stamps.append(artist)
+                font = _stamp_font(artist, fig.dpi) if hasattr(artist, _STAMPED) else None
+                if font is not None:
+                    stamps.append((artist, font))
                 else:
                     ax.draw_artist(artist)
             added += mine
@@ -112,8 +139,8 @@ def blit_frames(
         if frames is None:
             frames = np.empty((len(times), *rgba.shape), np.uint8)
         frames[f] = rgba
-        for text in stamps:
-            _stamp(frames[f], text, fig.dpi)
+        for text, font in stamps:
+            _stamp(frames[f], text, font)
         for artist in added:
             if artist.get_gid() != KEEP:
                 artist.remove()
