@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from pinstt_cli.errors import ArtifactError
-from pinstt_cli.learn.training import train
 from pinstt_cli.proof.certificate import Certificate
 from pinstt_cli.proof.verification import verify
 from pinstt_cli.sim.guarantee import task_guarantees
@@ -39,11 +38,20 @@ def _spec(limits=(2.0, 2.0), **tube):
 
 
 @pytest.fixture(scope="module")
-def tracked():
-    spec = _spec()
-    res = train(spec)
-    assert res.converged
-    return res.tube, verify(res.tube)
+def tracked(trained):
+    """``_spec()`` trained and verified. Its task, tube and system are those of
+    tests/test_review_24.py's TRACKED, whose tube the session trains once (conftest.py's
+    ``trained``); only the simulation section differs, which training does not read (the same
+    weights and sha256 as ``train(_spec())``, the training record the same but for its
+    timings, when this was written), so the tube is that one with ``_spec()`` embedded."""
+    from test_review_24 import TRACKED
+
+    got, spec = trained(TRACKED), _spec()
+    assert (got.spec.task, got.spec.tube, got.spec.system) == (spec.task, spec.tube, spec.system)
+    assert got.result.converged
+    assert spec_sha256(got.tube.spec) == spec_sha256(got.spec)  # the user's spec, as written
+    tube = got.tube.with_spec(spec)
+    return tube, verify(tube)
 
 
 def test_the_tube_starts_at_rest_within_its_acceleration(tracked):
@@ -59,7 +67,6 @@ def test_the_tube_starts_at_rest_within_its_acceleration(tracked):
     assert dense <= 0.5 * 2.0 * 1.001  # trained for A = 0.5 U (collocation points)
     lo, hi = (np.array(v) for v in row.start_velocity)
     assert np.all(lo <= dc0[0]) and np.all(dc0[0] <= hi)
-    assert spec_sha256(tube.spec) == spec_sha256(_spec())  # the user's spec, as written
     assert tube.metadata["training"]["speed_choice"]["acceleration"] == 1.0
 
 
