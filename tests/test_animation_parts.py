@@ -58,7 +58,9 @@ def test_moved_parts_draw_the_same_frames_as_parts_made_anew(
     ro = synthetic_rollouts(spec, tube, k=3, fail=True)
     # a rollout that has not started by the first frame's time
     ro = dataclasses.replace(ro, last=np.where(np.arange(3) == 1, 0, ro.last))
-    count = 6
+    # six frames over [0, 2] s meet both visit windows (0.4, 0.8 and 1.2 s); four are enough
+    # for the 3-D task's moving ball (each frame three planes)
+    count = 4 if case == "3d" else 6
     moved = _frames(monkeypatch, lambda: tv.animation_gif(spec, tube, ro, count=count, size=2.0))
     remade = _frames(monkeypatch, lambda: _remade(spec, tube, ro, count, 2.0))
     assert moved.shape == remade.shape

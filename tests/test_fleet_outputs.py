@@ -170,7 +170,8 @@ def test_the_agents_figures_take_one_robot_too() -> None:
 
 
 def test_a_3d_fleet_animation_shows_the_three_projections() -> None:
-    """As one robot's 3-D GIF: x-y, x-z and y-z side by side (a moving obstacle among them)."""
+    """As one robot's 3-D GIF: x-y, x-z and y-z side by side (a moving obstacle among them);
+    two frames (the size does not depend on the count), the second at t_c."""
     spec = load_spec_text(
         "task:\n  horizon: 4.0\n  workspace: {box: {lower: [-6, -6, -6], upper: [6, 6, 6]}}\n"
         "  min_radius: 0.1\n  obstacles:\n    - {name: rock, ball: {center: [0, 0, 3], "
@@ -180,8 +181,8 @@ def test_a_3d_fleet_animation_shows_the_three_projections() -> None:
         "    - {name: a1, start: {center: [4, -2, 0], radius: 0.3}, "
         "target: {center: [-4, -2, 0], radius: 0.3}}\nsystem: {plant: single_integrator}\n"
     )
-    im = Image.open(io.BytesIO(agents_animation_gif(spec, _straight_fleet(spec), None, count=3)))
-    assert im.n_frames == 3 and im.size[0] > 2 * im.size[1] and im.size[0] >= 1000
+    im = Image.open(io.BytesIO(agents_animation_gif(spec, _straight_fleet(spec), None, count=2)))
+    assert im.n_frames == 2 and im.size[0] > 2 * im.size[1] and im.size[0] >= 1000
     im.seek(1)
     assert _has_colour(im, agent_colour(0)) and _has_colour(im, agent_colour(1))
 

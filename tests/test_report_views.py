@@ -36,9 +36,12 @@ def test_a_2d_frame_is_one_plane_without_a_plane_label() -> None:
 
 
 def test_the_animation_is_wide_enough_and_3d_shows_three_panels() -> None:
-    two = Image.open(io.BytesIO(animation_gif(OMNI, None, None, count=3)))
-    assert two.size[0] >= 500 and two.n_frames == 3
-    three = Image.open(io.BytesIO(animation_gif(QUAD, None, None, count=3)))
+    """The GIFs' sizes; two frames each (the width does not depend on the count, a frame of a
+    3-D task is three panels wide), the count asked for is the count drawn."""
+    two = Image.open(io.BytesIO(animation_gif(OMNI, None, None, count=2)))
+    assert two.size[0] >= 500 and two.n_frames == 2
+    three = Image.open(io.BytesIO(animation_gif(QUAD, None, None, count=2)))
+    assert three.n_frames == 2
     assert three.size[0] > 2 * three.size[1] and three.size[0] >= 1000
 
 
