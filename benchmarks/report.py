@@ -4,6 +4,7 @@
     .venv/bin/python benchmarks/report.py --cases demo --repeat 5
     .venv/bin/python benchmarks/report.py --work /tmp/rb  # keep the run folders (reused)
     .venv/bin/python benchmarks/report.py --code A --baseline B   # two source trees, A/B
+    .venv/bin/python benchmarks/report.py --bytecode      # pinstt's modules compiled first
 
 Cases (run folders made once with ``pinstt run`` / ``pinstt simulate`` and reused from
 ``--work``): ``demo`` (specs/omnibot-dynamic.yaml, the GIF included), ``fleet16`` (16 single
@@ -22,6 +23,11 @@ Two tables:
   printed with it: the machine is shared, only ratios measured side by side mean anything.
   ``--code`` and ``--baseline`` (source trees, e.g. ``git archive REV pinstt_cli | tar -x -C
   DIR``) time two versions alternately, wall and CPU, against the same floor.
+  ``--bytecode``: each tree timed from a copy under ``--work`` whose modules are compiled
+  first (``compileall``), as an installed package's are. Without it, where
+  ``PYTHONDONTWRITEBYTECODE`` is set and the tree has no ``__pycache__`` (this machine), every
+  report process compiles pinstt's ~105 modules from source, which the floor's packages
+  (compiled when installed) do not.
 * **pool**: in process, the figures drawn on one process and on two (forked), alternating;
   ``pinstt report`` uses two only when a core is free (pipeline.artifacts.figure_workers).
 * **profile**: one report built in process, each figure's build (the figure's artists) and save
@@ -123,6 +129,20 @@ def _timed(*args: str, code: Path | None = None) -> tuple[float, float]:
     return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
+def compiled_copy(tree: Path | None, work: Path, name: str) -> Path:
+    """A copy of ``tree``'s pinstt_cli (default: this one's) under ``work/name`` with every
+    module compiled to bytecode (its ``__pycache__``), for ``--code``/``--baseline``."""
+    src = (tree or ROOT) / "pinstt_cli"
+    dest = work / name
+    shutil.rmtree(dest, ignore_errors=True)
+    shutil.copytree(src, dest / "pinstt_cli", ignore=shutil.ignore_patterns("__pycache__"))
+    import compileall
+
+    if not compileall.compile_dir(dest / "pinstt_cli", quiet=1):
+        raise SystemExit(f"compiling {dest / 'pinstt_cli'} failed")
+    return dest
+
+
 def process_times(
     folder: Path, out: Path, repeat: int, baseline: Path | None = None, code: Path | None = None
 ):
@@ -205,10 +225,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline", type=Path, default=None,
                     help="a source tree holding another pinstt_cli (e.g. `git archive REV "
                     "pinstt_cli | tar -x -C DIR`), timed alternately as a column")  # fmt: skip
+    ap.add_argument("--bytecode", action="store_true",
+                    help="time compiled copies of the trees (as installed)")  # fmt: skip
     args = ap.parse_args(argv)
+    if args.bytecode:
+        args.code = compiled_copy(args.code, args.work, "code-compiled")
+        if args.baseline is not None:
+            args.baseline = compiled_copy(args.baseline, args.work, "baseline-compiled")
     cases = [c for c in args.cases.split(",") if c]
     folders = {c: make_case(c, args.work) for c in cases}
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(
+        f"pinstt's modules: {'compiled first (--bytecode)' if args.bytecode else 'as found'}; "
+        f"PYTHONDONTWRITEBYTECODE={os.environ.get('PYTHONDONTWRITEBYTECODE', '')!r}"
+    )
     print("\n| case | floor s | report s | ratio | target | met | floor CPU s | report CPU s | "
           "CPU ratio | load | baseline s | baseline ratio | baseline CPU s | "
           "baseline CPU ratio |")  # fmt: skip
