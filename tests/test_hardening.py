@@ -627,19 +627,33 @@ LONG_WORK = (
 
 
 @pytest.fixture
-def no_long_work(monkeypatch: pytest.MonkeyPatch) -> list[str]:
-    """Replace training, verification, simulation and report building by a recorder."""
+def no_long_work(monkeypatch: pytest.MonkeyPatch) -> Iterator[list[str]]:
+    """Replace training, verification, simulation and report building by a recorder.
+
+    A module first imported while they are replaced binds the recorder under its own name
+    for good (proof/recheck.py imports ``verify`` at import time): every later test of the
+    process then failed with "verify started before the output path was checked" (seen
+    under xdist, where a worker can reach these tests before any test imported recheck).
+    After the test every pinstt module's binding of a recorder is put back."""
     import importlib
 
     called: list[str] = []
+    real: dict[int, Any] = {}
     for module, name in LONG_WORK:
 
         def record(*args: Any, _name: str = name, **kwargs: Any) -> Any:
             called.append(_name)
             raise RuntimeError(f"{_name} started before the output path was checked")
 
-        monkeypatch.setattr(importlib.import_module(module), name, record)
-    return called
+        mod = importlib.import_module(module)
+        real[id(record)] = getattr(mod, name)
+        monkeypatch.setattr(mod, name, record)
+    yield called
+    for mod in list(sys.modules.values()):
+        if getattr(mod, "__name__", "").startswith("pinstt_cli"):
+            for attr, value in list(vars(mod).items()):
+                if id(value) in real and getattr(value, "__name__", "") == "record":
+                    setattr(mod, attr, real[id(value)])
 
 
 def command_args(art: Artifacts, command: str, out: Path) -> list[Any]:
