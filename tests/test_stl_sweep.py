@@ -8,6 +8,8 @@
   door was gone);
 * a key inside a closed ring of walls (a leg with no route) is proved out of reach by the
   sound prover (learn/visit_reach.py), and the same ring with a side open proves nothing;
+* an either-or whose nearer member (straight distances) is walled in chooses the other
+  member once the prover has put the walled one out of reach;
 * a run through three keys timed for the acceleration bound keeps it on its spline (stlpy's
   DoorPuzzle with three pairs at 60 s: 0.69 m/s² at key 2's τ with A = 0.5, where a uniform
   knot fell 0.08 s from the instant's knot), by second differences of dense samples.
@@ -24,7 +26,7 @@ from bench_helpers import load_benchmark
 
 from pinstt_cli.errors import TaskInfeasible
 from pinstt_cli.learn.diagnosis import diagnose
-from pinstt_cli.learn.planning import deadline_check
+from pinstt_cli.learn.planning import deadline_check, robot_candidates
 from pinstt_cli.learn.visit_reach import NO_ROUTE, unreachable_visit
 from pinstt_cli.learn.visits import visit_base_curve
 from pinstt_cli.spec import load_spec_text
@@ -152,3 +154,15 @@ def test_a_run_through_three_keys_keeps_its_acceleration_bound() -> None:
     c = base.evaluate(t / 60.0)[0][:, :2]
     acc = np.linalg.norm(c[2:] - 2 * c[1:-1] + c[:-2], axis=1) / (t[1] - t[0]) ** 2
     assert acc.max() <= float(spec.tube.lipschitz.acceleration)
+
+
+def test_an_either_or_member_out_of_reach_is_not_chosen() -> None:
+    text = RING.replace(
+        "    - {name: key, box: {lower: [7, 1.5], upper: [8, 2.5]}, within: [0, 10]}",
+        "    - name: key\n      within: [0, 10]\n      any_of:\n"
+        "        - box: {lower: [7, 1.5], upper: [8, 2.5]}\n"
+        "        - box: {lower: [9.1, 0.1], upper: [9.9, 0.9]}",
+    )
+    spec = load_spec_text(text)
+    _, rec, _ = robot_candidates(spec, [spec], True, False)
+    assert rec["visit_branches"] == [1]  # the walled member 0 is nearer: 6.5 m against 8.3 m

@@ -169,7 +169,10 @@ def robot_candidates(
         if route:  # a leg with no way: is its visit out of reach in time? (proved or nothing)
             from .visit_reach import unreachable_visit
 
-            unreachable_visit(spec, rec, PROOF_BUDGET_S)
+            out = unreachable_visit(spec, rec, PROOF_BUDGET_S)
+            chosen = rec.get("visit_branches") or ()
+            if any((i, k) in out for i, k in enumerate(chosen)):  # a member out of reach
+                base, rec = visit_base_curve(spec, route, excluded=out)
         took = time.perf_counter() - t0
         return [(base,)], {**rec, "feasibility": "route found"}, {"time_s": took, "search_s": took}
     if not route:

@@ -14,7 +14,9 @@ visit in turn and each member R of it (one, or every ``any_of`` member), E = R e
 * so a centre path from c_S at 0 to c_E at h = τ_max + ρ_E / L_c (rounded up) exists in F,
   obstacles with ``until`` left out (a superset of the free space: a door that opens only
   helps). When :func:`~pinstt_cli.proof.infeasibility.prove_infeasible` proves that none does
-  for every member, no tube meets the visit: TaskInfeasible, with the prover's reason.
+  for every member, no tube meets the visit: TaskInfeasible, with the prover's reason; the
+members of an ``any_of`` so proved are returned, and the planner builds the base curve again
+without them (its member was chosen by straight distances).
 
 Anything else (a union or ball workspace, a map, moving obstacles, E not proved free, any
 member undecided) proves nothing and training goes on as before. Never a guess: the prover
@@ -57,26 +59,31 @@ def _free(e: Region, task: Any, lasting: list[Any], r_d: float) -> bool:
     return all(region_gap(e, Region.of(ob)) > r_d for ob in lasting)
 
 
-def unreachable_visit(spec: Spec, record: dict[str, Any], budget_s: float = 2.5) -> None:
+def unreachable_visit(
+    spec: Spec, record: dict[str, Any], budget_s: float = 2.5
+) -> frozenset[tuple[int, int]]:
     """Raise TaskInfeasible when a visit is proved out of reach in time (module docstring);
-    return otherwise. ``record``: the mission's planning record (its ``legs``); ``budget_s``:
-    each prover run's budget (counted in work, as the planner's)."""
+    otherwise the (visit, member) pairs of ``any_of`` visits proved out of reach (the base
+    curve then chooses among the others). ``record``: the mission's planning record (its
+    ``legs``); ``budget_s``: each prover run's budget (counted in work, as the planner's)."""
+    none: frozenset[tuple[int, int]] = frozenset()
     if NO_ROUTE not in record.get("legs", ()):
-        return
+        return none
     task, cfg = spec.task, spec.tube
     ws = task.workspace
     if (cfg.boundary != "exact" or ws is None or ws.box is None or ws.union is not None
             or task.map is not None or task.dim not in (2, 3)):  # fmt: skip
-        return
+        return none
     lasting = [ob for ob in task.obstacles if ob.until is None]
     if any(ob.motion is not None for ob in task.obstacles):
-        return
+        return none
     from ..proof.infeasibility import prove_infeasible
 
     relaxed = task.model_copy(update={"obstacles": tuple(lasting)})
     obs = Obstacles.from_task(relaxed)
     r_d, speed = float(task.min_radius), float(cfg.lipschitz.center)
     c_s = np.asarray(task.start.center, float)
+    out: set[tuple[int, int]] = set()
     for i, v in enumerate(task.visit_list):
         by = v.window[1] if v.mode == "within" else v.window[0]
         members = range(len(v.any_of)) if v.any_of is not None else (None,)
@@ -84,14 +91,15 @@ def unreachable_visit(spec: Spec, record: dict[str, Any], budget_s: float = 2.5)
         for k in members:
             e = eroded(Region.of(v, k), r_d)
             if e is None or not _free(e, task, lasting, r_d):
-                break
+                continue
             horizon = add_hi(float(by), math.nextafter(_reach_hi(e) / speed, math.inf))
             proof = prove_infeasible(obs, ws, c_s, e.center, horizon, r_d, speed,
                                      time_budget_s=budget_s)  # fmt: skip
-            if proof.status != "infeasible":
-                break
-            why.append(proof.reason.replace("joins S to T", "joins the start to it"))
-        else:
+            if proof.status == "infeasible":
+                why.append(proof.reason.replace("joins S to T", "joins the start to it"))
+                if k is not None:
+                    out.add((i, k))
+        if len(why) == len(members):
             name = task.visit_name(i)
             which = "any member of its any_of" if v.any_of is not None else "its region"
             raise TaskInfeasible(
@@ -102,3 +110,4 @@ def unreachable_visit(spec: Spec, record: dict[str, Any], budget_s: float = 2.5)
                 blocking=(),
                 record={"method": "visit reach test", "feasibility": "infeasible"},
             )
+    return frozenset(out)

@@ -123,11 +123,12 @@ def during_branch(spec: Spec, i: int) -> int | None:
 
 
 def choose_taus(
-    spec: Spec, fixed: list[Anchor]
+    spec: Spec, fixed: list[Anchor], excluded: frozenset[tuple[int, int]] = frozenset()
 ) -> tuple[list[float | None], list[Anchor], list[int | None]]:
     """τ for every `within` visit (None for `during`), the anchors of all visits, sorted, and
     the member chosen for each `any_of` visit (None for the others): the (member, τ) whose
-    legs on both sides ask the least speed, a hold [τ, τ + hold] clear of the other anchors."""
+    legs on both sides ask the least speed, a hold [τ, τ + hold] clear of the other anchors.
+    ``excluded``: (visit, member) pairs never chosen (proved out of reach: learn/visit_reach)."""
     task = spec.task
     t_c, r_d, margin = float(task.horizon), float(task.min_radius), float(spec.tube.margin)
     cap = max(float(task.start.radius), float(task.target.radius))
@@ -137,7 +138,7 @@ def choose_taus(
     branches: list[int | None] = [during_branch(spec, i) for i in range(len(task.visit_list))]
     within = [i for i, v in enumerate(task.visit_list) if v.mode == "within"]
     within.sort(key=lambda i: sum(task.visit_list[i].window))
-    toured = None if fixed else tour(spec, within)
+    toured = None if fixed else tour(spec, within, excluded)
     if toured is not None:  # the shortest order and members, times along the way
         for i, k, tau in toured:
             v = task.visit_list[i]
@@ -158,6 +159,8 @@ def choose_taus(
         best: tuple[float, float, int] | None = None
         cands = np.linspace(a, b, TAU_CANDIDATES) if b > a else np.array([a])
         for k in range(len(v.any_of) if v.any_of is not None else 1):
+            if (i, k) in excluded:
+                continue
             reg = Region.of(v, k if v.any_of is not None else None)
             er = eroded(reg, r_d + margin)
             x = reg.center if er is None else _project(reg.center, [er])
@@ -201,7 +204,9 @@ def choose_taus(
 TOUR_MAX = 8  # `within` visits at most for the exact order search (Held-Karp, 2^k states)
 
 
-def tour(spec: Spec, within: list[int]) -> list[tuple[int, int, float]] | None:
+def tour(
+    spec: Spec, within: list[int], excluded: frozenset[tuple[int, int]] = frozenset()
+) -> list[tuple[int, int, float]] | None:
     """The order and members of the `within` visits that make the shortest way from c_S
     through one member of each to c_T (Held-Karp over subsets, straight distances between the
     members' eroded centres), with each τ placed along the way in proportion to the distance
@@ -219,7 +224,7 @@ def tour(spec: Spec, within: list[int]) -> list[tuple[int, int, float]] | None:
         row = []
         for k in range(len(v.any_of) if v.any_of is not None else 1):
             reg = Region.of(v, k if v.any_of is not None else None)
-            er = eroded(reg, r_d)
+            er = None if (i, k) in excluded else eroded(reg, r_d)
             row.append(np.full(len(cs), np.inf) if er is None else _project(reg.center, [er]))
         pts.append(row)
     m = len(within)
@@ -274,8 +279,11 @@ def tour(spec: Spec, within: list[int]) -> list[tuple[int, int, float]] | None:
     return out
 
 
-def visit_base_curve(spec: Spec, route: bool = True) -> tuple[BaseCurve, dict[str, Any]]:
-    """The base curve through the visits (module docstring) and a record of how it was made."""
+def visit_base_curve(
+    spec: Spec, route: bool = True, excluded: frozenset[tuple[int, int]] = frozenset()
+) -> tuple[BaseCurve, dict[str, Any]]:
+    """The base curve through the visits (module docstring) and a record of how it was made;
+    ``excluded``: (visit, member) pairs of ``any_of`` visits not to choose."""
     from scipy.interpolate import CubicSpline, PchipInterpolator
 
     from .visit_runs import taut_run
@@ -284,7 +292,7 @@ def visit_base_curve(spec: Spec, route: bool = True) -> tuple[BaseCurve, dict[st
     t_c, r_d, margin = float(task.horizon), float(task.min_radius), float(cfg.margin)
     bc = Boundary.from_spec(spec)
     cap = max(bc.r_start, bc.r_target)
-    taus, anchors, branches = choose_taus(spec, during_anchors(spec))
+    taus, anchors, branches = choose_taus(spec, during_anchors(spec), excluded)
     obs_all = Obstacles.from_task(task)
     gone = until_times(task, taus)  # a door is gone after the τ of its key
 
