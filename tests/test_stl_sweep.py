@@ -166,3 +166,64 @@ def test_an_either_or_member_out_of_reach_is_not_chosen() -> None:
     spec = load_spec_text(text)
     _, rec, _ = robot_candidates(spec, [spec], True, False)
     assert rec["visit_branches"] == [1]  # the walled member 0 is nearer: 6.5 m against 8.3 m
+
+
+def _without_target(text: str, target: str | None) -> str:
+    line = "  target: {center: [1, 3.4], radius: 0.3}\n"
+    assert line in text
+    return text.replace(line, "" if target is None else f"  target: {target}\n")
+
+
+TWO_ENDS = "{any_of: [{center: [1, 3.4], radius: 0.3}, {center: [2, 3.4], radius: 0.3}]}"
+
+
+@pytest.mark.parametrize("target", [None, TWO_ENDS])
+def test_a_visit_out_of_reach_is_proved_whatever_the_end(target) -> None:
+    """The ring's claim reads no end ball, so a free end or an any_of target gives it too
+    (a free end used to turn it into "undecided"), and the report's proof run again
+    (prove_no_tube, which used to skip a mission's plan and dropped the claim as "not
+    reproduced") gives the same claim as training."""
+    from pinstt_cli.learn.training import prove_no_tube, train
+
+    spec = load_spec_text(_without_target(RING, target))
+    with pytest.raises(TaskInfeasible) as err:
+        train(spec, epochs=5)
+    assert err.value.record.get("end_independent") is True
+    assert "visit key: no centre path" in err.value.reason
+    assert err.value.record["time_s"] >= 0.0  # the planning's time, printed by train
+    again = prove_no_tube(spec)
+    assert again is not None and again.reason == err.value.reason
+    fixed = load_spec_text(RING)  # the spec's own target ball: the same claim, reproduced
+    assert prove_no_tube(fixed).reason == err.value.reason
+
+
+def test_the_report_shows_an_open_end_before_training_chose_one() -> None:
+    """A failed or infeasible run has no tube, so its spec's target is the user's form: the
+    report's table says it (an any_of target crashed the report stage with exit 70)."""
+    from pinstt_cli.outputs.report.tables import _target
+
+    free = load_spec_text(_without_target(RING, None))
+    assert _target(free.task).startswith("none: a free end")
+    two = load_spec_text(_without_target(RING, TWO_ENDS))
+    assert (
+        _target(two.task) == "any of B([1, 3.4], 0.3), B([2, 3.4], 0.3) (one, chosen by training)"
+    )
+    assert _target(load_spec_text(RING).task) == "B([1, 3.4], 0.3)"
+
+
+def test_the_farthest_point_of_a_box_is_bounded_from_its_rounded_centre() -> None:
+    """_reach_hi bounds the distance from E's centre, (lo + hi) / 2 rounded to nearest, to
+    every corner (exact rationals): both halves of each axis, not only hi - c."""
+    from fractions import Fraction
+
+    from pinstt_cli.learn.visit_reach import _reach_hi
+    from pinstt_cli.spec.visits import Region
+
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        lo = rng.uniform(-10, 10, 2)
+        hi = lo + rng.uniform(1e-9, 5, 2) * rng.choice([1e-12, 1.0], 2)
+        e = Region("box", (lo + hi) / 2, 0.0, lo, hi)
+        far = sum(max(abs(Fraction(float(c)) - Fraction(float(x))) for x in (a, b)) ** 2
+                  for a, b, c in zip(lo, hi, e.center, strict=True))  # fmt: skip
+        assert Fraction(_reach_hi(e)) ** 2 >= far

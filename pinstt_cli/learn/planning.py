@@ -169,7 +169,11 @@ def robot_candidates(
         if route:  # a leg with no way: is its visit out of reach in time? (proved or nothing)
             from .visit_reach import unreachable_visit
 
-            out = unreachable_visit(spec, rec, PROOF_BUDGET_S)
+            try:
+                out = unreachable_visit(spec, rec, PROOF_BUDGET_S)
+            except TaskInfeasible as exc:  # with the planning's time, as the planner's own
+                exc.record.setdefault("time_s", time.perf_counter() - t0)
+                raise
             chosen = rec.get("visit_branches") or ()
             if any((i, k) in out for i, k in enumerate(chosen)):  # a member out of reach
                 base, rec = visit_base_curve(spec, route, excluded=out)

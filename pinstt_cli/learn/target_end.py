@@ -158,6 +158,8 @@ def train_open_end(spec: Spec, run: Callable[..., Any], **kw: Any) -> Any:
         try:
             res = run(cand, **kw)
         except TaskInfeasible as exc:
+            if exc.record.get("end_independent"):  # proved without the end (visit_reach)
+                raise
             refused.append((member, exc))
             tried.append({**entry, "outcome": "infeasible", "reason": exc.reason})
             continue
@@ -207,16 +209,18 @@ def _annotated(res: Any, tried: list[dict[str, Any]]) -> Any:
 
 
 def prove_open_end(spec: Spec, prove: Callable[[Spec], Any]) -> Any:
-    """The infeasibility decision of an open end: ``prove`` (spec -> TaskInfeasible or None)
-    for every ``any_of`` member, a TaskInfeasible when each is; None for a free end."""
-    if spec.task.target is None:
-        return None
+    """The infeasibility decision of an open end, as :func:`train_open_end` makes it:
+    ``prove`` (spec -> TaskInfeasible or None) for each candidate end; a claim that reads no
+    end (``end_independent``, learn/visit_reach.py) from any of them, else a TaskInfeasible when
+    every ``any_of`` member is refused; None for a free end otherwise."""
     found = []
     for cand, member in end_candidates(spec):
         exc = prove(cand)
-        if exc is None:
-            return None
+        if exc is not None and exc.record.get("end_independent"):
+            return exc
         found.append((member, exc))
+    if spec.task.target is None or any(exc is None for _, exc in found):
+        return None
     reasons = "; ".join(f"member {m}: {exc.reason}" for m, exc in sorted(found, key=_key))
     return TaskInfeasible(
         f"every member of task.target.any_of is proved infeasible ({reasons})",

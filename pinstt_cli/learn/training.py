@@ -134,9 +134,9 @@ def prove_no_tube(spec: Spec) -> Any:
     sound prover; a fleet's :func:`.fleet_plan.plan_fleet`). All of it is deterministic
     (budgets in work), so a claim in a file can be checked before it is shown. Returns the
     TaskInfeasible (its reason and boxes) when the task is proved infeasible now, else None."""
-    from ..errors import TaskInfeasible
+    from ..errors import TaskInfeasible, TaskUndecided
 
-    if spec.task.end_open:  # an any_of target: each member; a free end: never (target_end)
+    if spec.task.end_open:  # an any_of target: each member; a free end: only end-independent
         from .target_end import prove_open_end
 
         return prove_open_end(spec, prove_no_tube)
@@ -144,10 +144,12 @@ def prove_no_tube(spec: Spec) -> Any:
     try:
         for sub in subs:
             deadline_check(sub)
-        if not spec.task.visits:  # a mission's decision is its deadline and windows tests
-            _regime(spec).plan(spec, subs, True, False)
+        # a mission's plan: its base curve, and a visit out of reach (learn/visit_reach.py)
+        _regime(spec).plan(spec, subs, True, False)
     except TaskInfeasible as exc:
         return exc
+    except TaskUndecided:  # no visit order timed within t_c (learn/visit_orders.py): no claim
+        return None
     return None
 
 

@@ -42,7 +42,9 @@ def _reach_hi(e: Region) -> float:
     """An upper bound of the distance from E's centre to its farthest point."""
     if e.kind == "ball":
         return math.nextafter(float(e.radius), math.inf)
-    half = [sub_hi(float(h), float(c)) for h, c in zip(e.upper, e.center, strict=True)]
+    # the centre (lo + hi) / 2 is rounded to nearest: bound both halves of each axis
+    half = [max(sub_hi(float(h), float(c)), sub_hi(float(c), float(lo)))
+            for lo, h, c in zip(e.lower, e.upper, e.center, strict=True)]  # fmt: skip
     total = 0.0
     for x in half:
         total = add_hi(total, math.nextafter(abs(x) * abs(x), math.inf))
@@ -108,6 +110,11 @@ def unreachable_visit(
                 f"r_d at t = {by:g} s plus the time to cross it, obstacles with until left "
                 f"out: {'; '.join(why)})",
                 blocking=(),
-                record={"method": "visit reach test", "feasibility": "infeasible"},
+                # no end ball is read: the claim holds whatever the end (learn/target_end)
+                record={
+                    "method": "visit reach test",
+                    "feasibility": "infeasible",
+                    "end_independent": True,
+                },  # fmt: skip
             )
     return frozenset(out)

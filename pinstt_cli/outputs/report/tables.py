@@ -125,7 +125,7 @@ def spec_tables(spec: Spec) -> tuple[Table, ...]:
         ("horizon t_c", f"{fmt(t.horizon)} s"),
         ("workspace Y", wsd),
         ("start S", _ball(t.start)),
-        ("target T", _ball(t.target) + _end_note(t)),
+        ("target T", _target(t)),
         ("minimum radius r_d", f"{fmt(t.min_radius)} m"),
         ("obstacles", _obstacle_count(t)),
         ("plant", spec.system.plant),
@@ -458,6 +458,17 @@ def run_table(run: dict[str, Any]) -> Table:
             else f"run.json: {run.get('status', '?')}, spec {run.get('spec_path', '?')}"
         ),
     )
+
+
+def _target(task: Any) -> str:
+    """The target ball with what chose it; before training chose one (no tube: a failed or
+    infeasible run), the spec's own form: its any_of members, or a free end."""
+    tg = task.target
+    if tg is not None and tg.center is not None:
+        return _ball(tg) + _end_note(task)
+    if tg is None:
+        return "none: a free end (where the tube ends, chosen by training)"
+    return "any of " + ", ".join(_ball(b) for b in tg.any_of) + " (one, chosen by training)"
 
 
 def _end_note(task: Any) -> str:
