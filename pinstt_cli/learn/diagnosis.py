@@ -159,7 +159,8 @@ def _route_speed(route: dict[str, Any]) -> float | None:
 def _suggestions(spec: Any, blockers: list[Blocker], need: float | None) -> list[str]:
     task, lip = spec.task, spec.tube.lipschitz
     horizon, l_c, r_d = float(task.horizon), float(lip.center), float(task.min_radius)
-    dist = float(np.linalg.norm(np.subtract(task.target.center, task.start.center)))
+    end = task.target  # None only for an open end not chosen (diagnose passes the chosen)
+    dist = 0.0 if end is None else float(np.linalg.norm(np.subtract(end.center, task.start.center)))
     speed = next((b for b in blockers if b.what.startswith("speed")), None)
     fast = max(need or 0.0, (l_c - speed.margin) if speed else 0.0)
     out: list[str] = []
@@ -198,6 +199,9 @@ def diagnose(spec: Any, tube: Any, route: dict[str, Any] | None = None) -> Diagn
     the pairs are not read here)."""
     from ..spec.agents import agent_specs
 
+    trained = getattr(tube, "spec", None)  # an open end: the end ball training chose
+    if trained is not None and spec.task.end_open:
+        spec = spec.with_end_of(trained)
     specs = agent_specs(spec)
     names = spec.task.agent_names or ("",)
     found: list[tuple[float, int, Blocker]] = []

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import TaskInfeasible
-from ..geometry import Obstacles
+from ..geometry import Obstacles, point_obstacle_distance
 from ..spec import Spec
 from ..tube import BaseCurve, Boundary
 from .base_curve import DeferredBase, base_curve
@@ -247,6 +247,47 @@ def deadline_check(spec: Spec) -> None:
     if reason is not None:
         rec = {"method": "union components test", "feasibility": "infeasible", "reason": reason}
         raise TaskInfeasible(reason, blocking=(), record=_done(rec, t0))
+    found = chosen_end_blocked(spec)  # a free end's ball put inside an obstacle
+    if found is not None:
+        reason, name = found
+        rec = {"method": "end ball test", "feasibility": "infeasible", "reason": reason}
+        raise TaskInfeasible(reason, blocking=(name,), record=_done(rec, t0))
+
+
+END_TOLERANCE = 1e-9  # m: a penetration claimed must exceed the rounding of the distance
+
+
+def chosen_end_blocked(spec: Spec) -> tuple[str, str] | None:
+    """(reason, obstacle name) when the end ball that training chose (``task.end_choice``: a
+    free end's candidate, learn/target_end.py; an any_of member, which validate already keeps
+    clear) meets an obstacle at t_c in every tube that may end in it; else None.
+
+    A free end's candidates are put at a visit region's eroded centre without looking at the
+    obstacles, so one may lie in an obstacle (RandomMultitarget seed 1, 3 groups: 5000 epochs
+    of a tube that cannot end there). The exact ansatz pins the tube's ball at t_c to the end
+    ball B(c_T, r_T): it meets the obstacle when sd(c_T) < r_T (sd the exact signed distance
+    of a box or a rounded box), claimed only beyond END_TOLERANCE. Nothing is claimed with
+    ``tube.boundary: penalty`` (a smaller ball inside T may end clear; visits, and so open
+    ends, need ``exact`` anyway) nor from obstacles with ``until`` (gone after a τ that
+    training chooses)."""
+    task = spec.task
+    if task.end_choice is None or task.target is None or spec.tube.boundary != "exact":
+        return None
+    c, r_t = np.asarray(task.target.center, float), float(task.target.radius)
+    horizon = float(task.horizon)
+    for j, ob in enumerate(task.obstacles):
+        if getattr(ob, "until", None) is not None:
+            continue
+        sd = point_obstacle_distance(c, ob, horizon)
+        if sd < r_t - END_TOLERANCE:
+            name = task.obstacle_name(j)
+            where = ", ".join(f"{x:.4g}" for x in c)
+            return (
+                f"the end ball chosen by training (centre ({where}), radius {r_t:.4g} m) "
+                f"meets obstacle '{name}' at t_c (signed distance of its centre {sd:.4g} m)",
+                name,
+            )
+    return None
 
 
 def deadline_advice(dist_lo: float, horizon: float, speed: float) -> str:

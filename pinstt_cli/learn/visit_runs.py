@@ -198,10 +198,11 @@ def taut(
 
 
 def rounded(pts: np.ndarray, lg: np.ndarray, tag: np.ndarray) -> tuple[np.ndarray, np.ndarray,
-                                                                       np.ndarray]:  # fmt: skip
+                                                                       dict[int, int]]:  # fmt: skip
     """The taut polygon subdivided (pieces <= ROUND_M) and cut twice by Chaikin: points (M, n),
-    the leg of each point, and the region tag at the point nearest each tagged vertex (-1
-    elsewhere). The ends stay."""
+    the leg of each point, and for each region tag the index of the point nearest its tagged
+    vertex (two tags may share a point: two visits met at one vertex of the taut path, as
+    overlapping regions of held-out RandomMultitarget seed 16 do). The ends stay."""
     sub, sl, st = [pts[0]], [lg[0]], [tag[0]]
     for i in range(len(pts) - 1):
         k = max(1, int(np.ceil(float(np.linalg.norm(pts[i + 1] - pts[i])) / ROUND_M)))
@@ -218,10 +219,8 @@ def rounded(pts: np.ndarray, lg: np.ndarray, tag: np.ndarray) -> tuple[np.ndarra
         mid[0::2], mid[1::2] = q, r
         p = np.vstack([p[:1], mid, p[-1:]])
         legs = np.concatenate([legs[:1], np.repeat(legs[:-1], 2), legs[-1:]])
-    tags = np.full(len(p), -1)
-    for t, x in marks.items():
-        tags[int(np.argmin(np.linalg.norm(p - x, axis=1)))] = t
-    return p, legs, tags
+    at = {t: int(np.argmin(np.linalg.norm(p - x, axis=1))) for t, x in marks.items()}
+    return p, legs, at
 
 
 def leg_profile(u: np.ndarray, duration: float, ramp: float) -> np.ndarray:
@@ -286,9 +285,9 @@ def run_path(
         if not _segment_clear(clear, p[i], p[i + 1], int(lg[i]), 0.0):
             return None
     t_pts, t_lg, tag = taut(p, lg, kp, where, clear, need)
-    r_pts, _, r_tag = rounded(t_pts, t_lg, tag)
+    r_pts, _, at = rounded(t_pts, t_lg, tag)
     order = sorted(int(t) for t in tag if t >= 0)
-    idx = np.array([int(np.flatnonzero(r_tag == t)[0]) for t in order], int)
+    idx = np.array([at[t] for t in order], int)
     return r_pts, idx
 
 
