@@ -10,6 +10,7 @@ import sys
 
 import numpy as np
 import pytest
+from PIL import Image
 
 from pinstt_cli.outputs import figures as F
 from pinstt_cli.outputs.report import RolloutData, build_report, fmt
@@ -209,11 +210,16 @@ def full_inputs() -> dict:
     return {"spec": spec, "tube": tube, "certificate": certificate_for(spec, tube), "rollouts": ro}
 
 
+_REAL_PNG = F.png  # at collection, before any test puts figure_helpers' stand-in in place
+
+
 def full_report(made_once) -> object:  # noqa: ANN001 - conftest's made_once fixture
     """build_report of :func:`full_inputs` in one process, once per session (every figure and
-    the GIF: 2 s of CPU); tests/test_figure_reuse.py compares the fork pool's to it."""
+    the GIF: 2 s of CPU); tests/test_figure_reuse.py compares the fork pool's to it. It is the
+    report rendered for real: never made while a test's stand-in renders figures."""
 
     def make() -> object:
+        assert F.png is _REAL_PNG, "the shared full report must be rendered by Agg"
         inputs = full_inputs()
         return build_report(inputs.pop("spec"), workers=1, **inputs)
 
@@ -230,6 +236,10 @@ def test_full_report_has_every_figure_and_is_self_contained(made_once) -> None:
     pngs = re.findall(r"data:image/png;base64,([A-Za-z0-9+/=]+)", html)
     assert len(pngs) == len(FIGURES_2D_DYNAMIC)
     assert all(base64.b64decode(p)[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
+    for p in pngs:  # whole images that decode (a stand-in digest has the signature only)
+        with Image.open(io.BytesIO(base64.b64decode(p))) as im:
+            im.load()
+            assert im.width > 100 and im.height > 100
     assert "data:image/gif;base64," in html
     md = rep.markdown("figures")
     for key in FIGURES_2D_DYNAMIC:

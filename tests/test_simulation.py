@@ -156,11 +156,14 @@ def test_stopped_rollouts_freeze_and_others_continue():
         assert not ro.satisfied[k]
 
 
-def test_workers_give_the_same_results_as_one_process():
-    spec = sim_spec("double_integrator", disturbance={"kind": "uniform", "bound": 0.2})
+# the unicycle too: its look-ahead law and parameters go through the spawned workers
+# (tests/test_unicycle.py runs the example's 200 rollouts in one process)
+@pytest.mark.parametrize("plant, rollouts", [("double_integrator", 5), ("unicycle", 4)])
+def test_workers_give_the_same_results_as_one_process(plant, rollouts):
+    spec = sim_spec(plant, disturbance={"kind": "uniform", "bound": 0.2})
     tube = straight_tube(spec)
-    one = simulate(tube, rollouts=5, seed=11, record_every=5)
-    two = simulate(tube, rollouts=5, seed=11, record_every=5, workers=2)
+    one = simulate(tube, rollouts=rollouts, seed=11, record_every=5)
+    two = simulate(tube, rollouts=rollouts, seed=11, record_every=5, workers=2)
     a, b = one.to_dict(), two.to_dict()
     for d in (a, b):
         d.pop("controller_time")  # wall-clock timing

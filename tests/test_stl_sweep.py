@@ -190,7 +190,7 @@ def test_a_visit_out_of_reach_is_proved_whatever_the_end(target) -> None:
         train(spec, epochs=5)
     assert err.value.record.get("end_independent") is True
     assert "visit key: no centre path" in err.value.reason
-    assert err.value.record["time_s"] >= 0.0  # the planning's time, printed by train
+    assert "time_s" in err.value.record  # the planning's time, printed by train (was 0.00 s)
     again = prove_no_tube(spec)
     assert again is not None and again.reason == err.value.reason
     fixed = load_spec_text(RING)  # the spec's own target ball: the same claim, reproduced

@@ -324,16 +324,14 @@ def test_an_internal_error_in_a_run_exits_70_and_leaves_no_stray_file(
 # ----------------------------------------------------------------------------------------
 # one run per folder, with two real processes
 HOLD = """\
-import contextlib, pathlib, sys, time
+import pathlib, sys, time
 import pinstt_cli.pipeline.stages as stages
-real, release = stages.folder_lock, pathlib.Path(sys.argv[1])
-@contextlib.contextmanager
-def held(folder):  # the run holds its folder's lock until the test releases it
-    with real(folder):
-        while not release.exists():
-            time.sleep(0.02)
-        yield
-stages.folder_lock = held
+real, release = stages._STAGE_FUNCS["train"], pathlib.Path(sys.argv[1])
+def held(*args, **kwargs):  # the train stage (called when skipped too) waits until released
+    while not release.exists():
+        time.sleep(0.02)
+    return real(*args, **kwargs)
+stages._STAGE_FUNCS["train"] = held
 from pinstt_cli.cli import app
 app(sys.argv[2:], prog_name="pinstt")
 """
@@ -342,11 +340,12 @@ app(sys.argv[2:], prog_name="pinstt")
 def test_a_second_run_on_the_same_folder_is_refused_at_once(
     run_dir: tuple[Path, Path], tmp_path: Path
 ) -> None:
-    """A first run holds the folder's lock (HOLD keeps it until released); a second
-    ``pinstt run`` on the folder exits 2 at once, naming the first's pid, and leaves it be.
-    The folder is a copy of a finished run (its stages are up to date): the lock is taken
-    around every stage, skipped or not, so what is checked does not need the first run to
-    train again (issue 23: it trained, verified and simulated the spec anew, 4 s of CPU)."""
+    """A first run is held in its train stage (HOLD, until released) and must hold the
+    folder's lock there; a second ``pinstt run`` on the folder exits 2 at once, naming the
+    first's pid, and leaves it be. The folder is a copy of a finished run (its stages are up
+    to date): the train stage is called when skipped too, so the lock is checked to cover it
+    without the first run training again (issue 23: it trained, verified and simulated the
+    spec anew, 4 s of CPU). A run that took the lock only around a later stage fails here."""
     spec, src = run_dir
     run, release = tmp_path / "run", tmp_path / "release"
     shutil.copytree(src, run)

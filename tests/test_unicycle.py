@@ -141,8 +141,8 @@ def test_the_example_scene_is_certified_and_all_200_rollouts_hold(crossing) -> N
     assert cert.lipschitz.center_bound <= 0.9 * (1 + 1e-3)
     check = speed_check(spec, cert.lipschitz.center_bound, cert.lipschitz.radius_bound)
     assert check.level != "warning"  # the proved speed is below the top speed 1 m/s
-    # simulation.rollouts = 200, in this process: the spec's 2 workers give the same rollouts
-    # (tests/test_simulation.py), and two spawned workers cost more CPU than the rollouts
+    # simulation.rollouts = 200, in this process: spawned workers give a unicycle's rollouts
+    # as one process does (tests/test_simulation.py), and two cost more CPU than the rollouts
     ro = simulate(tube, spec, record_every=0, workers=1)
     assert ro.count == 200
     assert ro.all_satisfied, ro.summary()["failures"]
@@ -161,9 +161,9 @@ def test_a_too_fast_tube_for_the_limits_is_warned_and_reported_honestly(crossing
     assert check.level == "warning" and "can hold only 0.6 m/s" in check.message
     conds = {c.name: c for c in guarantee_conditions(slow, cert)}
     assert not conds["speed"].holds and "tube.lipschitz.center <=" in conds["speed"].fix
-    # 4 rollouts a law (each is checked on its own: within the limits, saturated or not; a
-    # slow robot's rollout runs its whole horizon, ten of them cost more than the 200 above)
-    ro = simulate(tube, slow, rollouts=4, workers=1, record_every=0)
+    # ten starts a law: a law that saturates or breaks its limits from some starts only is
+    # caught from ten (four missed such starts more often)
+    ro = simulate(tube, slow, rollouts=10, workers=1, record_every=0)
     # the look-ahead law caps its own speed inside the limits: it never saturates, and
     # too slow a robot falls behind the tube and leaves it
     assert not ro.saturated.any()
@@ -173,10 +173,10 @@ def test_a_too_fast_tube_for_the_limits_is_warned_and_reported_honestly(crossing
     axle = slow.model_copy(
         update={"system": slow.system.model_copy(update={"parameters": {"lookahead": 0.0}})}
     )
-    ro = simulate(tube, axle, rollouts=4, workers=1, record_every=0)
+    ro = simulate(tube, axle, rollouts=10, workers=1, record_every=0)
     assert ro.saturated.all()  # the projection law asks for more than 0.6 m/s
     s = ro.summary()
-    assert s["saturated_rollouts"] == 4
+    assert s["saturated_rollouts"] == 10
     assert s["saturated_satisfied"] == int(ro.satisfied.sum())
 
 
