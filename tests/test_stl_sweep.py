@@ -21,6 +21,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+import test_stl_forms
 import yaml
 from bench_helpers import load_benchmark
 
@@ -71,22 +72,9 @@ def test_the_end_of_a_hold_is_a_condition_too() -> None:
     assert reason is not None and "at the end of its hold" in reason
 
 
-DOOR = """
-task:
-  horizon: 12
-  workspace: {box: {lower: [0, 0], upper: [10, 4]}}
-  start: {center: [1, 2], radius: 0.3}
-  target: {center: [9, 2], radius: 0.3}
-  min_radius: 0.1
-  obstacles:
-    - {name: wall-low, box: {lower: [5, 0], upper: [5.5, 1.4]}}
-    - {name: wall-high, box: {lower: [5, 2.6], upper: [5.5, 4]}}
-    - {name: door, box: {lower: [5, 1.4], upper: [5.5, 2.6]}, until: key}
-  visits:
-    - {name: key, box: {lower: [2, 3], upper: [3, 4]}, within: [0, 12]}
-tube: {lipschitz: {center: 3.0}}
-system: {plant: single_integrator}
-"""
+# test_stl_forms' key-and-door task, its key's window the whole horizon
+DOOR = test_stl_forms.DOOR.replace("within: [0, 6]", "within: [0, 12]")
+assert DOOR != test_stl_forms.DOOR
 
 
 class _Line:
