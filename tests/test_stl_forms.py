@@ -352,6 +352,34 @@ def test_tour_orders_the_visits_and_members_by_the_shortest_way() -> None:
     assert taus == pytest.approx([12 / 7, 36 / 7, 60 / 7], abs=1e-6)
 
 
+@pytest.mark.parametrize(("wall", "member"), [("", 0), (", until: a", 1), ("-", 1)])
+def test_tour_puts_a_member_in_a_lasting_obstacle_after_the_clear_one(wall, member) -> None:
+    """The tour above with a wall over the near member's centre (issue 27, RandomMultitarget
+    seed 15, 4 groups): the far, clear member is chosen though the way is longer; a door
+    (``until``) there, or no wall, leaves the near one (the closed form of the test above)."""
+    from pinstt_cli.learn.visits import tour
+
+    ob = (
+        ""
+        if wall == "-"
+        else f"""  obstacles:
+    - {{name: wall, box: {{lower: [4.8, 1.8], upper: [5.2, 2.2]}}{wall}}}
+"""
+    )
+    text = _with(EITHER_OR, EITHER_OR[EITHER_OR.index("  obstacles:") : EITHER_OR.index("tube:")],
+                 ob + """  visits:
+    - {name: a, box: {lower: [2.5, 1.5], upper: [3.5, 2.5]}, within: [0, 12]}
+    - name: b
+      any_of:
+        - box: {lower: [4.5, 8], upper: [5.5, 9]}
+        - box: {lower: [4.5, 1.5], upper: [5.5, 2.5]}
+      within: [0, 12]
+""")  # fmt: skip
+    text = _with(text, "center: [8, 8], radius: 0.4", "center: [9, 2], radius: 0.4")
+    order = tour(load_spec_text(text), [0, 1])
+    assert [(i, k) for i, k, _ in order] == [(0, 0), (1, member)]
+
+
 def test_rollouts_see_the_door_open_at_its_keys_time(trained) -> None:
     """The simulation's obstacles follow ``until`` too: the rollouts go through the doorway
     after the key's τ and are not counted as collisions (geometry.Obstacles.gone)."""

@@ -224,3 +224,36 @@ def test_the_free_tour_is_the_shortest_order_by_brute_force(tmp_path: Path) -> N
     best = min(brute, key=brute.get)  # the first end ball tried is where that way ends
     c0, _ = free_end_balls(spec)[0]
     assert np.allclose(c0, point(best[0], best[1] if best[0] == 1 else None))
+
+
+@pytest.mark.parametrize("walled", [False, True])
+def test_a_free_end_tries_a_member_in_an_obstacle_last(tmp_path: Path, walled: bool) -> None:
+    """A wall over b's near member (issue 27, RandomMultitarget seed 15, 4 groups): the ways
+    through the clear member are ranked first, the walled member's own end ball last; without
+    the wall the order is that of the shortest ways (6.67 m to a through b's near member)."""
+    from pinstt_cli.learn.target_end import free_end_balls, free_tour_costs
+
+    wall = "  obstacles:\n    - {name: wall, box: {lower: [2.3, 5.3], upper: [2.7, 5.7]}}\n"
+    body = (
+        (wall if walled else "")
+        + """\
+  visits:
+    - {name: a, ball: {center: [5, 5], radius: 0.8}, within: [0, 10]}
+    - name: b
+      any_of:
+        - {box: {lower: [10, 1], upper: [11, 2]}}
+        - {box: {lower: [2, 5], upper: [3, 6]}}
+      within: [0, 10]
+"""
+    )
+    spec = load_spec(_spec(tmp_path, body, horizon=30.0))
+    tiers: dict[tuple[int, int], int] = {}
+    costs = free_tour_costs(spec, tiers)
+    ends = [tuple(np.round(c, 6)) for c, _ in free_end_balls(spec)]
+    start, b0 = np.array([1.5, 1.5]), np.array([10.5, 1.5])
+    to_a = (np.linalg.norm(b0 - start) + np.linalg.norm(np.array([5, 5]) - b0) if walled
+            else np.hypot(1, 4) + np.hypot(2.5, 0.5))  # fmt: skip
+    assert costs[(0, 0)] == pytest.approx(to_a)
+    assert tiers == {(0, 0): 0, (1, 0): 0, (1, 1): int(walled)}
+    assert ends == ([(10.5, 1.5), (5.0, 5.0), (2.5, 5.5)] if walled
+                    else [(5.0, 5.0), (2.5, 5.5), (10.5, 1.5)])  # fmt: skip

@@ -62,7 +62,8 @@ def free_end_balls(spec: Spec) -> list[tuple[np.ndarray, float]]:
     visits = task.visit_list
     end = [visits[i].window[1] + visits[i].hold_s for i in range(len(visits))]
     cands: list[tuple[float, int, int | None, np.ndarray, float]] = []
-    costs = free_tour_costs(spec)
+    tiers: dict[tuple[int, int], int] = {}
+    costs = free_tour_costs(spec, tiers)
     for i in range(len(visits)):
         v = visits[i]
         for k in range(len(v.any_of)) if v.any_of is not None else (None,):
@@ -70,18 +71,25 @@ def free_end_balls(spec: Spec) -> list[tuple[np.ndarray, float]]:
             er = eroded(reg, r_d + margin)
             x = reg.center if er is None else _project(reg.center, [er])
             rho = _anchor_radius([reg], x, r_d, margin, cap)
-            key = costs.get((i, 0 if k is None else k), np.inf)
+            ik = (i, 0 if k is None else k)
+            key = (tiers.get(ik, 0), costs.get(ik, np.inf))
             cands.append((-end[i], key, i, np.asarray(x, float), float(rho)))  # type: ignore[arg-type]
     cands.sort(key=lambda c: (c[0], c[1], c[2]))
     return [(c[3], c[4]) for c in cands[:FREE_END_CANDIDATES]]
 
 
-def free_tour_costs(spec: Spec) -> dict[tuple[int, int], float]:
+def free_tour_costs(
+    spec: Spec, tiers: dict[tuple[int, int], int] | None = None
+) -> dict[tuple[int, int], float]:
     """For each (visit, member) of the ``within`` visits (at most TOUR_MAX of them): the
     length of the shortest way from the start through one member of every ``within`` visit
     that ends there (Held-Karp over subsets, straight distances between the members' eroded
-    centres, as :func:`.visits.tour` without the target). Empty when there are too many."""
-    from .visits import TOUR_MAX, _project
+    centres, as :func:`.visits.tour` without the target). Empty when there are too many.
+
+    As in the tour, a member blocked by a lasting obstacle (:func:`.visits.blocked_members`)
+    counts before the length: the way with the fewest blocked members, the shortest of
+    those; ``tiers``, when given, receives that count per (visit, member)."""
+    from .visits import TOUR_MAX, _project, blocked_members
 
     task = spec.task
     within = [i for i, v in enumerate(task.visit_list) if v.mode == "within"]
@@ -99,10 +107,11 @@ def free_tour_costs(spec: Spec) -> dict[tuple[int, int], float]:
             row.append(reg.center if er is None else _project(reg.center, [er]))
         pts.append(row)
     m = len(within)
-    best: dict[tuple[int, int, int], float] = {}
+    pen = blocked_members(spec, pts, r_d)
+    best: dict[tuple[int, int, int], tuple[int, float]] = {}  # (blocked, length)
     for j in range(m):
         for k, p in enumerate(pts[j]):
-            best[(1 << j, j, k)] = float(np.linalg.norm(p - cs))
+            best[(1 << j, j, k)] = (int(pen[j][k]), float(np.linalg.norm(p - cs)))
     for mask in range(1, 1 << m):
         for j in range(m):
             for k in range(len(pts[j])):
@@ -114,11 +123,15 @@ def free_tour_costs(spec: Spec) -> dict[tuple[int, int], float]:
                         continue
                     for k2, p2 in enumerate(pts[j2]):
                         key = (mask | 1 << j2, j2, k2)
-                        cost = here + float(np.linalg.norm(p2 - pts[j][k]))
-                        if cost < best.get(key, np.inf):
+                        cost = (here[0] + int(pen[j2][k2]),
+                                here[1] + float(np.linalg.norm(p2 - pts[j][k])))  # fmt: skip
+                        if key not in best or cost < best[key]:
                             best[key] = cost
     full = (1 << m) - 1
-    return {(within[j], k): c for (mask, j, k), c in best.items() if mask == full}
+    done = {(within[j], k): c for (mask, j, k), c in best.items() if mask == full}
+    if tiers is not None:
+        tiers.update({key: c[0] for key, c in done.items()})
+    return {key: c[1] for key, c in done.items()}
 
 
 def end_candidates(spec: Spec) -> list[tuple[Spec, int | None]]:

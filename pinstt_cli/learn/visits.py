@@ -31,7 +31,7 @@ import numpy as np
 
 from ..geometry import Obstacles
 from ..spec import Spec
-from ..spec.visits import Region, eroded, until_times
+from ..spec.visits import Region, eroded, until_index, until_times
 from ..tube import KNOT_QUANTUM, BaseCurve, Boundary
 from .base_curve import RADIUS_RATE_SHARE
 from .visit_legs import LEG_KNOT_SPACING, LEG_MAX_KNOTS
@@ -64,6 +64,33 @@ def _project(point: np.ndarray, regs: list[Region], iters: int = 50) -> np.ndarr
             else:
                 x = np.clip(x, g.lower, g.upper)
     return x
+
+
+def blocked_members(spec: Spec, points: list[list[np.ndarray]], r_d: float) -> list[list[bool]]:
+    """Per visit's row of member anchor points: whether a member is *blocked* — its point
+    (the centre of its eroded region) lies within r_d of a lasting obstacle (static, no
+    ``until``; a map's boxes included) — while another member of the same row is clear.
+    A blocked member is chosen only after the clear ones (its legs would find no way in:
+    RandomMultitarget seed 15, 4 groups). A row of one member, or whose members are all
+    blocked, is not marked, so a mission with no such choice is untouched."""
+    task = spec.task
+    obs = Obstacles.from_task(task)
+    keep = [j for j in range(obs.count)
+            if (j >= len(task.obstacles) or until_index(task, j) is None)
+            and obs.omega[j] == 0 and not np.any(obs.velocity[j]) and not np.any(obs.amp[j])
+            and j not in obs.wp_index]  # fmt: skip
+    out = []
+    for row in points:
+        near = [False] * len(row)
+        if keep and len(row) > 1:
+            finite = [k for k, p in enumerate(row) if np.all(np.isfinite(p))]
+            if finite:
+                x = np.stack([row[k] for k in finite])
+                sd = obs.signed_distance(x, np.zeros(len(finite)))[:, keep].min(axis=1)
+                for k, d in zip(finite, sd, strict=True):
+                    near[k] = bool(d < r_d)
+        out.append(near if not all(near) and any(near) else [False] * len(row))
+    return out
 
 
 def _anchor_radius(
@@ -158,7 +185,14 @@ def choose_taus(
         pts = [(0.0, 0.0, cs), *((x.t0, x.t1, x.point) for x in anchors), (t_c, t_c, ct)]
         best: tuple[float, float, int] | None = None
         cands = np.linspace(a, b, TAU_CANDIDATES) if b > a else np.array([a])
-        for k in range(len(v.any_of) if v.any_of is not None else 1):
+        members = range(len(v.any_of) if v.any_of is not None else 1)
+        points = []
+        for k in members:
+            reg = Region.of(v, k if v.any_of is not None else None)
+            er = None if (i, k) in excluded else eroded(reg, r_d + margin)
+            points.append(np.full(len(cs), np.inf) if er is None else _project(reg.center, [er]))
+        near = blocked_members(spec, [points], r_d + margin)[0]
+        for k in members:
             if (i, k) in excluded:
                 continue
             reg = Region.of(v, k if v.any_of is not None else None)
@@ -170,7 +204,7 @@ def choose_taus(
                     continue  # held elsewhere at that time
                 prev = max((p for p in pts if p[1] <= tau), key=lambda p: p[1], default=None)
                 nxt = min((p for p in pts if p[0] >= end), key=lambda p: p[0], default=None)
-                cost = 0.0 if er is not None else 1e6
+                cost = (0.0 if er is not None else 1e6) + (1e3 if near[k] else 0.0)
                 for p, dt in ((prev, None if prev is None else tau - prev[1]),
                               (nxt, None if nxt is None else nxt[0] - end)):  # fmt: skip
                     if p is None:
@@ -209,8 +243,9 @@ def tour(
 ) -> list[tuple[int, int, float]] | None:
     """The order and members of the `within` visits that make the shortest way from c_S
     through one member of each to c_T (Held-Karp over subsets, straight distances between the
-    members' eroded centres), with each τ placed along the way in proportion to the distance
-    (the holds' time set apart): [(visit, member, τ)] in time order. None when there are more
+    members' eroded centres; fewer blocked members first, :func:`blocked_members`), with each
+    τ placed along the way in proportion to the distance (the holds' time set apart):
+    [(visit, member, τ)] in time order. None when there are more
     than TOUR_MAX visits, or a τ so placed (snapped to a knot) misses its window or leaves a
     hold's end past t_c: the greedy τ search of :func:`choose_taus` decides then."""
     task = spec.task
@@ -228,31 +263,36 @@ def tour(
             row.append(np.full(len(cs), np.inf) if er is None else _project(reg.center, [er]))
         pts.append(row)
     m = len(within)
-    # best[(mask, j, k)] = (length, previous state): visited `mask`, last visit j at member k
-    best: dict[tuple[int, int, int], tuple[float, Any]] = {}
+    pen = blocked_members(spec, pts, r_d)  # a blocked member only after the clear ones
+    # best[(mask, j, k)] = ((blocked, length), previous state): visited `mask`, last visit j
+    # at member k; compared blocked members first, then length
+    best: dict[tuple[int, int, int], tuple[tuple[int, float], Any]] = {}
     for j in range(m):
         for k, p in enumerate(pts[j]):
-            best[(1 << j, j, k)] = (float(np.linalg.norm(p - cs)), None)
+            best[(1 << j, j, k)] = ((int(pen[j][k]), float(np.linalg.norm(p - cs))), None)
     for mask in range(1, 1 << m):
         for j in range(m):
             for k in range(len(pts[j])):
                 here = best.get((mask, j, k))
-                if here is None or not np.isfinite(here[0]):
+                if here is None or not np.isfinite(here[0][1]):
                     continue
                 for j2 in range(m):
                     if mask >> j2 & 1:
                         continue
                     for k2, p2 in enumerate(pts[j2]):
-                        cost = here[0] + float(np.linalg.norm(p2 - pts[j][k]))
+                        cost = (
+                            here[0][0] + int(pen[j2][k2]),
+                            here[0][1] + float(np.linalg.norm(p2 - pts[j][k])),
+                        )
                         key = (mask | 1 << j2, j2, k2)
                         if key not in best or cost < best[key][0]:
                             best[key] = (cost, (mask, j, k))
     full = (1 << m) - 1
-    ends = [(v[0] + float(np.linalg.norm(ct - pts[j][k])), (full, j, k))
+    ends = [((v[0][0], v[0][1] + float(np.linalg.norm(ct - pts[j][k]))), (full, j, k))
             for (mask, j, k), v in best.items() if mask == full]  # fmt: skip
     if not ends:
         return None
-    total, state = min(ends, key=lambda e: e[0])
+    (_, total), state = min(ends, key=lambda e: e[0])
     if not np.isfinite(total):
         return None
     chain = []
