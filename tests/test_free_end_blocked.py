@@ -132,8 +132,28 @@ def test_a_free_end_that_did_not_converge_is_diagnosed() -> None:
 
     spec = _spec(7.5)
     cand = _first_end(spec)
-    found = diagnose(spec, _Still(cand))  # no constraint broken on the dense grid
-    assert found.blockers == () and found.suggestions == ("tube.epochs: 10000",)
+    found = diagnose(spec, _Still(cand))
+    # the tube never leaves (5, 2): it misses both visits at their τ by the box margins
+    # (v: 2 - 6 - 0.05 at τ = 10; w: 2 - 2.5 ... 5 - 6.5 - 0.05 at τ = 5), nothing else broken
+    got = [(b.what, b.margin, b.time) for b in found.blockers]
+    assert got == [
+        ("visit 'v'", pytest.approx(-4.05), 10.0),
+        ("visit 'w'", pytest.approx(-1.55), 5.0),
+    ]
+    assert "every constraint holds" not in found.text()
+
+
+def test_a_tube_that_holds_in_its_visits_is_told_so() -> None:
+    """The diagnosis counts a visit only where the tube misses it: the still tube moved into
+    v at its τ = 10 and into w at τ = 5 has no visit blocker (issue 27: the diagnosis of
+    RandomMultitarget seed 15 said "every constraint holds" of a tube that missed a visit)."""
+    from pinstt_cli.learn.diagnosis import diagnose
+
+    spec = _spec(7.5)
+    tube = _Still(_first_end(spec))
+    tube.evaluate = lambda t: (np.where(np.asarray(t)[..., None] < 7.5, [7, 3], [4.5, 6.5]),
+                               np.full(np.shape(t), 0.05))  # fmt: skip
+    assert not [b for b in diagnose(spec, tube).blockers if b.what.startswith("visit")]
 
 
 def test_two_visits_met_at_one_vertex_keep_both_anchors() -> None:

@@ -2,7 +2,8 @@
 
 :func:`diagnose` reads the trained tube densely (numpy, no proof: this is advice, never a
 verdict) and finds, per constraint family, the worst margin and where it is: the obstacle
-and the time, the workspace face, the radius floor r_d, the speed limits L_c and L_r. The
+and the time, the workspace face, the radius floor r_d, the speed limits L_c and L_r, each
+visit's containment (at its τ and hold, or over its ``during`` window). The
 changes it suggests are computed from the spec and those margins:
 
 * the tube's centre is too fast (``||dc/dt|| > L_c``, or a route that needs more than L_c):
@@ -132,7 +133,42 @@ def _agent_blockers(spec: Any, tube: Any) -> list[Blocker]:
     worst(f"speed <= L_c = {_fmt(l_c)} m/s", l_c - np.linalg.norm(dc, axis=1), "||dc/dt||",
           l_c, "m/s")  # fmt: skip
     worst(f"radius rate <= L_r = {_fmt(l_r)} m/s", l_r - np.abs(dr), "|dr/dt|", l_r, "m/s")
+    out += _visit_blockers(task, tube, t)
     return sorted(out, key=lambda b: b.margin)
+
+
+def _visit_blockers(task: Any, tube: Any, grid: np.ndarray) -> list[Blocker]:
+    """Each visit's worst containment margin over the times it applies (a ``within`` visit's
+    [τ, τ + hold] as the base curve chose τ, a ``during`` window: the grid's times there and
+    both ends), in the member the base curve chose; none for a τ not recorded."""
+    from ..spec.visits import Region
+
+    visits = getattr(task, "visit_list", None) or ()
+    base = getattr(tube, "base", None)
+    taus = getattr(base, "visit_times", None)
+    branches = getattr(base, "visit_branches", None)
+    out: list[Blocker] = []
+    for i, v in enumerate(visits):
+        if v.mode == "during":
+            a, b = (float(x) for x in v.window)
+        elif taus is None or i >= len(taus) or taus[i] is None:
+            continue
+        else:
+            a = float(taus[i])
+            b = a + float(v.hold_s)
+        t = np.unique(np.concatenate([[a, b], grid[(grid > a) & (grid < b)]]))
+        c, r = tube.evaluate(t)
+        c, r = np.asarray(c, float).reshape(t.size, -1), np.asarray(r, float).reshape(t.size)
+        k = None if branches is None or i >= len(branches) else branches[i]
+        if v.any_of is not None and k is None:
+            k = 0  # as the loss and the proof read it
+        m = Region.of(v, k).margin(c, r)
+        j = int(np.argmin(m))
+        if m[j] < 0:
+            member = "" if v.any_of is None else f" (member {k})"
+            out.append(Blocker(f"visit '{task.visit_name(i)}'{member}", float(m[j]),
+                               float(t[j]), quantity="containment margin"))  # fmt: skip
+    return out
 
 
 def _gone_after(task: Any, tube: Any, count: int) -> np.ndarray:
