@@ -327,6 +327,17 @@ def test_the_scene_and_the_report_show_the_choices(trained) -> None:
     assert f"member {branches[0]} of 2" in table.rows[0][1] and "held 2 s" in table.rows[0][1]
 
 
+# visit a and the either-or b of the tour tests below (b's far member a detour)
+TOUR_AB = """\
+    - {name: a, box: {lower: [2.5, 1.5], upper: [3.5, 2.5]}, within: [0, 12]}
+    - name: b
+      any_of:
+        - box: {lower: [4.5, 8], upper: [5.5, 9]}
+        - box: {lower: [4.5, 1.5], upper: [5.5, 2.5]}
+      within: [0, 12]
+"""
+
+
 def test_tour_orders_the_visits_and_members_by_the_shortest_way() -> None:
     """Three wide-window visits listed out of order on a line, one an either-or whose far
     member is a detour: the shortest way visits them left to right through the near member,
@@ -334,15 +345,9 @@ def test_tour_orders_the_visits_and_members_by_the_shortest_way() -> None:
     from pinstt_cli.learn.visits import tour
 
     text = _with(EITHER_OR, EITHER_OR[EITHER_OR.index("  obstacles:") : EITHER_OR.index("tube:")],
-                 """  visits:
-    - {name: c, box: {lower: [6.5, 1.5], upper: [7.5, 2.5]}, within: [0, 12]}
-    - {name: a, box: {lower: [2.5, 1.5], upper: [3.5, 2.5]}, within: [0, 12]}
-    - name: b
-      any_of:
-        - box: {lower: [4.5, 8], upper: [5.5, 9]}
-        - box: {lower: [4.5, 1.5], upper: [5.5, 2.5]}
-      within: [0, 12]
-""")  # fmt: skip
+                 "  visits:\n"
+                 "    - {name: c, box: {lower: [6.5, 1.5], upper: [7.5, 2.5]}, within: [0, 12]}\n"
+                 + TOUR_AB)  # fmt: skip
     text = _with(text, "center: [8, 8], radius: 0.4", "center: [9, 2], radius: 0.4")
     spec = load_spec_text(text)
     order = tour(spec, [0, 1, 2])
@@ -367,14 +372,7 @@ def test_tour_puts_a_member_in_a_lasting_obstacle_after_the_clear_one(wall, memb
 """
     )
     text = _with(EITHER_OR, EITHER_OR[EITHER_OR.index("  obstacles:") : EITHER_OR.index("tube:")],
-                 ob + """  visits:
-    - {name: a, box: {lower: [2.5, 1.5], upper: [3.5, 2.5]}, within: [0, 12]}
-    - name: b
-      any_of:
-        - box: {lower: [4.5, 8], upper: [5.5, 9]}
-        - box: {lower: [4.5, 1.5], upper: [5.5, 2.5]}
-      within: [0, 12]
-""")  # fmt: skip
+                 ob + "  visits:\n" + TOUR_AB)  # fmt: skip
     text = _with(text, "center: [8, 8], radius: 0.4", "center: [9, 2], radius: 0.4")
     order = tour(load_spec_text(text), [0, 1])
     assert [(i, k) for i, k, _ in order] == [(0, 0), (1, member)]

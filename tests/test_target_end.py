@@ -185,6 +185,17 @@ def test_a_free_end_is_never_proved_infeasible(tmp_path: Path) -> None:
         train(spec)
 
 
+# visit a and the either-or b of the free-end ordering tests below
+FREE_AB = """\
+    - {name: a, ball: {center: [5, 5], radius: 0.8}, within: [0, 10]}
+    - name: b
+      any_of:
+        - {box: {lower: [10, 1], upper: [11, 2]}}
+        - {box: {lower: [2, 5], upper: [3, 6]}}
+      within: [0, 10]
+"""
+
+
 def test_the_free_tour_is_the_shortest_order_by_brute_force(tmp_path: Path) -> None:
     """free_tour_costs (Held-Karp) against every order and member choice, by brute force."""
     import itertools
@@ -193,16 +204,11 @@ def test_the_free_tour_is_the_shortest_order_by_brute_force(tmp_path: Path) -> N
     from pinstt_cli.learn.visits import _project
     from pinstt_cli.spec.visits import Region, eroded
 
-    body = """\
-  visits:
-    - {name: a, ball: {center: [5, 5], radius: 0.8}, within: [0, 10]}
-    - name: b
-      any_of:
-        - {box: {lower: [10, 1], upper: [11, 2]}}
-        - {box: {lower: [2, 5], upper: [3, 6]}}
-      within: [0, 10]
-    - {name: c, box: {lower: [15, 3], upper: [16, 4]}, within: [0, 10]}
-"""
+    body = (
+        "  visits:\n"
+        + FREE_AB
+        + "    - {name: c, box: {lower: [15, 3], upper: [16, 4]}, within: [0, 10]}\n"
+    )
     spec = load_spec(_spec(tmp_path, body, horizon=30.0))
     costs = free_tour_costs(spec)
     r = float(spec.task.min_radius) + float(spec.tube.margin)
@@ -234,18 +240,7 @@ def test_a_free_end_tries_a_member_in_an_obstacle_last(tmp_path: Path, walled: b
     from pinstt_cli.learn.target_end import free_end_balls, free_tour_costs
 
     wall = "  obstacles:\n    - {name: wall, box: {lower: [2.3, 5.3], upper: [2.7, 5.7]}}\n"
-    body = (
-        (wall if walled else "")
-        + """\
-  visits:
-    - {name: a, ball: {center: [5, 5], radius: 0.8}, within: [0, 10]}
-    - name: b
-      any_of:
-        - {box: {lower: [10, 1], upper: [11, 2]}}
-        - {box: {lower: [2, 5], upper: [3, 6]}}
-      within: [0, 10]
-"""
-    )
+    body = (wall if walled else "") + "  visits:\n" + FREE_AB
     spec = load_spec(_spec(tmp_path, body, horizon=30.0))
     tiers: dict[tuple[int, int], int] = {}
     costs = free_tour_costs(spec, tiers)
