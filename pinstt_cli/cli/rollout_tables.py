@@ -22,6 +22,25 @@ def _size(n: int) -> str:
     return f"{n / 1e6:.1f} MB" if n >= 1e6 else f"{n / 1e3:.0f} kB"
 
 
+def _rollout_table(console: Any, title: str, cols: list[Column], count: int, satisfied: Any,
+                   cells_of: Any) -> None:  # fmt: skip
+    """The rollout table of a robot or a fleet: the first rollout, then the failures
+    (TABLE_ROWS at most), each row ``cells_of(i)``; and how many rollouts are not shown."""
+    rows = shown_rollouts(count, satisfied, TABLE_ROWS)
+    print_table(console, title, cols, [cells_of(i) for i in rows])
+    if len(rows) < count:
+        console.print(f"({count - len(rows)} more rollout(s) not shown)")
+
+
+def _status(ok: bool) -> str:
+    return "[green]ok[/green]" if ok else "[red]violated[/red]"
+
+
+def _failures(console: Any, summary: dict[str, Any]) -> None:
+    for f in summary["failures"][:10]:
+        console.print(f"rollout {f['rollout']} violated: {escape(f['reason'])}", highlight=False)
+
+
 @singledispatch
 def print_rollouts(ro: Any, console: Any, title: str, out: Path, log_bytes: int, period: float,
                    guarantee: tuple[bool, Any]) -> dict[str, Any]:  # fmt: skip
@@ -59,13 +78,12 @@ def print_robot(console: Any, ro: Any, title: str, out: Path, log_bytes: int,
     cols += [Column("saturated steps", rank=1)] if limited else []
     nv = len(ro.visits)
     cols += [Column("visits met", rank=1)] if nv else []
-    rows = shown_rollouts(ro.count, ro.satisfied, TABLE_ROWS)  # the first, then the failures
-    cells = []
-    for i in rows:
+
+    def cells(i: int) -> list[str]:
         m = ro.metrics(i)
-        cells.append([
+        return [
             str(m["rollout"]),
-            "[green]ok[/green]" if m["satisfied"] else "[red]violated[/red]",
+            _status(m["satisfied"]),
             fmt_cell(m["worst_e1"]),
             fmt_cell(m["min_clearance"]),
             # at t_c only: a rollout that stopped early has no state there
@@ -74,17 +92,16 @@ def print_robot(console: Any, ro: Any, title: str, out: Path, log_bytes: int,
             *(fmt_cell(v) for v in m["u_max_inputs"]),
             *([f"{100 * m['saturated_share']:.2g}%"] if limited else []),
             *([f"{sum(m['visited'])}/{nv}"] if nv else []),
-        ])  # fmt: skip
-    print_table(console, f"rollouts of {title} ({ro.plant})", cols, cells)
-    if len(rows) < ro.count:
-        console.print(f"({ro.count - len(rows)} more rollout(s) not shown)")
+        ]  # fmt: skip
+
+    _rollout_table(console, f"rollouts of {title} ({ro.plant})", cols, ro.count, ro.satisfied,
+                   cells)  # fmt: skip
     for v in summary["visits"]:  # "visited pick during [3, 4]: 5/5 rollouts"
         console.print(
             f"visited {escape(v['label'])}: {v['visited']}/{v['rollouts']} rollouts",
             highlight=False,
         )
-    for f in summary["failures"][:10]:
-        console.print(f"rollout {f['rollout']} violated: {escape(f['reason'])}", highlight=False)
+    _failures(console, summary)
     us = 1e6 * (summary["controller_time_per_step"] or 0.0)
     verdict = "[green]all satisfy[/green]" if ro.all_satisfied else "[red]not all satisfy[/red]"
     console.print(
@@ -115,24 +132,22 @@ def print_fleet(console: Any, fr: Any, title: str, out: Path, log_bytes: int,
     cols = [Column("rollout"), Column("fleet T-RAS", "left"), Column("agents ok"),
             Column("min distance [m]"), Column("closest pair", rank=1),
             Column("at t [s]", rank=2), Column("in own tubes", rank=1)]  # fmt: skip
-    rows = shown_rollouts(fr.count, fr.satisfied, TABLE_ROWS)  # the first, then the failures
-    cells = []
-    for i in rows:
+
+    def cells(i: int) -> list[str]:
         m = fr.metrics(i)
-        cells.append([
+        return [
             str(m["rollout"]),
-            "[green]ok[/green]" if m["satisfied"] else "[red]violated[/red]",
+            _status(m["satisfied"]),
             f"{sum(m['agents_satisfied'])}/{len(fr.agents)}",
             fmt_cell(m["min_distance"]),
             escape(" / ".join(m["closest_agents"])),
             fmt_cell(m["closest_time"]),
             "yes" if m["in_tubes"] else "no",
-        ])  # fmt: skip
+        ]  # fmt: skip
+
     title_line = (f"rollouts of {title} ({len(fr.agents)} {first.plant} agents, "
                   f"separation {fr.separation_m:g} m)")  # fmt: skip
-    print_table(console, title_line, cols, cells)
-    if len(rows) < fr.count:
-        console.print(f"({fr.count - len(rows)} more rollout(s) not shown)")
+    _rollout_table(console, title_line, cols, fr.count, fr.satisfied, cells)
     acols = [Column("agent", "left"), Column("T-RAS", "left"), Column("worst e1"),
              Column("min clear [m]", rank=1), Column("to target [m]", rank=1)]  # fmt: skip
     arows = []
@@ -146,8 +161,7 @@ def print_fleet(console: Any, fr: Any, title: str, out: Path, log_bytes: int,
             fmt_cell(pa["max_target_distance"]),
         ])  # fmt: skip
     print_table(console, "agents", acols, arows)
-    for f in summary["failures"][:10]:
-        console.print(f"rollout {f['rollout']} violated: {escape(f['reason'])}", highlight=False)
+    _failures(console, summary)
     close = summary["closest"] or {}
     verdict = "[green]all satisfy[/green]" if fr.all_satisfied else "[red]not all satisfy[/red]"
     console.print(
