@@ -3,11 +3,15 @@
 Usage: python benchmarks/batch_compare.py DIR_BEFORE DIR_AFTER
 
 Each DIR is a ``--keep`` folder of benchmarks/batch.py (its ``batch/index.jsonl`` and run
-folders). Compared per run: status and exit code, the tube hash, the bytes of ``tube.pt`` and
-``certificate.json``, and every message of ``rollout.mcap`` (topic, log time, bytes; the
-summary message as JSON without its measured controller times, a clock reading). Reports,
-run.json and index times hold clock readings and are not compared. Prints the count of runs
-that differ in each and exits 1 when any does.
+folders) or a ``--dir`` folder of benchmarks/batch_cost.py (``runs/index.jsonl``). Compared per
+run: status and exit code, the tube hash, the bytes of ``tube.pt`` and ``certificate.json``,
+and every message of ``rollout.mcap`` (topic, log time, bytes; the summary message as JSON
+without its measured controller times, a clock reading). A log that differs is compared again
+number by number (every message's JSON with its numbers read as floats): ``log within 1e-9``
+counts those whose every number is within 1e-9 relative (1e-12 absolute near 0) of the
+other's, with the same structure and text. Reports, run.json and index times hold clock
+readings and are not compared. Prints the count of runs that differ in each and exits 1 when
+any does (a log within 1e-9 counts as differing).
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 SUMMARY_TOPIC = "/pinstt/summary"
+KINDS = ("missing", "status", "tube hash", "tube.pt", "certificate", "log", "log within 1e-9")
 
 
 def index(root: Path) -> dict[str, dict[str, Any]]:
@@ -51,6 +56,33 @@ def messages(path: Path) -> list[tuple[str, int, bytes]]:
     return out
 
 
+def _close(a: Any, b: Any, rel: float = 1e-9) -> bool:
+    """The same JSON structure with every number within ``rel`` relative (or 1e-12 absolute)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_close(a[k], b[k], rel) for k in a)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_close(x, y, rel) for x, y in zip(a, b, strict=True))
+    num = (int, float)
+    if isinstance(a, num) and isinstance(b, num) and not isinstance(a, bool):
+        return a == b or abs(a - b) <= max(rel * max(abs(a), abs(b)), 1e-12)
+    return a == b
+
+
+def close_logs(a: list[tuple[str, int, bytes]], b: list[tuple[str, int, bytes]]) -> bool:
+    """Two logs' messages: the same topics and times, each payload's numbers within 1e-9."""
+    if [m[:2] for m in a] != [m[:2] for m in b]:
+        return False
+    for (_t, _ns, x), (_t2, _ns2, y) in zip(a, b, strict=True):
+        if x == y:
+            continue
+        try:
+            if not _close(json.loads(x), json.loads(y)):
+                return False
+        except ValueError:  # not JSON (a binary payload): bytes only
+            return False
+    return True
+
+
 def _same_file(a: Path, b: Path) -> bool:
     return a.exists() == b.exists() and (not a.exists() or a.read_bytes() == b.read_bytes())
 
@@ -58,9 +90,7 @@ def _same_file(a: Path, b: Path) -> bool:
 def compare(before: Path, after: Path) -> dict[str, list[str]]:
     """Per kind of difference, the run folder names that differ."""
     ia, ib = index(before), index(after)
-    diff: dict[str, list[str]] = {
-        k: [] for k in ("missing", "status", "tube hash", "tube.pt", "certificate", "log")
-    }
+    diff: dict[str, list[str]] = {k: [] for k in KINDS}
     diff["missing"] = sorted(set(ia) ^ set(ib))
     for name in sorted(set(ia) & set(ib)):
         ra, rb = ia[name], ib[name]
@@ -73,8 +103,14 @@ def compare(before: Path, after: Path) -> dict[str, list[str]]:
         if not _same_file(before / name / "certificate.json", after / name / "certificate.json"):
             diff["certificate"].append(name)
         la, lb = before / name / "rollout.mcap", after / name / "rollout.mcap"
-        if la.exists() != lb.exists() or (la.exists() and messages(la) != messages(lb)):
+        if la.exists() != lb.exists():
             diff["log"].append(name)
+        elif la.exists():
+            ma, mb = messages(la), messages(lb)
+            if ma != mb:
+                diff["log"].append(name)
+                if close_logs(ma, mb):
+                    diff["log within 1e-9"].append(name)
     return diff
 
 
@@ -83,12 +119,16 @@ def main(argv: list[str] | None = None) -> int:
     if len(args) != 2:
         print(__doc__.strip().splitlines()[2], file=sys.stderr)
         return 2
-    before, after = (Path(a) / "batch" for a in args)
+    before, after = (Path(a) / "batch" if (Path(a) / "batch").is_dir() else Path(a) / "runs"
+                     for a in args)  # fmt: skip
     diff = compare(before, after)
     runs = len(index(before))
     for kind, names in diff.items():
         shown = ", ".join(names[:5]) + (" ..." if len(names) > 5 else "")
         print(f"{kind}: {len(names)} of {runs} runs differ" + (f" ({shown})" if names else ""))
+    logs = sum((before / n / "rollout.mcap").exists() for n in index(before))
+    same = logs - len(diff["log"])
+    print(f"logs: {same} of {logs} byte-identical, {len(diff['log within 1e-9'])} within 1e-9")
     return 1 if any(diff.values()) else 0
 
 

@@ -1,6 +1,7 @@
 """Where a warm batch worker's time goes, per spec: CPU seconds by stage and part.
 
-Usage: python benchmarks/batch_cost.py [--specs 30] [--dir DIR] [--profile FILE]
+Usage: python benchmarks/batch_cost.py [--specs 30] [--of M --every K] [--dir DIR]
+[--profile FILE] [--per-spec]
 
 Generates the specs of benchmarks/batch.py (its first N: hard-task families and example
 variants, one rollout at 5 ms), warms this process up as a batch worker does, then runs them
@@ -8,7 +9,11 @@ one after another through ``run_job`` (exactly a worker's loop, into ``DIR/runs`
 each part's CPU time (user + sys of this process, ``time.process_time``: it does not move with
 the load as wall time does), the fsyncs and their wall time, and a digest of the runs' statuses
 and tube hashes (equal digests: the same results). ``--profile FILE`` writes a cProfile of the
-loop (CPU clock) for ``python -m pstats FILE``.
+loop (CPU clock) for ``python -m pstats FILE``. ``--of M --every K`` generates M specs (those of
+``batch.py --big M``) and runs every K-th, up to ``--specs`` of them (a sample of the big set);
+``--dir DIR`` keeps the run folders and their records in ``DIR/runs/index.jsonl`` (compare two
+with ``benchmarks/batch_compare.py``); ``--per-spec`` prints each family's CPU per spec by stage
+(median, max) and a histogram.
 """
 
 from __future__ import annotations
@@ -68,15 +73,48 @@ def instrument(acc: dict[str, float]) -> None:
     os.fsync = lambda fd: (acc.__setitem__("fsyncs", acc.get("fsyncs", 0) + 1), real(fd))[1]
 
 
+def family(key: str) -> str:
+    """A generated spec's family: its name without the seed or variant number."""
+    return key.rsplit("-", 1)[0]
+
+
+def per_spec_table(per: list[tuple[str, float, dict[str, float]]]) -> None:
+    """Per family: specs, CPU per spec (median, max) and each stage's median (ms); then a
+    histogram of CPU per spec (100 ms bins)."""
+    import statistics
+
+    fams: dict[str, list] = {}
+    for key, cpu, parts in per:
+        fams.setdefault(family(key), []).append((cpu, parts))
+    labels = ("train stage", "  simulate()", "  write_rollouts()", "verify stage")
+    print("| family | specs | CPU ms median | max | " + " | ".join(labels) + " |")
+    print("|---|---|---|---|" + "---|" * len(labels))
+    for fam, rows in sorted(fams.items()):
+        cpus = [1000 * c for c, _ in rows]
+        meds = [1000 * statistics.median(p.get(lab, 0.0) for _, p in rows) for lab in labels]
+        print(f"| {fam} | {len(rows)} | {statistics.median(cpus):.0f} | {max(cpus):.0f} | "
+              + " | ".join(f"{m:.0f}" for m in meds) + " |")  # fmt: skip
+    bins: dict[int, int] = {}
+    for _, cpu, _p in per:
+        bins[int(cpu * 10)] = bins.get(int(cpu * 10), 0) + 1
+    print("CPU per spec (s): " + ", ".join(f"[{b / 10:.1f}, {(b + 1) / 10:.1f}) {n}"
+                                          for b, n in sorted(bins.items())))  # fmt: skip
+    worst = sorted(per, key=lambda r: -r[1])[:8]
+    print("costliest: " + ", ".join(f"{k} {1000 * c:.0f} ms" for k, c, _ in worst))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--specs", type=int, default=30)
     ap.add_argument("--dir", type=Path, default=None, help="work here (default: a temp folder)")
     ap.add_argument("--profile", type=Path, default=None, help="write a cProfile here")
+    ap.add_argument("--of", type=int, default=0, help="generate this many (default: --specs)")
+    ap.add_argument("--every", type=int, default=1, help="run every K-th generated spec")
+    ap.add_argument("--per-spec", action="store_true", help="CPU per spec by family and stage")
     args = ap.parse_args(argv)
     tmp = args.dir or Path(tempfile.mkdtemp(prefix="pinstt-batch-cost-"))
     shutil.rmtree(tmp / "runs", ignore_errors=True)
-    specs = bench.generate(tmp / "specs", args.specs)
+    specs = bench.generate(tmp / "specs", max(args.of, args.specs))[:: args.every][: args.specs]
     from pinstt_cli.pipeline.batch.jobs import Job
     from pinstt_cli.pipeline.batch.worker import run_job, warm_up
 
@@ -89,7 +127,12 @@ def main(argv: list[str] | None = None) -> int:
     c0, t0 = time.process_time(), time.perf_counter()
     if prof is not None:
         prof.enable()
-    recs = [run_job(j) for j in jobs]
+    recs, per = [], []
+    for j in jobs:
+        before, c = dict(acc), time.process_time()
+        recs.append(run_job(j))
+        per.append((j.key, time.process_time() - c,
+                    {k: v - before.get(k, 0.0) for k, v in acc.items()}))  # fmt: skip
     if prof is not None:
         prof.disable()
         prof.dump_stats(str(args.profile))
@@ -102,12 +145,17 @@ def main(argv: list[str] | None = None) -> int:
         if label != "fsyncs":
             print(f"| {label} | {v:.2f} | {1000 * v / n:.0f} |")
     print(f"| fsyncs (count) | {acc.get('fsyncs', 0)} | {acc.get('fsyncs', 0) / n:.1f} per spec |")
+    if args.per_spec:
+        per_spec_table(per)
     outcome = sorted((Path(r["out_dir"]).name, r["status"], r.get("tube_sha256")) for r in recs)
     digest = hashlib.sha256(json.dumps(outcome).encode()).hexdigest()[:16]
     print(f"statuses: {sorted({r['status'] for r in recs})}; digest of (run, status, tube hash): "
           f"{digest}")  # fmt: skip
     if args.dir is None:
         shutil.rmtree(tmp, ignore_errors=True)
+    else:  # the records, for benchmarks/batch_compare.py DIR_BEFORE DIR_AFTER
+        lines = "".join(json.dumps(r) + "\n" for r in recs)
+        (tmp / "runs" / "index.jsonl").write_text(lines, encoding="utf-8")
     return 0
 
 

@@ -142,6 +142,29 @@ class Plant:
         """dx/dt for states x (K, state_dim), inputs u (K, input_dim), disturbance w."""
         raise NotImplementedError
 
+    # Optional: one rollout's forms on Python floats (lists), for a simulation of one rollout
+    # where numpy's per-call cost is most of a step (sim/float_step.py). A plant that has them
+    # defines ``rhs_floats(t, x, u, w) -> list`` (and ``actuate_floats(x, v) -> list`` when it
+    # overrides :meth:`actuate`) next to the array forms, with the same operations in the same
+    # order on one row, so the same numbers bit for bit (tests/test_float_step.py compares).
+    rhs_floats: Any = None
+    actuate_floats: Any = None
+
+    def float_forms(self) -> tuple[Any, Any] | None:
+        """(rhs_floats, actuate_floats) bound to this plant, or None when its class lacks them:
+        each float form must come from the class that defines the array form it mirrors (a
+        subclass that overrides ``rhs`` or ``actuate`` without its float form gets None)."""
+        pairs = []
+        for name in ("rhs", "actuate"):
+            owner = next(c for c in type(self).__mro__ if name in c.__dict__)
+            if owner is Plant and name == "actuate":  # the identity
+                pairs.append(_identity_command)
+                continue
+            if f"{name}_floats" not in owner.__dict__:
+                return None
+            pairs.append(getattr(self, f"{name}_floats"))
+        return pairs[0], pairs[1]
+
     # -- validation ------------------------------------------------------------------------
     @classmethod
     def check_parameters(
@@ -173,3 +196,7 @@ class Plant:
         if order is None:
             order = parameters.get("order", cls.PARAMETERS["order"].default)
         return n * int(order) + cls.INTERNAL
+
+
+def _identity_command(x: list[float], v: list[float]) -> list[float]:
+    return v

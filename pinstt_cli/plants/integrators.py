@@ -3,6 +3,8 @@ pure-feedback example (the paper's forms)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .base import Param, Plant
@@ -15,6 +17,9 @@ class SingleIntegrator(Plant):
 
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
         return u + w
+
+    def rhs_floats(self, t: float, x: list, u: list, w: list) -> list:
+        return [a + b for a, b in zip(u, w, strict=True)]
 
 
 class OmnidirectionalRobot(Plant):
@@ -56,12 +61,24 @@ class OmnidirectionalRobot(Plant):
         body = v * np.cos(th) + v[:, ::-1] * (np.sin(th) * self._FLIP)
         return np.concatenate((body, (-self.params["heading_gain"]) * th), axis=1)
 
+    def actuate_floats(self, x: list, v: list) -> list:
+        th = x[2]
+        c, s = math.cos(th), math.sin(th)
+        f0, f1 = s * 1.0, s * -1.0  # sin(theta) * _FLIP
+        return [v[0] * c + v[1] * f0, v[1] * c + v[0] * f1, (-self.params["heading_gain"]) * th]
+
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
         th = x[:, 2:3]
         v = u[:, :2]
         # R_2(theta) (v_1, v_2) = v cos(theta) + (-v_2, v_1) sin(theta)
         world = v * np.cos(th) - v[:, ::-1] * (np.sin(th) * self._FLIP)
         return np.concatenate((world, u[:, 2:]), axis=1) + w
+
+    def rhs_floats(self, t: float, x: list, u: list, w: list) -> list:
+        th = x[2]
+        c, s = math.cos(th), math.sin(th)
+        f0, f1 = s * 1.0, s * -1.0
+        return [u[0] * c - u[1] * f0 + w[0], u[1] * c - u[0] * f1 + w[1], u[2] + w[2]]
 
 
 class DoubleIntegrator(Plant):
@@ -86,6 +103,9 @@ class DoubleIntegrator(Plant):
 
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
         return np.concatenate((x[:, self.n :], u), axis=1) + w
+
+    def rhs_floats(self, t: float, x: list, u: list, w: list) -> list:
+        return [a + b for a, b in zip(x[self.n :] + u, w, strict=True)]
 
 
 class ChainIntegrator(Plant):
@@ -125,6 +145,9 @@ class ChainIntegrator(Plant):
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
         return np.concatenate((x[:, self.n :], u), axis=1) + w
 
+    def rhs_floats(self, t: float, x: list, u: list, w: list) -> list:
+        return [a + b for a, b in zip(x[self.n :] + u, w, strict=True)]
+
 
 class NonlinearPureFeedback(Plant):
     """A nonlinear pure-feedback plant with N = 2 (elementwise on each of the n axes):
@@ -156,3 +179,15 @@ class NonlinearPureFeedback(Plant):
         dx1 = p["a"] * np.sin(x1) + g1 * x2
         dx2 = g2 * u - x2 * (p["damping"] + p["cubic"] * (x2 * x2))
         return np.concatenate((dx1, dx2), axis=1) + w
+
+    def rhs_floats(self, t: float, x: list, u: list, w: list) -> list:
+        p, n = self.params, self.n
+        a, b, gain, damp, cubic = p["a"], p["b"], p["gain"], p["damping"], p["cubic"]
+        g2a, g2b = gain * (1.0 + b), gain * b
+        dx1, dx2 = [], []
+        for x1, x2, ui in zip(x[:n], x[n:], u, strict=True):
+            c = math.cos(x1)
+            c2 = c * c
+            dx1.append(a * math.sin(x1) + (1.0 + b * c2) * x2)
+            dx2.append((g2a - g2b * c2) * ui - x2 * (damp + cubic * (x2 * x2)))
+        return [v + wi for v, wi in zip(dx1 + dx2, w, strict=True)]

@@ -126,12 +126,34 @@ class Unicycle(Plant):
         along, side = self.body_command(x, v)
         return np.stack((along, side / d), axis=1)
 
+    def actuate_floats(self, x: list, v: list) -> list:
+        d = self._d()
+        c, s = math.cos(x[2]), math.sin(x[2])
+        along = v[0] * c + v[1] * s
+        side = v[1] * c - v[0] * s
+        if d == 0.0:  # turn()
+            speed = max(math.sqrt(along * along + side * side), self.U_TURN)
+            return [along, self.params["heading_gain"] * side / speed]
+        cap = getattr(self, "cap", None)  # body_command()
+        if cap is not None:
+            speed = math.sqrt(along * along + side * side)
+            scale = cap / max(speed, 1e-300) if speed > cap else 1.0
+            along, side = along * scale, side * scale
+        return [along, side / d]
+
     def rhs(self, t: float, x: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
         th, d = x[:, 2], self._d()
         c, s = np.cos(th), np.sin(th)
         v, om = u[:, 0], u[:, 1]
         side = d * om
         return np.stack((v * c - side * s, v * s + side * c, om), axis=1) + w
+
+    def rhs_floats(self, t: float, x: list, u: list, w: list) -> list:
+        th, d = x[2], self._d()
+        c, s = math.cos(th), math.sin(th)
+        v, om = u[0], u[1]
+        side = d * om
+        return [v * c - side * s + w[0], v * s + side * c + w[1], om + w[2]]
 
 
 class KinematicBicycle(Unicycle):

@@ -124,6 +124,11 @@ def all_below_one(a: np.ndarray) -> bool:
     return bool(_max(a) < 1.0)
 
 
+def fmax(a: float, b: float) -> float:
+    """``np.maximum`` of two floats: NaN when either is."""
+    return a if (a != a or a >= b) else b
+
+
 def _row_sumsq(d: np.ndarray) -> np.ndarray:
     """sum_i d_i^2 per row, (K, n) -> (K,), column by column: the same rounding for a row
     whatever K is (so batching cannot change results), and faster than a reduction over a
@@ -227,3 +232,50 @@ class FunnelController:
             e_inner = ea if e_inner is None else np.maximum(e_inner, ea)
             cmd = (self._m[j] * np.arctanh(e)) / (gamma * (1.0 - e * e))  # r_{k+1}
         return ControlStep(cmd, e1, e_inner, bad, bad_stage)
+
+    def control_floats(
+        self,
+        t: float,
+        x: list[float],
+        c: list[float],
+        r: float,
+        p: list[list[float]],
+        velocity: list[float] | None = None,
+        acceleration: list[float] | None = None,
+    ) -> tuple[list[float], float, float | None, int]:
+        """:meth:`control` for one rollout on Python floats: ``x`` its state (stages x_1..x_N
+        first, n each), ``c`` (n,), ``p`` p_k (n,) per stage k >= 2. Returns (command, e1,
+        e_inner or None when N = 1, the first stage that failed or 0). The same operations
+        in the same order as :meth:`control` on one row (the same numbers; a test compares)."""
+        n = self.n
+        d = [a - b for a, b in zip(x[:n], c, strict=True)]
+        s = d[0] * d[0]
+        for v in d[1:]:
+            s = s + v * v
+        e1 = math.sqrt(s) / r if r > 0.0 else math.inf
+        bad = 0 if e1 < 1.0 else 1  # also NaN and a tube radius r <= 0
+        g = self._m1 * math.atanh(e1 if bad == 0 else 0.0)
+        cmd = [g * v for v in d]
+        if velocity is not None:
+            cmd = [a + b for a, b in zip(cmd, velocity, strict=True)]
+        if bad:
+            cmd = [0.0] * n
+        e_inner = None
+        for k in range(2, self.order + 1):
+            j = k - 2
+            q = self._q[j]
+            decay = math.exp(-self._mu[j] * t)
+            gamma = [(pk - q) * decay + q for pk in p[j]]
+            xk = x[(k - 1) * n : k * n]
+            e = [(a - b) / gm for a, b, gm in zip(xk, cmd, gamma, strict=True)]
+            ea = abs(e[0])
+            for v in e[1:]:
+                ea = fmax(ea, abs(v))
+            if not ea < 1.0:
+                bad = bad or k
+                e = [0.0] * n
+            e_inner = ea if e_inner is None else fmax(e_inner, ea)
+            m = self._m[j]
+            cmd = [(m * math.atanh(v)) / (gm * (1.0 - v * v))
+                   for v, gm in zip(e, gamma, strict=True)]  # fmt: skip
+        return cmd, e1, e_inner, bad

@@ -36,6 +36,11 @@ unsaturated input, so it is claimed only for rollouts that never saturated.
 
 Metrics are computed at every step, in chunks of steps so memory stays bounded; trajectories
 are kept every ``record_every``-th sample (always including t = 0 and t_c).
+
+Numerics: the tube is evaluated at every control time before the steps, in one batched pass,
+with BLAS on one thread (OpenBLAS's threads cost far more than they save on products of
+(T, 32) by (32, 32), and the sums a threaded product makes depend on the core count); one
+rollout is stepped on Python floats (:mod:`.float_step`, the same numbers as the array loop).
 """
 
 from __future__ import annotations
@@ -51,10 +56,12 @@ import numpy as np
 from .. import geometry
 from ..errors import InputError
 from ..plants import make_plant
+from ..proof.blas import single_threaded_blas
 from ..spec import Spec, agent_specs
 from ..tube import FleetTube, Tube
 from .controller import ControllerConfig, FunnelController
 from .disturbance import make_disturbance
+from .float_step import FloatRollout
 from .metric_accumulator import MetricAccumulator, accumulate_chunk
 from .rollout_metrics import (  # noqa: F401  (Rollouts and FleetRollouts are re-exported)
     METRIC_FIELDS,
@@ -279,7 +286,8 @@ def _batch(
         ys, stops, a0 = [], [], 0
         for a, g in enumerate(gens):
             try:
-                a0, _b, y, stop = next(g)
+                with single_threaded_blas():  # the tube's products: see the module doc
+                    a0, _b, y, stop = next(g)
             except StopIteration as done:
                 results[a] = done.value
                 continue
@@ -371,6 +379,11 @@ def batch_steps(
     c_rows = centers[:, None, :]
     v_rows = None if velocity is None else velocity[:, None, :]
     a_rows = None if accel is None else accel[:, None, :]
+    # one rollout: the same steps on Python floats (sim/float_step: the same numbers)
+    forms = plant.float_forms() if kk == 1 and hasattr(ctrl, "control_floats") else None
+    fl = None if forms is None else FloatRollout(
+        plant, forms, ctrl, x, p, (centers, radii, velocity, accel), times, lim_list
+    )  # fmt: skip
     for a in range(0, steps + 1, chunk):
         with np.errstate(over="ignore", invalid="ignore"):  # blow-ups: isfinite below
             b = min(a + chunk, steps + 1)
@@ -380,7 +393,10 @@ def batch_steps(
             if not held:
                 tm = 0.5 * (times[a:b] + times[np.minimum(np.arange(a, b) + 1, steps)])
                 w_mid = dist.block(tm, np.arange(a, b))
-            for j in range(a, b):
+            if fl is not None:
+                fl.run(a, b, w_at, None if held else w_mid, (buf_x, buf_u, buf_e1, buf_ei))
+                stop[0], stop_kind[0], saturated[0] = fl.stop, fl.kind, fl.saturated
+            for j in range(a, b) if fl is None else ():
                 t = tlist[j]
                 stages = [x[:, sl] for sl in slices] if order > 1 else [x[:, :n]]
                 c0 = perf()
@@ -441,6 +457,8 @@ def batch_steps(
                 acc, times, a, b, buf_x, buf_u, buf_e1, buf_ei, stop, plant, rec_pos, outs
             )
         yield a, b, buf_x[: b - a, :, :n], stop
+    if fl is not None:
+        ctime = fl.ctime
     last = np.minimum(np.searchsorted(rec_idx, stop, side="right") - 1, tr - 1)
     metrics = acc.finish(times, stop, stop_kind, centers, radii)
     metrics["controller_time"] = np.full(kk, ctime / (steps + 1) / kk)

@@ -186,6 +186,27 @@ class TrackingController:
             cmd = np.where(bad[:, None], 0.0, cmd)
         return ControlStep(cmd, e1, e_inner, bad, bad_stage)
 
+    def control_floats(self, t, x, c, r, p, velocity=None, acceleration=None):
+        """:meth:`control` for one rollout on Python floats (the interface of
+        :meth:`~pinstt_cli.sim.controller.FunnelController.control_floats`; the same
+        operations in the same order, so the same numbers)."""
+        n = self.n
+        d = [a - b for a, b in zip(x[:n], c, strict=True)]
+        s = d[0] * d[0]
+        for v in d[1:]:
+            s = s + v * v
+        e1 = math.sqrt(s) / r if r > 0.0 else math.inf
+        dv = [a - b for a, b in zip(x[n : 2 * n], velocity, strict=True)]
+        two, sq = 2.0 * self.omega, self.omega * self.omega
+        cmd = [a - two * b - sq * e for a, b, e in zip(acceleration, dv, d, strict=True)]
+        s = dv[0] * dv[0]
+        for v in dv[1:]:
+            s = s + v * v
+        e_inner = math.sqrt(s) / self._vbar
+        if e1 < 1.0:
+            return cmd, e1, e_inner, 0
+        return [0.0] * n, e1, e_inner, 1
+
 
 # --- the law from a spec ------------------------------------------------------------------
 def tracking_bounds(spec, a_c: float, start_velocity, l_r: float) -> TrackingBounds:
