@@ -75,3 +75,28 @@ def test_a_fleet_of_two() -> None:
     last = _check(ros, subs, prefixes, palettes, geometry.Obstacles.from_task(spec.task))
     ids = [e["id"] for e in json.loads(last)["entities"]]
     assert ids.count("obstacle/post") == 1 and "agent/a1/robot/1" in ids
+
+
+def test_templates_with_a_heading_and_a_failed_robot() -> None:
+    """The robots' templates (omnidirectional: ball and heading arrow; one rollout stopped by
+    leaving the tube, drawn red after it stopped) give the builders' bytes at every scene."""
+    from sim_helpers import sim_spec
+
+    spec = sim_spec("omnidirectional_robot", disturbance={"kind": "uniform", "bound": 3.0},
+                    gains=[0.5])  # fmt: skip
+    ro = simulate(straight_tube(spec), rollouts=2, seed=3, record_every=5)
+    assert (ro.last < ro.t.size - 1).any()  # some robot failed: its red template is used
+    _check([ro], [spec], [""], [SCENE_PALETTE], geometry.Obstacles.from_task(spec.task))
+
+
+def test_a_template_refuses_what_json_refuses() -> None:
+    import math
+
+    import pytest
+
+    from pinstt_cli.outputs.scene_text import Template, _stand_in
+
+    tpl = Template(f'{{"a":{_stand_in(0)!r},"b":[{_stand_in(1)!r},{_stand_in(0)!r}]}}', 2)
+    assert tpl.fill([0.1, -2.5e-300]) == '{"a":0.1,"b":[-2.5e-300,0.1]}'
+    with pytest.raises(ValueError):
+        tpl.fill([math.nan, 1.0])

@@ -60,8 +60,17 @@ def _pose(p: Any, orientation: dict[str, float] | None = None) -> dict[str, Any]
 
 
 def _sphere(center: Any, radius: float, color: dict[str, float]) -> dict[str, Any]:
-    d = 2.0 * float(radius)  # Foxglove's size is the diameter
-    return {"pose": _pose(center), "size": {"x": d, "y": d, "z": d}, "color": color}
+    return _sphere_at(vec3(center), 2.0 * float(radius), color)  # Foxglove's size: diameter
+
+
+def _sphere_at(pos: dict[str, float], d: float, color: dict[str, float]) -> dict[str, Any]:
+    """A sphere at position ``pos`` (a Point3) of diameter ``d``: the numbers as given."""
+    return {"pose": {"position": pos, "orientation": _IDENTITY}, "size": {"x": d, "y": d, "z": d},
+            "color": color}  # fmt: skip
+
+
+def _point(v: Any) -> dict[str, float]:
+    return {"x": v[0], "y": v[1], "z": v[2]}
 
 
 def _cube(center: Any, size: Any, color: dict[str, float]) -> dict[str, Any]:
@@ -184,7 +193,18 @@ def fixed_entities(ns: int, task: Any) -> list[dict]:
 
 def tube_entity(ns: int, ro: Any, i: int, palette: Palette = SCENE_PALETTE) -> dict:
     """The tube ball B(c(t), r(t)) at recorded sample i."""
-    return _entity(ns, "tube", spheres=[_sphere(ro.center[i], ro.radius[i], palette.tube)])
+    return tube_layout(ns, tube_numbers(ro, i), palette)
+
+
+def tube_numbers(ro: Any, i: int) -> list[float]:
+    """The numbers the tube ball shows at recorded sample i: its centre's x, y, z, diameter."""
+    return [*vec3(ro.center[i]).values(), 2.0 * float(ro.radius[i])]
+
+
+def tube_layout(ns: int, nums: list[float], palette: Palette = SCENE_PALETTE) -> dict:
+    """The tube ball's entity around :func:`tube_numbers`' numbers (put in as they are: the
+    scene's text is made from this entity with stand-ins for them, outputs/scene_text.py)."""
+    return _entity(ns, "tube", spheres=[_sphere_at(_point(nums), nums[3], palette.tube)])
 
 
 def still_obstacles(obs: Any) -> set[int]:
@@ -220,29 +240,45 @@ def robot_entities(
 ) -> list[dict]:
     """The robots of rollout rows ``rows`` at recorded sample i (a stopped one where it
     stopped, red if it failed)."""
-    n = task.dim
     scale = max(float(task.min_radius), 1e-3)
     ents = []
     for row in rows:
-        k = min(i, int(ro.last[row]))
-        y = ro.x[row, k, :n]
-        color = palette.robot if (ro.satisfied[row] or i <= ro.last[row]) else RED
-        prims: dict[str, list] = {"spheres": [_sphere(y, 0.25 * scale, color)]}
-        if ro.plant in HEADING_PLANTS:
-            th = float(ro.x[row, k, 2])
-            quat = {"x": 0.0, "y": 0.0, "z": math.sin(th / 2), "w": math.cos(th / 2)}
-            prims["arrows"] = [
-                {
-                    "pose": _pose(y, quat),
-                    "shaft_length": 1.0 * scale,
-                    "shaft_diameter": 0.15 * scale,
-                    "head_length": 0.4 * scale,
-                    "head_diameter": 0.35 * scale,
-                    "color": color,
-                }
-            ]
-        ents.append(_entity(ns, f"robot/{int(ro.rollout_ids[row])}", **prims))
+        nums, failed = robot_numbers(ro, task, i, row)
+        eid = f"robot/{int(ro.rollout_ids[row])}"
+        ents.append(robot_layout(ns, eid, nums, scale, RED if failed else palette.robot))
     return ents
+
+
+def robot_numbers(ro: Any, task: Any, i: int, row: int) -> tuple[list[float], bool]:
+    """The numbers rollout row ``row``'s robot shows at recorded sample i (its position's x,
+    y, z and, for a plant with a heading, its heading quaternion's z and w), and whether it
+    is drawn failed (red: stopped by a violation before sample i)."""
+    k = min(i, int(ro.last[row]))
+    nums = list(vec3(ro.x[row, k, : task.dim]).values())
+    if ro.plant in HEADING_PLANTS:
+        th = float(ro.x[row, k, 2])
+        nums += [math.sin(th / 2), math.cos(th / 2)]
+    return nums, not (ro.satisfied[row] or i <= ro.last[row])
+
+
+def robot_layout(ns: int, eid: str, nums: list[float], scale: float,
+                 color: dict[str, float]) -> dict:  # fmt: skip
+    """A robot's entity around :func:`robot_numbers`' numbers (put in as they are): a ball
+    and, with a heading, an arrow along it."""
+    prims: dict[str, list] = {"spheres": [_sphere_at(_point(nums), 2.0 * (0.25 * scale), color)]}
+    if len(nums) > 3:
+        quat = {"x": 0.0, "y": 0.0, "z": nums[3], "w": nums[4]}
+        prims["arrows"] = [
+            {
+                "pose": {"position": _point(nums), "orientation": quat},
+                "shaft_length": 1.0 * scale,
+                "shaft_diameter": 0.15 * scale,
+                "head_length": 0.4 * scale,
+                "head_diameter": 0.35 * scale,
+                "color": color,
+            }
+        ]
+    return _entity(ns, eid, **prims)
 
 
 HEADING_PLANTS = ("omnidirectional_robot", "unicycle", "kinematic_bicycle")  # x[2] is theta

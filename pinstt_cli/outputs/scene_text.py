@@ -15,18 +15,22 @@ same numbers), and one encoder serves every entity.
 from __future__ import annotations
 
 import json
+import math
 from typing import Any
 
 import numpy as np
 
 from .foxglove_scene import (
+    RED,
     _stamp,
     fixed_entities,
     obstacle_entities,
-    robot_entities,
+    robot_layout,
+    robot_numbers,
     still_obstacles,
     trail_entity,
-    tube_entity,
+    tube_layout,
+    tube_numbers,
 )
 
 _SHARED = ("workspace",)  # with the obstacles: drawn once, from the first agent
@@ -47,6 +51,44 @@ def _stamp_text(ns: int) -> str:
     """``'{"timestamp":' + dumps(_stamp(ns))``: two ints, which JSON writes as Python does."""
     stamp = _stamp(int(ns))
     return f'{{"timestamp":{{"sec":{stamp["sec"]},"nsec":{stamp["nsec"]}}}'
+
+
+def _stand_in(k: int) -> float:
+    """The k-th number stand-in of a template: a float whose text (repr) is unlike any number
+    an entity holds of its own (its sizes and colours)."""
+    return float(f"7.{k:03d}5319642087e+301")
+
+
+class Template:
+    """An entity's JSON text after its timestamp with its numbers left out: made once from
+    the entity its layout function builds around stand-ins (:func:`_stand_in`), filled with
+    each scene's numbers as ``json`` writes them (``float.__repr__``; a number that is not
+    finite raises ValueError, as ``json.dumps(..., allow_nan=False)`` does)."""
+
+    def __init__(self, tail: str, count: int) -> None:
+        marks = {repr(_stand_in(k)): k for k in range(count)}
+        self.pieces: list[str] = []
+        self.slots: list[int] = []
+        rest = tail
+        while True:
+            at = [(rest.find(m), m) for m in marks if m in rest]
+            if not at:
+                break
+            pos, mark = min(at)
+            self.pieces.append(rest[:pos])
+            self.slots.append(marks[mark])
+            rest = rest[pos + len(mark) :]
+        self.pieces.append(rest)
+
+    def fill(self, nums: list[float]) -> str:
+        if not all(map(math.isfinite, nums)):
+            raise ValueError(f"Out of range float values are not JSON compliant: {nums!r}")
+        texts = [repr(float(v)) for v in nums]
+        out = [self.pieces[0]]
+        for slot, piece in zip(self.slots, self.pieces[1:], strict=True):
+            out.append(texts[slot])
+            out.append(piece)
+        return "".join(out)
 
 
 def agent_entities(ents: list[dict], prefix: str, first: bool) -> list[dict]:
@@ -77,6 +119,7 @@ class SceneText:
         # per agent, in scene order: a still entity's text after its timestamp (str), or
         # what is drawn anew each time: "tube", or a moving obstacle's index (int)
         self._plan: list[list[str | int]] | None = None
+        self._templates: dict[tuple, Template] = {}  # the moving entities' (tube, robot, trail)
 
     def _tail(self, ent: dict, ns: int) -> str:
         text, head = dumps(ent), _stamp_text(ns)
@@ -103,6 +146,45 @@ class SceneText:
                 self._plan.append(plan)
         return self._plan
 
+    def _template(self, key: tuple, ent: dict, count: int, ns: int) -> Template:
+        """The template of ``key`` (made from ``ent``, built around ``count`` stand-ins)."""
+        if key not in self._templates:
+            self._templates[key] = Template(self._tail(ent, ns), count)
+        return self._templates[key]
+
+    def _tube(self, ns: int, a: int, ro: Any, i: int, prefix: str, pal: Any) -> str:
+        nums = tube_numbers(ro, i)
+        key = ("tube", a)
+        if key not in self._templates:
+            stand = [_stand_in(k) for k in range(len(nums))]
+            self._template(key, {**tube_layout(ns, stand, pal), "id": prefix + "tube"},
+                           len(nums), ns)  # fmt: skip
+        return self._templates[key].fill(nums)
+
+    def _robots(self, ns: int, a: int, ro: Any, task: Any, i: int, prefix: str, pal: Any,
+                first: bool) -> list[str]:  # fmt: skip
+        scale = max(float(task.min_radius), 1e-3)
+        out = []
+        for row in self.rows:
+            nums, failed = robot_numbers(ro, task, i, row)
+            key = ("robot", a, row, failed)
+            if key not in self._templates:
+                stand = [_stand_in(k) for k in range(len(nums))]
+                ent = robot_layout(ns, f"robot/{int(ro.rollout_ids[row])}", stand, scale,
+                                   RED if failed else pal.robot)  # fmt: skip
+                (ent,) = agent_entities([ent], prefix, first)
+                self._template(key, ent, len(nums), ns)
+            out.append(self._templates[key].fill(nums))
+        return out
+
+    def _trail(self, ns: int, a: int, ro: Any, prefix: str, pal: Any, first: bool) -> Template:
+        key = ("trail", a)
+        if key not in self._templates:
+            (trail,) = agent_entities([trail_entity(ns, ro, 0, _stand_in(0), self.scale,
+                                                    pal.trail)], prefix, first)  # fmt: skip
+            self._template(key, trail, 1, ns)
+        return self._templates[key]
+
     def _positions(self, q: int) -> Any:
         """The obstacles at the q-th scene's time: every scene's at once (each obstacle's
         offset is elementwise in t, so the same numbers as one time at a time)."""
@@ -128,15 +210,11 @@ class SceneText:
                 if isinstance(step, int):
                     parts.append(dumps(drawn[step]))  # an obstacle: shared, never prefixed
                 elif step == "tube":
-                    parts.append(dumps({**tube_entity(ns, ro, i, pal),
-                                        "id": prefix + "tube"}))  # fmt: skip
+                    parts.append(head + self._tube(ns, a, ro, i, prefix, pal))
                 else:
                     parts.append(head + step)
-            robots = robot_entities(ns, ro, task, i, self.rows, pal)
-            parts.extend(dumps(e) for e in agent_entities(robots, prefix, first))
-            marker = "@pinstt-trail@"
-            trail = trail_entity(ns, ro, 0, marker, self.scale, pal.trail)
-            (trail,) = agent_entities([trail], prefix, first)
-            parts.append(dumps(trail).replace(f'"{marker}"', trails[a]))
+            parts.extend(head + r for r in self._robots(ns, a, ro, task, i, prefix, pal, first))
+            trail = self._trail(ns, a, ro, prefix, pal, first)  # the points: spliced text
+            parts.append(head + trail.pieces[0] + trails[a] + trail.pieces[1])
         parts.extend(dumps(e) for e in visit_ents)
         return '{"deletions":' + dumps(deletions) + ',"entities":[' + ",".join(parts) + "]}"
