@@ -120,13 +120,35 @@ def _two_crossing() -> str:
     return _fleet_yaml([([-6, 0], [6, 0], 0.3), ([0, -6], [0, 6], 0.3)])
 
 
+def _train_and_prove(spec, **kw):
+    """``train(spec)`` and the certificate of the tube it returns: the verifier in the training
+    loop (``verify``, the default) is recorded, and its last call was on the tube returned
+    (checked by the tube's sha256, which covers every weight), so its certificate is what
+    ``verify(tube)`` would give again (verify is deterministic); one proof instead of two."""
+    seen: list[tuple[str, object]] = []
+
+    def verifier(tube):
+        cert = verify_fleet(tube)
+        seen.append((tube.sha256, cert))
+        return cert
+
+    tube = train(spec, verifier=verifier, **kw).tube
+    assert seen and seen[-1][0] == tube.sha256, "the last proof was not of the tube returned"
+    return tube, seen[-1][1]
+
+
 @pytest.fixture(scope="module")
-def crossing_fleet() -> FleetTube:
-    spec = load_spec_text(_two_crossing())
-    return train(spec).tube
+def crossing() -> tuple[FleetTube, FleetCertificate]:
+    return _train_and_prove(load_spec_text(_two_crossing()))
 
 
-def test_joint_training_separates_crossing_agents(crossing_fleet: FleetTube) -> None:
+@pytest.fixture(scope="module")
+def crossing_fleet(crossing) -> FleetTube:
+    return crossing[0]
+
+
+def test_joint_training_separates_crossing_agents(crossing) -> None:
+    crossing_fleet, cert = crossing
     tr = crossing_fleet.metadata["training"]
     assert tr["converged"] and tr["verified"] == "certified"
     assert crossing_fleet.agents == ("a0", "a1")
@@ -136,7 +158,6 @@ def test_joint_training_separates_crossing_agents(crossing_fleet: FleetTube) -> 
     dc, dr = crossing_fleet.derivative(t)
     assert dc.shape == (101, 2, 2) and dr.shape == (101, 2)
     assert np.linalg.norm(c[:, 0] - c[:, 1], axis=1).min() > (r[:, 0] + r[:, 1]).max() * 0.5
-    cert = verify_fleet(crossing_fleet)
     assert cert.certified and cert.weakest_pair.agents == ("a0", "a1")
     assert cert.weakest_pair.min_margin >= 0
 
@@ -164,8 +185,8 @@ def test_fleet_checkpoint_round_trip_and_tamper(crossing_fleet: FleetTube, tmp_p
         load_tube(tmp_path / "renamed.pt")
 
 
-def test_fleet_certificate_round_trip(crossing_fleet: FleetTube) -> None:
-    cert = verify_fleet(crossing_fleet)
+def test_fleet_certificate_round_trip(crossing) -> None:
+    cert = crossing[1]
     data = json.loads(cert.to_json())
     assert data["schema_version"] == 4
     assert [c["kind"] for c in data["constraints"]] == ["separation"]
@@ -220,10 +241,10 @@ def test_library_train_and_verify_dispatch_on_a_fleet() -> None:
     assert isinstance(cert, FleetCertificate) and cert.certified
 
 
-def test_load_certificate_reads_a_fleet_certificate(crossing_fleet: FleetTube, tmp_path) -> None:
+def test_load_certificate_reads_a_fleet_certificate(crossing, tmp_path) -> None:
     from pinstt_cli.proof.certificate import certificate_mismatch, load_certificate
 
-    cert = verify_fleet(crossing_fleet)
+    crossing_fleet, cert = crossing
     path = tmp_path / "certificate.json"
     path.write_text(cert.to_json())
     back = load_certificate(path)
@@ -241,10 +262,10 @@ def test_load_certificate_reads_a_fleet_certificate(crossing_fleet: FleetTube, t
 def test_an_impossible_swap_stops_on_a_stall_not_converged(monkeypatch) -> None:
     from pinstt_cli.learn import training
 
-    # the test's patience: 40 epochs without progress (the product's is 1000); the stall
-    # detector fires the same way at any patience, and the swap stops near epoch 100 instead
-    # of 240 (with 100); a detector that never fires runs the 4000 epochs and fails below
-    monkeypatch.setattr(training, "FLEET_STALL_EPOCHS", 40)
+    # the test's patience: 20 epochs without progress (the product's is 1000); the stall
+    # detector fires the same way at any patience, and the swap stops near epoch 77 (97 with
+    # 40, 240 with 100); a detector that never fires runs the 4000 epochs and fails below
+    monkeypatch.setattr(training, "FLEET_STALL_EPOCHS", 20)
     # a corridor 0.36 m wide: two balls of radius >= 0.1 cannot pass each other in it, so the
     # swap is impossible for any horizon; training says "not converged" (exit 1), early
     yaml = (
@@ -290,9 +311,8 @@ def test_fleets_with_a_map_and_moving_obstacles_are_certified(name: str) -> None
     }
     specs_dir = Path(__file__).resolve().parents[1] / "specs"
     spec = load_spec_text(texts[name], base=specs_dir)
-    fleet = train(spec).tube
+    fleet, cert = _train_and_prove(spec)
     assert fleet.metadata["training"]["converged"]
-    cert = verify_fleet(fleet)
     assert cert.certified, (cert.reason, cert.counterexample)
     # every agent's own certificate covers the map's boxes and the moving obstacles
     assert all(c.certified for c in cert.agent_certificates)
@@ -379,10 +399,10 @@ def test_a_one_lane_corridor_is_shared_by_waiting() -> None:
         "    - {name: west, start: {center: [7.2, 2.4], radius: 0.13}, target: {center: [0.8, 2.4], radius: 0.13}}\n"  # noqa: E501
         "system: {plant: single_integrator}\n"
     )
-    fleet = train(load_spec_text(yaml)).tube
+    fleet, cert = _train_and_prove(load_spec_text(yaml))
     tr = fleet.metadata["training"]
     assert tr["converged"] and tr["verified"] == "certified", tr["route"]
-    assert verify_fleet(fleet).certified
+    assert cert.certified
     # they really take turns: never both inside the corridor at once
     t = np.linspace(0.0, 12.0, 4001)
     c, _ = fleet.evaluate(t)

@@ -162,8 +162,11 @@ def test_a_too_fast_tube_for_the_limits_is_warned_and_reported_honestly(crossing
     conds = {c.name: c for c in guarantee_conditions(slow, cert)}
     assert not conds["speed"].holds and "tube.lipschitz.center <=" in conds["speed"].fix
     # ten starts a law: a law that saturates or breaks its limits from some starts only is
-    # caught from ten (four missed such starts more often)
-    ro = simulate(tube, slow, rollouts=10, workers=1, record_every=0)
+    # caught from ten (four missed such starts more often). A step of 5 ms, not the spec's
+    # 1 ms (1000 steps, not 5000: the steps are the cost of a simulation): saturation and the
+    # limits are checked at every step whatever its length, and the tube moves 4.5 mm a step
+    # at its 0.9 m/s, so the robot falling behind it is resolved as well
+    ro = simulate(tube, slow, rollouts=10, workers=1, record_every=0, dt=0.005)
     # the look-ahead law caps its own speed inside the limits: it never saturates, and
     # too slow a robot falls behind the tube and leaves it
     assert not ro.saturated.any()
@@ -173,7 +176,7 @@ def test_a_too_fast_tube_for_the_limits_is_warned_and_reported_honestly(crossing
     axle = slow.model_copy(
         update={"system": slow.system.model_copy(update={"parameters": {"lookahead": 0.0}})}
     )
-    ro = simulate(tube, axle, rollouts=10, workers=1, record_every=0)
+    ro = simulate(tube, axle, rollouts=10, workers=1, record_every=0, dt=0.005)
     assert ro.saturated.all()  # the projection law asks for more than 0.6 m/s
     s = ro.summary()
     assert s["saturated_rollouts"] == 10
@@ -186,7 +189,8 @@ def test_the_kinematic_bicycle_follows_the_same_scene(crossing) -> None:
         update={"plant": "kinematic_bicycle", "input_limits": (1.0, 0.6)}
     )
     car = spec.model_copy(update={"system": system})
-    ro = simulate(tube, car, rollouts=20, workers=1, record_every=0)
+    # a step of 5 ms, not the spec's 1 ms (as above): the car's law and limits at every step
+    ro = simulate(tube, car, rollouts=20, workers=1, record_every=0, dt=0.005)
     assert ro.all_satisfied, ro.summary()["failures"]
     assert (np.abs(ro.u_max_inputs[:, 1]) <= 0.6 + 1e-12).all()
     p = KinematicBicycle(2, {"lookahead": 0.0})
