@@ -397,7 +397,7 @@ def test_pinstt_writes_a_data_section_crc_and_reads_logs_without_one(
 
 
 # ----------------------------------------------------------------------------------------
-# 2. Interruptions: SIGKILL in the middle of a large MCAP write, SIGINT during training
+# 2. Interruptions: SIGKILL in the middle of a large MCAP write (SIGINT during training: 3.)
 POSIX = pytest.mark.skipif(os.name != "posix", reason="POSIX signals and terminals")
 
 
@@ -464,13 +464,67 @@ def _ignores_sigint(pid: int) -> bool:
     return False
 
 
+# ----------------------------------------------------------------------------------------
+# 3. A fresh process: determinism across processes, and a real Ctrl-C during training. One
+# child serves both (issue 23: a fresh interpreter with torch costs 2-2.5 s of CPU before its
+# first epoch; two children paid it twice). The determinism half pairs this process (long-lived,
+# after whatever tests ran in it before) with the child, a fresh interpreter with another
+# PYTHONHASHSEED (the orders of sets of strings differ between them, as between two runs): the
+# pair is as demanding as two fresh ones. The child then runs ``pinstt train`` as ``python -m
+# pinstt_cli`` runs it, on a terminal, and gets a real SIGINT in its training loop.
+CTRL_C_PART = "the Ctrl-C test's training starts"
+PIPELINE = """
+import pathlib, runpy, sys, time
+from pinstt_cli.cli import app
+
+def pipeline(spec, own, shared, out):
+    def pinstt(*args):
+        code = app(list(args), prog_name="pinstt", standalone_mode=False)
+        with open(out + "/codes.txt", "a") as fh:  # a file: the child's terminal has more
+            fh.write(f"{args[0]} {code}\\n")
+
+    pinstt("train", spec, "-o", own, "--seed", "7", "-q")
+    deadline = time.monotonic() + 60
+    while not pathlib.Path(shared).exists() and time.monotonic() < deadline:
+        time.sleep(0.01)  # both processes verify and simulate the first one's tube file
+    pinstt("verify", shared, "-o", out + "/certificate.json")
+    # its own certificate: the one next to the shared tube is the other process's, written when
+    # it gets there (simulate records the certificate's status: "absent" had raced "certified")
+    pinstt("simulate", shared, "-o", out + "/rollout.mcap", "--rollouts", "3", "--seed", "4",
+           "--certificate", out + "/certificate.json")
+
+if __name__ == "__main__":  # the child: SPEC OWN SHARED OUT, then pinstt train's arguments
+    pathlib.Path(sys.argv[4], "hash.txt").write_text(str(hash("pinstt-hash-probe")))
+    pipeline(*sys.argv[1:5])
+    print("\\n" + CTRL_C_PART, flush=True)
+    sys.argv = ["pinstt", "train", *sys.argv[5:]]
+    runpy.run_module("pinstt_cli", run_name="__main__", alter_sys=True)  # python -m pinstt_cli
+""".replace("CTRL_C_PART", repr(CTRL_C_PART))
+STAGES = ["train 0", "verify 0", "simulate 0"]
+
+
 @POSIX
-def test_sigint_during_training_exits_130_and_keeps_the_previous_tube(
-    art: Artifacts, tmp_path: Path
+def test_a_fresh_process_gives_identical_artifacts_and_a_ctrl_c_exits_130(
+    art: Artifacts, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """A real Ctrl-C (SIGINT) in the training loop, seen through the progress bar on a tty."""
+    """Two checks on one fresh child process.
+
+    Determinism: two processes at once, this one and the child with another hash seed, run
+    the same code (PIPELINE): each trains its own tube (seed 7), then verifies and simulates
+    this process's tube file. Fails when a tube's weights or values, the training record, the
+    certificate (all but its timing) or the rollout log (states bitwise, scenes, metadata)
+    differ between the processes, or when seed 7 gives seed 0's weights.
+
+    Ctrl-C: then the child runs ``pinstt train`` (``python -m pinstt_cli``'s module) on a
+    terminal, on a spec that trains until stopped, and gets a real SIGINT once the progress
+    bar shows a loss. Fails unless it exits 130 with the one error line, no traceback, the
+    previous tube.pt byte for byte and no temporary file left."""
     import pty
 
+    tubes = [tmp_path / "a" / "tube.pt", tmp_path / "b" / "tube.pt"]
+    outs = [tmp_path / "a", tmp_path / "b"]
+    for out in outs:
+        out.mkdir()
     # cannot converge (the start radius leaves 0.2 < margin 0.5) and trains until stopped: at
     # horizon 2 a route is found, so the whole epoch budget is given; at the module's horizon 1
     # no route is found (5.07 m/s > L_c) and the short undecided budget (200 epochs, about 1 s)
@@ -481,15 +535,18 @@ def test_sigint_during_training_exits_130_and_keeps_the_previous_tube(
             "horizon: 1.0", "horizon: 2.0"
         )
     )
-    out = tmp_path / "runs" / "tube.pt"
-    out.parent.mkdir()
-    shutil.copy(art.tube, out)
-    before = out.read_bytes()
+    kept = tmp_path / "runs" / "tube.pt"
+    kept.parent.mkdir()
+    shutil.copy(art.tube, kept)
+    before = kept.read_bytes()
+    # a hash seed other than this process's (a set's order differs: the probe hashes differ)
+    child_seed = str(int(os.environ.get("PYTHONHASHSEED", "0").replace("random", "0")) + 1)
+    env = {**os.environ, "PYTHONHASHSEED": child_seed, "TERM": "xterm", "COLUMNS": "120"}
+    args = [str(art.spec), str(tubes[1]), str(tubes[0]), str(outs[1]), str(spec), "-o", str(kept)]
     master, slave = pty.openpty()
-    env = {**os.environ, "TERM": "xterm", "COLUMNS": "120"}
     with _sigint_as_in_a_foreground_job():
-        cmd = [*PYTHON, "train", str(spec), "-o", str(out)]
-        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=slave, stderr=slave, env=env)
+        proc = subprocess.Popen([sys.executable, "-c", PIPELINE, *args], stdin=subprocess.DEVNULL,
+                                stdout=slave, stderr=slave, env=env)  # fmt: skip
     os.close(slave)
     seen = b""
 
@@ -499,13 +556,21 @@ def test_sigint_during_training_exits_130_and_keeps_the_previous_tube(
                 return os.read(master, 65536)
         return b""
 
+    def training_shows_a_loss() -> bool:
+        at = seen.find(CTRL_C_PART.encode())
+        return at >= 0 and re.search(rb"loss \d", seen[at:]) is not None
+
     try:
-        deadline = time.monotonic() + 60
+        here: dict[str, Any] = {"__name__": "here"}
+        exec(compile(PIPELINE, "PIPELINE", "exec"), here)  # noqa: S102 - the child's own code
+        here["pipeline"](str(art.spec), str(tubes[0]), str(tubes[0]), str(outs[0]))
+        capsys.readouterr()
+        deadline = time.monotonic() + 120
         # the progress bar shows a loss once the training loop has reported an epoch
-        while not re.search(rb"loss \d", seen) and time.monotonic() < deadline:
+        while not training_shows_a_loss() and time.monotonic() < deadline:
             assert proc.poll() is None, ANSI.sub("", seen.decode(errors="replace"))
             seen += read(0.1)
-        assert re.search(rb"loss \d", seen), "training never started"
+        assert training_shows_a_loss(), "training never started"
         assert not _ignores_sigint(proc.pid), "the child was started with SIGINT ignored"
         proc.send_signal(signal.SIGINT)
         deadline = time.monotonic() + 30
@@ -520,83 +585,12 @@ def test_sigint_during_training_exits_130_and_keeps_the_previous_tube(
             proc.wait()
         os.close(master)
     text = ANSI.sub("", seen.decode(errors="replace"))
-    assert proc.returncode == 130, text
-    errors = [m.strip() for m in re.findall(r"error[^\n]*", text)]
-    assert errors == ["error: interrupted; no partial artifact was written"], text  # one line
-    assert "Traceback" not in text and "KeyboardInterrupt" not in text
-    assert out.read_bytes() == before  # the previous tube is intact
-    assert sorted(p.name for p in out.parent.iterdir()) == ["tube.pt"]  # no temporary left
+    assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
 
-
-# ----------------------------------------------------------------------------------------
-# 3. Determinism in separate processes (with different PYTHONHASHSEEDs: the orders of sets of
-# strings differ between them, as between two runs). One process is this one (long-lived, after
-# whatever tests ran in it before), the other a fresh interpreter: the pair is as demanding as
-# two fresh ones, and it starts torch once instead of twice (issue 23: the test's CPU was two
-# interpreters importing torch, 2 s each; the training itself is 22 epochs).
-PIPELINE = """
-import pathlib, sys, time
-from pinstt_cli.cli import app
-
-def pipeline(spec, own, shared, out):
-    def pinstt(*args):
-        print(args[0], app(list(args), prog_name="pinstt", standalone_mode=False), flush=True)
-
-    pinstt("train", spec, "-o", own, "--seed", "7", "-q")
-    deadline = time.monotonic() + 60
-    while not pathlib.Path(shared).exists() and time.monotonic() < deadline:
-        time.sleep(0.01)  # both processes verify and simulate the first one's tube file
-    pinstt("verify", shared, "-o", out + "/certificate.json")
-    # its own certificate: the one next to the shared tube is the other process's, written when
-    # it gets there (simulate records the certificate's status: "absent" had raced "certified")
-    pinstt("simulate", shared, "-o", out + "/rollout.mcap", "--rollouts", "3", "--seed", "4",
-           "--certificate", out + "/certificate.json")
-
-if __name__ == "__main__":
-    print("hash", hash("pinstt-hash-probe"), flush=True)
-    pipeline(*sys.argv[1:])
-"""
-STAGE_CODES = re.compile(r"^(train|verify|simulate) (\d+)$", re.MULTILINE)
-
-
-def test_same_spec_and_seed_give_identical_artifacts_in_separate_processes(
-    art: Artifacts, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    """Two processes at once, this one and a fresh one with another hash seed, run the same
-    code (PIPELINE): each trains its own tube (seed 7), then verifies and simulates this
-    process's tube file. Fails when a tube's weights or values, the training record, the
-    certificate (all but its timing) or the rollout log (states bitwise, scenes, metadata)
-    differ between the processes, or when seed 7 gives seed 0's weights."""
-    tubes = [tmp_path / "a" / "tube.pt", tmp_path / "b" / "tube.pt"]
-    outs = [tmp_path / "a", tmp_path / "b"]
+    # determinism: both processes ran every stage, with different hash seeds
     for out in outs:
-        out.mkdir()
-    # a hash seed other than this process's (a set's order differs: the probe hashes differ)
-    child_seed = str(int(os.environ.get("PYTHONHASHSEED", "0").replace("random", "0")) + 1)
-    child = subprocess.Popen(
-        [sys.executable, "-c", PIPELINE, str(art.spec), str(tubes[1]), str(tubes[0]),
-         str(outs[1])],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "PYTHONHASHSEED": child_seed},
-    )  # fmt: skip
-    try:
-        capsys.readouterr()
-        here: dict[str, Any] = {"__name__": "here"}
-        exec(compile(PIPELINE, "PIPELINE", "exec"), here)  # noqa: S102 - the child's own code
-        here["pipeline"](str(art.spec), str(tubes[0]), str(tubes[0]), str(outs[0]))
-        own = capsys.readouterr().out
-    finally:
-        stdout, stderr = child.communicate(timeout=300)
-    assert STAGE_CODES.findall(own) == [("train", "0"), ("verify", "0"), ("simulate", "0")], own
-    assert "Traceback" not in stdout + stderr, stdout + stderr
-    assert child.returncode == 0, stderr
-    codes = STAGE_CODES.findall(stdout)
-    assert codes == [("train", "0"), ("verify", "0"), ("simulate", "0")], stdout + stderr
-    (probe,) = re.findall(r"^hash (-?\d+)$", stdout, re.MULTILINE)
-    assert int(probe) != hash("pinstt-hash-probe")  # the two processes hash strings apart
-
+        assert (out / "codes.txt").read_text().splitlines() == STAGES, (out, text)
+    assert int((outs[1] / "hash.txt").read_text()) != hash("pinstt-hash-probe")
     ta, tb = (load_tube(p) for p in tubes)
     for x, y in zip(ta.weights + ta.biases, tb.weights + tb.biases, strict=True):
         assert x.tobytes() == y.tobytes()
@@ -607,13 +601,20 @@ def test_same_spec_and_seed_give_identical_artifacts_in_separate_processes(
     ma, mb = (strip_keys(m.metadata["training"], TRAIN_TIMING) for m in (ta, tb))
     assert ma == mb and ma["seed"] == 7
     assert load_tube(art.tube).weights[0].tobytes() != ta.weights[0].tobytes()  # seed 0 differs
-
     ca, cb = (json.loads((o / "certificate.json").read_text()) for o in outs)
     assert ca["status"] == "certified" and ca["tube_sha256"] == load_tube(tubes[0]).sha256
     assert strip_keys(ca, CERT_TIMING) == strip_keys(cb, CERT_TIMING)  # all but the timing
     la, lb = (log_content(o / "rollout.mcap") for o in outs)
     assert la == lb  # states bitwise, scenes, metadata and metrics (but the controller's timing)
     assert len(la["arrays"]["t"][2]) == 8 * 3 * 51  # 3 rollouts x 51 samples (50 Hz), float64
+
+    # the Ctrl-C: 130, one error line, the previous tube kept
+    ctrl_c = text[text.index(CTRL_C_PART) :]
+    assert proc.returncode == 130, ctrl_c
+    errors = [m.strip() for m in re.findall(r"error[^\n]*", ctrl_c)]
+    assert errors == ["error: interrupted; no partial artifact was written"], ctrl_c  # one line
+    assert kept.read_bytes() == before  # the previous tube is intact
+    assert sorted(p.name for p in kept.parent.iterdir()) == ["tube.pt"]  # no temporary left
 
 
 # ----------------------------------------------------------------------------------------
