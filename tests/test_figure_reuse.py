@@ -107,3 +107,47 @@ def test_figures_drawn_on_two_processes_are_the_same_bytes(made_once) -> None:
     assert any(f.gif for f in one)
     for a, b in zip(one, two, strict=True):
         assert a.png == b.png and a.gif == b.gif and a.png.startswith(b"\x89PNG")
+
+
+def test_two_figure_processes_only_with_a_core_free_now(tmp_path, monkeypatch) -> None:
+    """figure_workers: 2 when, at this moment, at most cores - 1 tasks are runnable (this
+    process included), whatever the one-minute load average says; else 1; one core: 1."""
+    from pinstt_cli.pipeline import artifacts
+
+    loadavg = tmp_path / "loadavg"
+    loadavg.write_text("1.70 1.20 0.90 1/523 4242\n")
+    assert artifacts._running_now(path=str(loadavg)) == 1
+    loadavg.write_text("0.10 0.20 0.30 3/523 4242\n")
+    assert artifacts._running_now(path=str(loadavg)) == 3
+    assert artifacts._running_now(path=str(tmp_path / "none")) is None
+    monkeypatch.setattr(artifacts.os, "sched_getaffinity", lambda pid: {0, 1})
+    monkeypatch.setattr(artifacts.os, "getloadavg", lambda: (1.7, 1.2, 0.9))
+    for running, workers in ((1, 2), (2, 1), (5, 1)):
+        monkeypatch.setattr(artifacts, "_running_now", lambda running=running: running)
+        assert artifacts.figure_workers() == workers
+    monkeypatch.setattr(artifacts, "_running_now", lambda: None)  # no /proc: the load average
+    assert artifacts.figure_workers() == 1
+    monkeypatch.setattr(artifacts.os, "getloadavg", lambda: (0.4, 0.5, 0.5))
+    assert artifacts.figure_workers() == 2
+    monkeypatch.setattr(artifacts.os, "sched_getaffinity", lambda pid: {0})
+    monkeypatch.setattr(artifacts, "_running_now", lambda: 1)
+    assert artifacts.figure_workers() == 1
+
+
+def test_the_report_process_ends_without_teardown_yet_says_everything(tmp_path) -> None:
+    """``pinstt report`` (the console script's main) leaves at once when done (no interpreter
+    teardown, cli.leave_when_done): its piped output is whole, its files written, exit 0; a
+    bad input still exits 2 the ordinary way."""
+    import subprocess
+    import sys
+
+    run = _folder(tmp_path, _tube(make_spec(moving=False)))
+    cmd = [sys.executable, "-m", "pinstt_cli", "report", str(run), "--no-figures"]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    last = res.stdout.strip().splitlines()[-1]
+    assert last == f"wrote {run / 'report.html'} and {run / 'report.md'} (0 figures)"
+    assert (run / "report.html").read_text().rstrip().endswith("</html>")
+    bad = subprocess.run([*cmd[:4], str(tmp_path / "none")], capture_output=True, text=True,
+                         timeout=120)  # fmt: skip
+    assert bad.returncode == 2 and "not a folder" in bad.stderr

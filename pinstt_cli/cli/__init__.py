@@ -31,6 +31,20 @@ app = typer.Typer(
 )
 
 
+_done = [False]  # set by leave_when_done(): nothing left for the interpreter's teardown
+
+
+def leave_when_done() -> None:
+    """Called by a command that has written and printed everything (``pinstt report``): when
+    it then succeeds, the process ends at once (:func:`_leave_now`) instead of tearing the
+    interpreter down, which frees every module's objects one by one (matplotlib, numpy,
+    pydantic...): about 0.15 s of a report's CPU and wall time that no one waits for. Only
+    through :func:`main`, the console script (not for ``app`` called in a process that goes
+    on, e.g. tests); files are written and closed by then (atomic writes), stdout and stderr
+    flushed."""
+    _done[0] = True
+
+
 def _version(value: bool) -> None:
     if value:
         typer.echo(f"pinstt {__version__}")
@@ -54,11 +68,14 @@ for _module in COMMAND_MODULES:
 
 def main() -> None:
     _accept_click_completion_order()
+    _done[0] = False
     try:
         app()
     except SystemExit as exc:
         if exc.code == EXIT_INTERRUPTED:
             _leave_now(EXIT_INTERRUPTED)
+        if _done[0] and exc.code in (None, 0):
+            _leave_now(0)
         raise
 
 

@@ -9,7 +9,7 @@ import typer
 from rich.markup import escape
 
 from ..errors import InputError
-from . import app
+from . import app, leave_when_done
 from .common import console, handle_errors
 
 if TYPE_CHECKING:
@@ -92,3 +92,4 @@ def report(
         figures=not no_figures,
     )
     print_summary(rep, files)
+    leave_when_done()  # the interpreter's teardown skipped (cli.main)
