@@ -94,19 +94,30 @@ def test_a_bad_log_start_is_refused_before_anything_is_written(
 
 
 def test_writing_memory_does_not_grow_with_the_messages(tube: Path, tmp_path: Path) -> None:
-    """The writer converts one time step at a time and streams: doubling the samples leaves
-    its peak allocation about the same (it was proportional: every sample as Python lists).
-    Four rollouts: 4 000 and 16 000 state samples, peaks of 2.6 and 2.9 MB (mostly fixed); a
-    writer holding some 300 bytes a sample would add 1.2 and 4.8 MB, a ratio near 2."""
+    """The writer converts one time step at a time and streams: its peak allocation grows by
+    far less than a message's bytes per extra message (it was proportional: every sample as
+    Python lists). Four rollouts of 1 000 and 2 000 samples, every sample logged: 4 000 and
+    8 000 state messages of some 250 bytes, peaks of 2.6 and 2.7 MB, 16-32 bytes more per
+    extra message (the compact state blocks, which are proportional by design). A writer that
+    held only each message's encoded bytes adds some 435 bytes per message (measured: 3.6 and
+    5.4 MB); the bound of 100 is as strict as the earlier ratio of 1.5 between 4 000 and
+    16 000 messages (about 108 bytes per extra message), for half the messages (issue 23).
+    One small log is written first, untraced, so that the first call's one-time allocations
+    (imports, caches) are not in the first peak (they made it 0.3 MB larger: less sensitive).
+    The smaller log has every fixed buffer full already (a 1 MiB chunk)."""
     from pinstt_cli.learn.checkpoint import load_tube
     from pinstt_cli.sim.simulation import simulate
 
     tb = load_tube(tube)
-    peaks = []
-    for dt in (0.002, 0.0005):
+    write_rollouts(tmp_path / "warm.mcap", simulate(tb, tb.spec, rollouts=1, dt=0.01), tb)
+    peaks, messages = [], []
+    for dt in (0.002, 0.001):
         ro = simulate(tb, tb.spec, rollouts=4, dt=dt)
         tracemalloc.start()
         write_rollouts(tmp_path / f"{dt}.mcap", ro, tb)
         peaks.append(tracemalloc.get_traced_memory()[1])
         tracemalloc.stop()
-    assert peaks[1] < 1.5 * peaks[0], peaks
+        messages.append(int(sum(np.asarray(r.last).sum() + r.count for r in ro.agent_rollouts)))
+    assert messages == [4 * 1001, 4 * 2001], messages  # every sample of every rollout
+    per_message = (peaks[1] - peaks[0]) / (messages[1] - messages[0])
+    assert per_message < 100, (peaks, per_message)
