@@ -1636,7 +1636,12 @@ def write_spec(task: Task, path: str | Path) -> Path:
     try:
         import yaml
 
-        body = yaml.safe_dump(task.spec, sort_keys=False, default_flow_style=None, width=100)
+        # libyaml's emitter where pyyaml has it (the same text as safe_dump's pure-Python
+        # emitter on every task of seeds 0-6, at a third of its CPU: 0.19 s a warehouse with it)
+        dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+        body = yaml.dump(
+            task.spec, Dumper=dumper, sort_keys=False, default_flow_style=None, width=100
+        )
     except ImportError:
         import json
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bench_helpers import load_benchmark
+from bench_helpers import generated_task, load_benchmark
 from scipy import ndimage, sparse
 from scipy.sparse import csgraph
 
@@ -137,7 +137,7 @@ def _grid_shortest(free: np.ndarray, a: tuple, b: tuple, h: float) -> float:
 # ----------------------------------------------------------------------------------------
 @pytest.mark.parametrize(("family", "seed"), FEASIBLE)
 def test_feasible_tasks_are_valid_and_their_witness_passes(family, seed, tmp_path):
-    task = ht.generate(family, seed)
+    task = generated_task(family, seed)
     assert task.feasible and task.reason is None and task.family == family
     _validated(task, tmp_path)
     ts = task.spec["task"]
@@ -164,7 +164,7 @@ def test_feasible_tasks_are_valid_and_their_witness_passes(family, seed, tmp_pat
 @pytest.mark.parametrize("family", ["maze", "tunnel", "window3d", "ring", "detour"])
 def test_static_feasible_tasks_connect_on_a_grid(family):
     """Independent of the witness: the start reaches the target with clearance >= r_d."""
-    task = ht.generate(family, 1)
+    task = generated_task(family, 1)
     ts = task.spec["task"]
     clear, a, b = _grid(ts, 0.04 if family == "window3d" else 0.025)
     assert _connected(clear >= ts["min_radius"], a, b)
@@ -174,7 +174,7 @@ def test_distances_agree_with_pinstt_geometry(tmp_path):
     geometry = pytest.importorskip("pinstt_cli.geometry")  # skipped while modules move
     rng = np.random.default_rng(0)
     for family in ht.FAMILIES:
-        task = ht.generate(family, 0)
+        task = generated_task(family, 0)
         spec = _validated(task, tmp_path)
         obs = geometry.Obstacles.from_task(spec.task)
         n = len(task.spec["task"]["start"]["center"])
@@ -188,7 +188,7 @@ def test_distances_agree_with_pinstt_geometry(tmp_path):
 
 @pytest.mark.parametrize(("family", "seed"), SEALED)
 def test_sealed_tasks_are_valid_and_infeasible(family, seed, tmp_path):
-    task = ht.generate(family, seed, feasible=False)
+    task = generated_task(family, seed, feasible=False)
     assert not task.feasible and task.witness is None and task.reason
     assert task.name.endswith(f"-sealed-s{seed}")
     _validated(task, tmp_path)
@@ -254,7 +254,12 @@ def test_same_seed_same_spec_and_seeds_differ():
         assert a.spec == b.spec and a.reason == b.reason
 
 
-def test_suite_covers_every_family_and_variant():
+def test_suite_covers_every_family_and_variant(monkeypatch):
+    # suite() through the tasks the tests above made (generate is a pure function of its
+    # arguments: test_same_seed_same_spec_and_seeds_differ); what is checked is which tasks
+    # suite() asks for and their names
+    generated_task("maze", 0)  # the generator itself kept before the patch
+    monkeypatch.setattr(ht, "generate", generated_task)
     tasks = ht.suite(seeds=range(3))
     feasible = {(t.family, t.variant) for t in tasks if t.feasible}
     sealed = {(t.family, t.variant) for t in tasks if not t.feasible}
@@ -268,7 +273,7 @@ def test_suite_covers_every_family_and_variant():
 
 
 def test_check_witness_catches_a_collision_and_a_bad_boundary():
-    task = ht.generate("maze", 0)
+    task = generated_task("maze", 0)
     ts = task.spec["task"]
     c, _ = task.witness(np.array([ts["horizon"] / 2]))
     pillar = {"name": "pillar", "ball": {"center": c[0].tolist(), "radius": 0.05}}

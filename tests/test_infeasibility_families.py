@@ -12,7 +12,7 @@
 from __future__ import annotations
 
 import pytest
-from bench_helpers import load_benchmark
+from bench_helpers import generated_task, load_benchmark
 
 from pinstt_cli.geometry import Obstacles
 from pinstt_cli.proof.infeasibility import prove_infeasible
@@ -43,7 +43,7 @@ def _prove(task, **kw):
 
 @pytest.mark.parametrize(("family", "seed"), SEALED)
 def test_every_sealed_generated_task_is_proved(family: str, seed: int) -> None:
-    task = hard.generate(family, seed, feasible=False)
+    task = generated_task(family, seed, feasible=False)
     assert not task.feasible and task.reason
     res = _prove(task)
     assert res.status == "infeasible", (task.name, task.reason, res.reason)
@@ -52,7 +52,7 @@ def test_every_sealed_generated_task_is_proved(family: str, seed: int) -> None:
 
 @pytest.mark.parametrize(("family", "seed"), FEASIBLE)
 def test_no_feasible_generated_task_is_called_infeasible(family: str, seed: int) -> None:
-    task = hard.generate(family, seed)
+    task = generated_task(family, seed)
     assert task.feasible and task.witness is not None
     # 0.15 s of work: the 19 tasks run every line-to-line step (arc) of proof/infeasibility
     # that they run at 0.5 and 0.25 s (`tools/prover_arcs.py --families 0.25 0.15`: 853 of
@@ -68,5 +68,5 @@ def test_the_seeds_give_every_variant() -> None:
                                       (SEALED, hard.SEALED_VARIANTS, False)):  # fmt: skip
         for family in variants:
             seeds = [s for f, s in cases if f == family]
-            got = {hard.generate(family, s, feasible=feasible).variant for s in seeds}
+            got = {generated_task(family, s, feasible).variant for s in seeds}
             assert got == set(variants[family]) and len(seeds) >= 2, family
