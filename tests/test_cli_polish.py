@@ -81,11 +81,38 @@ def test_typer_is_pinned_to_a_range() -> None:
 
 # ----------------------------------------------------------------------------------------
 # shell completion
-@pytest.mark.parametrize("instruction", ["source_bash", "bash_source"])
-def test_bash_completion_script(instruction: str) -> None:
-    done = cli(env={"_PINSTT_COMPLETE": instruction})
+def _is_bash_completion_script(text: str) -> bool:
+    return "_pinstt_completion" in text and "complete " in text
+
+
+def test_bash_completion_script() -> None:
+    """The installed entry point answers _PINSTT_COMPLETE with bash's completion script, in
+    click's order (bash_source: pinstt_cli.cli.main turns it into Typer's source_bash)."""
+    done = cli(env={"_PINSTT_COMPLETE": "bash_source"})
     assert done.returncode == 0, done.stderr
-    assert "_pinstt_completion" in done.stdout and "complete " in done.stdout
+    assert _is_bash_completion_script(done.stdout), done.stdout
+
+
+@pytest.mark.parametrize("instruction", ["source_bash", "bash_source"])
+def test_both_orders_give_the_completion_script(
+    instruction: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Typer's order and click's, through ``main`` (what the installed script runs; its
+    process is test_bash_completion_script's: issue 23, an interpreter start is 0.5 s of
+    CPU), with the script's argv and a script's ``__main__`` (click names the program, and
+    so the variable, after them: under pytest's ``__main__`` it is "python -m pytest")."""
+    import types
+
+    from pinstt_cli.cli import main
+
+    monkeypatch.setenv("_PINSTT_COMPLETE", instruction)
+    monkeypatch.setattr(sys, "argv", [str(Path(sys.executable).parent / "pinstt")])
+    monkeypatch.setitem(sys.modules, "__main__", types.ModuleType("__main__"))
+    with pytest.raises(SystemExit) as done:
+        main()
+    out = capsys.readouterr().out
+    assert done.value.code in (0, None), out
+    assert _is_bash_completion_script(out), out
 
 
 def test_completion_completes_commands_and_options() -> None:
