@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import pytest
 from obstacle_helpers import make_obstacles
+from scipy import ndimage
 
 from pinstt_cli.geometry import Obstacles
 from pinstt_cli.proof.infeasibility import InfeasibilityResult, prove_infeasible
@@ -448,55 +449,45 @@ def grid_world(rng: np.random.Generator, n: int, cells: int, density: float):
     return obs, occ, (s_cell + 0.5) * h, (t_cell + 0.5) * h
 
 
-def grid_bfs(ok: np.ndarray, start: tuple[int, ...], goal: tuple[int, ...]) -> bool:
-    """Breadth-first search over the True entries of ``ok``, joined across faces."""
+def grid_connected(ok: np.ndarray, start: tuple[int, ...], goal: tuple[int, ...]) -> bool:
+    """Whether start and goal are joined by True entries of ``ok`` across faces: scipy's
+    connected-component labelling (its default structure joins the 2 n face neighbours), in
+    C and independent of pinstt (the breadth-first search in numpy it replaces gave the same
+    answers on every world of the test, at several times the CPU)."""
     if not ok[start] or not ok[goal]:
         return False
-    shape = ok.shape
-    flat = ok.reshape(-1)
-    coords = np.indices(shape).reshape(ok.ndim, -1)
-    strides = [int(np.prod(shape[i + 1 :])) for i in range(ok.ndim)]
-    g = int(np.ravel_multi_index(goal, shape))
-    seen = np.zeros(flat.size, bool)
-    front = np.array([np.ravel_multi_index(start, shape)])
-    seen[front] = True
-    while front.size:
-        if seen[g]:
-            return True
-        nxt = []
-        for ax, st in enumerate(strides):
-            c = coords[ax, front]
-            nxt.append(front[c > 0] - st)
-            nxt.append(front[c < shape[ax] - 1] + st)
-        cand = np.unique(np.concatenate(nxt))
-        cand = cand[flat[cand] & ~seen[cand]]
-        seen[cand] = True
-        front = cand
-    return bool(seen[g])
+    labels, _ = ndimage.label(ok)
+    return bool(labels[start] == labels[goal])
 
 
-def brute_force_connected(obs: Obstacles, occ, cs, ct, r: float, step: float, margin: float):
-    """BFS over a uniform grid of centers in [0, 1]^n with clearance >= r + margin.
-
-    With margin = +step, neighbouring centers (step apart) are joined by a segment of clearance
-    >= r: a path exists. With margin = -step, no sampled path means none at this resolution.
-    """
-    n = occ.ndim
+def clearance_grid(obs: Obstacles, n: int, step: float, reach: float) -> np.ndarray:
+    """A uniform grid of centers in [0, 1]^n: the clearance of each from the workspace's
+    complement and every obstacle box, exact wherever it is <= ``reach`` (above that only
+    known to be > ``reach``: a box is measured on the grid points within ``reach`` of it)."""
     m = int(round(1.0 / step))
-    need = r + margin
     axis = np.arange(m + 1) * step
     grid = np.stack(np.meshgrid(*[axis] * n, indexing="ij"), -1)
-    ok = np.minimum(grid.min(-1), (1 - grid).min(-1)) >= need  # inside the workspace
+    clear = np.minimum(grid.min(-1), (1 - grid).min(-1))  # to the workspace's boundary
     for lo, hi in zip(obs.center - obs.half, obs.center + obs.half, strict=True):
-        a = np.clip(np.floor((lo - need) / step).astype(int), 0, m)
-        b = np.clip(np.ceil((hi + need) / step).astype(int) + 1, 0, m + 1)
+        a = np.clip(np.floor((lo - reach) / step).astype(int), 0, m)
+        b = np.clip(np.ceil((hi + reach) / step).astype(int) + 1, 0, m + 1)
         box = tuple(slice(i, j) for i, j in zip(a, b, strict=True))
         pts = grid[box]
         q = np.maximum(np.maximum(lo - pts, 0), pts - hi)
-        ok[box] &= np.sqrt((q**2).sum(-1)) >= need
+        clear[box] = np.minimum(clear[box], np.sqrt((q**2).sum(-1)))
+    return clear
+
+
+def brute_force_connected(clear: np.ndarray, cs, ct, r: float, step: float, margin: float):
+    """BFS over the grid of centers of :func:`clearance_grid` with clearance >= r + margin.
+
+    With margin = +step, neighbouring centers (step apart) are joined by a segment of clearance
+    >= r: a path exists. With margin = -step, no sampled path means none at this resolution.
+    (``clear`` must be exact up to r + margin.)
+    """
     start = tuple(int(v) for v in np.round(np.asarray(cs) / step))
     goal = tuple(int(v) for v in np.round(np.asarray(ct) / step))
-    return grid_bfs(ok, start, goal)
+    return grid_connected(clear >= r + margin, start, goal)
 
 
 def cell_connected(occ: np.ndarray, cs, ct) -> bool:
@@ -504,7 +495,7 @@ def cell_connected(occ: np.ndarray, cs, ct) -> bool:
     cells = occ.shape[0]
     s = tuple(int(v) for v in np.asarray(cs) * cells)
     t = tuple(int(v) for v in np.asarray(ct) * cells)
-    return grid_bfs(~occ, s, t)
+    return grid_connected(~occ, s, t)
 
 
 @pytest.mark.parametrize(("n", "cells", "step"), [(2, 10, 0.005), (3, 5, 0.025)])
@@ -529,8 +520,9 @@ def test_grid_worlds_agree_with_brute_force(n: int, cells: int, step: float) -> 
         cells_joined = cell_connected(occ, cs, ct)
         if decided[cells_joined] >= want[cells_joined]:
             continue
-        strict = brute_force_connected(obs, occ, cs, ct, r, step, margin=step)
-        loose = brute_force_connected(obs, occ, cs, ct, r, step, margin=-step)
+        clear = clearance_grid(obs, n, step, reach=r + step)  # one map for both margins
+        strict = brute_force_connected(clear, cs, ct, r, step, margin=step)
+        loose = brute_force_connected(clear, cs, ct, r, step, margin=-step)
         assert strict == loose == cells_joined  # a clear-cut case
         budget = 0.15 if strict else 2.5  # an unprovable case runs until its budget
         res = prove_infeasible(
