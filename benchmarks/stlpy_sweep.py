@@ -272,54 +272,46 @@ def check_witness(spec: dict, w: Any, folder: Path) -> str:
     return ""
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument(
-        "--only",
-        default="",
-        help="the variants whose name holds one of these texts (comma-separated)",
-    )
-    ap.add_argument("--list", action="store_true", help="print the variants, train none")
-    ap.add_argument("--keep", type=Path, default=None, help="write the specs and tubes here")
-    ap.add_argument("--accel", type=float, default=sb.A_MAX, metavar="A",
-                    help="the tube's acceleration bound (0: not asked)")  # fmt: skip
-    args = ap.parse_args(argv)
-    sb.A_MAX = args.accel
+def run_entries(entries: list, folder: Path, only: str = "", list_only: bool = False,
+                family: str = "") -> tuple[list[dict], list[str]]:  # fmt: skip
+    """Build, witness-check and train each (maker, T, sealed) entry; rows and skipped names.
+    Each row has the claim's check ('' when it holds) and the entry's ``family``."""
     rows, skipped = [], []
-    with tempfile.TemporaryDirectory() as tmp:
-        folder = args.keep or Path(tmp)
-        folder.mkdir(parents=True, exist_ok=True)
-        for make, T, sealed in families():
-            spec, w, note = variant(make, T, sealed)
-            if args.only and not any(x in spec["name"] for x in args.only.split(",")):
-                continue
-            if sealed is None and w is None:
-                skipped.append(spec["name"])
-                print(f"{spec['name']}: {note}", flush=True)
-                continue
-            if w is not None:
-                bad = check_witness(spec, w, folder)
-                if bad:
-                    skipped.append(spec["name"])
-                    print(f"{spec['name']}: witness refused by the dense check ({bad})")
-                    continue
-                note += f" (witness {w.end:.1f} s)"
+    for make, T, sealed in entries:
+        spec, w, note = variant(make, T, sealed)
+        if only and not any(x in spec["name"] for x in only.split(",")):
+            continue
+        if sealed is None and w is None:
+            skipped.append(spec["name"])
             print(f"{spec['name']}: {note}", flush=True)
-            if args.list:
+            continue
+        if w is not None:
+            bad = check_witness(spec, w, folder)
+            if bad:
+                skipped.append(spec["name"])
+                print(f"{spec['name']}: witness refused by the dense check ({bad})")
                 continue
-            row = sb.run_one(spec, folder)
-            row["kind"] = "sealed" if sealed else "feasible"
-            row["note"] = note
-            row["check"] = sb.check_claim(row)
-            if sealed and row["status"] == "certified":
-                row["check"] = f"certified a sealed variant ({sealed}) {row['check']}"
-            if not sealed and row["status"] == "infeasible (proved)":
-                row["check"] = "infeasible claimed on a variant with a witness"
-            print(f"  -> {row['status']} {row['seconds']:.1f} s wall, {row['cpu']:.1f} s CPU "
-                  f"{row['reason'][:160]} {row['check']}", flush=True)  # fmt: skip
-            rows.append(row)
-    if args.list:
-        return 0
+            note += f" (witness {w.end:.1f} s)"
+        print(f"{spec['name']}: {note}", flush=True)
+        if list_only:
+            continue
+        row = sb.run_one(spec, folder)
+        row["kind"] = "sealed" if sealed else "feasible"
+        row["note"] = note
+        row["family"] = family
+        row["check"] = sb.check_claim(row)
+        if sealed and row["status"] == "certified":
+            row["check"] = f"certified a sealed variant ({sealed}) {row['check']}"
+        if not sealed and row["status"] == "infeasible (proved)":
+            row["check"] = "infeasible claimed on a variant with a witness"
+        print(f"  -> {row['status']} {row['seconds']:.1f} s wall, {row['cpu']:.1f} s CPU "
+              f"{row['reason'][:160]} {row['check']}", flush=True)  # fmt: skip
+        rows.append(row)
+    return rows, skipped
+
+
+def summary(rows: list[dict], skipped: list[str]) -> int:
+    """Print the rows' table and counts; the number of false claims."""
     print("\n| variant | kind | result | wall s | CPU s | note / reason / check |\n"
           "|---|---|---|---|---|---|")  # fmt: skip
     for r in rows:
@@ -340,7 +332,29 @@ def main(argv: list[str] | None = None) -> int:
               f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}")  # fmt: skip
     print(f"not run (no witness, not sealed): {len(skipped)} {', '.join(skipped)}")
     print(f"false claims: {false}")
-    return 0 if false == 0 else 1
+    return false
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument(
+        "--only",
+        default="",
+        help="the variants whose name holds one of these texts (comma-separated)",
+    )
+    ap.add_argument("--list", action="store_true", help="print the variants, train none")
+    ap.add_argument("--keep", type=Path, default=None, help="write the specs and tubes here")
+    ap.add_argument("--accel", type=float, default=sb.A_MAX, metavar="A",
+                    help="the tube's acceleration bound (0: not asked)")  # fmt: skip
+    args = ap.parse_args(argv)
+    sb.A_MAX = args.accel
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = args.keep or Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        rows, skipped = run_entries(families(), folder, args.only, args.list)
+    if args.list:
+        return 0
+    return 0 if summary(rows, skipped) == 0 else 1
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ always (proof/acceleration.py).
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -99,12 +100,24 @@ def curvature(points: np.ndarray, window: float = WINDOW_M) -> np.ndarray:
 
 def profile(
     points: np.ndarray, speed: float, accel: float, v_start: float = 0.0,
-    v_end: float | None = 0.0, per_vertex: bool = False,
+    v_end: float | None = 0.0, per_vertex: bool = False, stops: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """The least-time times (K,) of the vertices of ``points`` (K, n) for a speed bound and an
     acceleration bound (module docstring), starting at ``v_start`` and ending at ``v_end``
-    (None: any speed), with the arc length at each vertex (K,). The curvature over a window
-    (:func:`curvature`), or ``per_vertex`` (:func:`vertex_curvature`)."""
+    (None: any speed), at rest at the vertices ``stops`` (indices), with the arc length at
+    each vertex (K,). The curvature over a window (:func:`curvature`), or ``per_vertex``
+    (:func:`vertex_curvature`)."""
+    v, seg, arc = _speeds(points, speed, accel, v_start, v_end, per_vertex, stops)
+    mean = 0.5 * (v[:-1] + v[1:])  # constant acceleration on a piece: its time is ds / mean
+    dt = np.where(seg > 0, seg / np.maximum(mean, 1e-12), 0.0)
+    return np.concatenate([[0.0], np.cumsum(dt)]), arc
+
+
+def _speeds(
+    points: np.ndarray, speed: float, accel: float, v_start: float, v_end: float | None,
+    per_vertex: bool, stops: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """:func:`profile`'s speeds at the vertices (K,), the segments' lengths and the arc."""
     seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
     arc = np.concatenate([[0.0], np.cumsum(seg)])
     a = ACCEL_SHARE * accel
@@ -114,15 +127,27 @@ def profile(
         top = np.minimum(SPEED_SHARE * speed, np.sqrt(a_n / np.maximum(kappa, 1e-300)))
     v = top.copy()
     v[0] = min(v[0], v_start)
+    if stops is not None:
+        v[stops] = 0.0
     for i in range(1, len(v)):  # forward: speed up at most a_t
         v[i] = min(v[i], math.sqrt(v[i - 1] ** 2 + 2.0 * a_t * seg[i - 1]))
     if v_end is not None:
         v[-1] = min(v[-1], v_end)
     for i in range(len(v) - 2, -1, -1):  # backward: slow down at most a_t
         v[i] = min(v[i], math.sqrt(v[i + 1] ** 2 + 2.0 * a_t * seg[i]))
-    mean = 0.5 * (v[:-1] + v[1:])  # constant acceleration on a piece: its time is ds / mean
-    dt = np.where(seg > 0, seg / np.maximum(mean, 1e-12), 0.0)
-    return np.concatenate([[0.0], np.cumsum(dt)]), arc
+    return v, seg, arc
+
+
+def arc_at(q: np.ndarray, t: np.ndarray, arc: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The arc length at the times ``q`` of a profile whose vertices are at times ``t``, arc
+    lengths ``arc`` and speeds ``v``, each piece at its constant acceleration (exact where a
+    linear interpolation of arc in time is not: near a stop it puts the path's last piece,
+    driven from v to 0, at its mean speed)."""
+    k = np.clip(np.searchsorted(t, q, side="right") - 1, 0, len(t) - 2)
+    dt = t[k + 1] - t[k]
+    tau = np.clip(q - t[k], 0.0, dt)
+    acc = np.where(dt > 0, (v[k + 1] - v[k]) / np.where(dt > 0, dt, 1.0), 0.0)
+    return np.minimum(arc[k] + v[k] * tau + 0.5 * acc * tau * tau, arc[k + 1])
 
 
 def least_time(
@@ -246,10 +271,23 @@ def run_knots(
     from ..tube import KNOT_QUANTUM
     from .visit_legs import LEG_KNOT_SPACING, LEG_MAX_KNOTS, snap
 
-    t, _ = profile(path, speed, accel, 0.0, None if free_end else 0.0, per_vertex=True)
+    # an instant where the path turns back (a region entered and left the way it came) is a
+    # stop: the profile comes to rest there and the spline is cut there, at rest on both
+    # sides; one C² spline through it, the profile passing at a few cm/s, bent far beyond the
+    # profile (held-out RandomMultitarget seed 39, 6 groups: 0.545 m/s² at a reversal with
+    # A = 0.5; its training took 3886 epochs and 45 s of CPU)
+    back = [float(a) for a in at if 0.0 < a < arc[-1] and turn_angle(path, arc, a) >= STOP_TURN]
+    rest = None
+    if back:  # the instant's vertex (and its twin: a turn back repeats the point)
+        gap = np.abs(arc[:, None] - np.asarray(back)[None, :])
+        rest = np.flatnonzero(np.any(gap <= gap.min(axis=0) + 1e-12, axis=1))
+    v, _, _ = _speeds(path, speed, accel, 0.0, None if free_end else 0.0, True, rest)
+    t, _ = profile(path, speed, accel, 0.0, None if free_end else 0.0, per_vertex=True,
+                   stops=rest)  # fmt: skip
     dur = t1 - t0
     if not np.isfinite(t[-1]) or t[-1] <= 0.0 or t[-1] > dur:
         return None
+    v = v * (t[-1] / dur)  # stretched to fill [t0, t1]
     t = t0 + t * (dur / t[-1])
     t[-1] = t1
     s0, s1 = snap(t0 / t_c, "nearest"), snap(t1 / t_c, "nearest")
@@ -264,10 +302,40 @@ def run_knots(
     near = np.any(np.abs(sk[:, None] - np.asarray(s_tau)[None, :]) < gap, axis=1)
     sk = np.unique(np.concatenate([sk[~near | (sk <= s0) | (sk >= s1)], s_tau]))
     sk = np.concatenate([[s0], sk[(sk > s0) & (sk < s1)], [s1]])
-    a_k = np.interp(sk * t_c, t, arc)
+    # with a stop, the knots at the profile's own arc lengths (each piece at its constant
+    # acceleration); without, as they were (a linear interpolation: the same tubes)
+    a_k = arc_at(sk * t_c, t, arc, v) if back else np.interp(sk * t_c, t, arc)
     pts = np.stack([np.interp(a_k, arc, path[:, i]) for i in range(path.shape[1])], axis=1)
     pts[0], pts[-1] = path[0], path[-1]
     zero = np.zeros(path.shape[1])
-    ends = ((1, zero), "natural" if free_end else (1, zero))
-    sl = CubicSpline(sk, pts, bc_type=ends).derivative()(sk)
+    stops = sorted({float(sk_) for sk_, a in zip(s_tau, at, strict=True)
+                    if s0 < sk_ < s1 and float(a) in back})  # fmt: skip
+    cuts = [0, *(int(np.searchsorted(sk, x)) for x in stops), len(sk) - 1]
+    sl = np.zeros_like(pts)
+    for j, (a, b) in enumerate(itertools.pairwise(cuts)):
+        last = j == len(cuts) - 2
+        ends = ((1, zero), "natural" if free_end and last else (1, zero))
+        piece = slice(a, b + 1)
+        sl[piece] = CubicSpline(sk[piece], pts[piece], bc_type=ends).derivative()(sk[piece])
+    for c in cuts[1:-1]:
+        sl[c] = zero
     return sk, pts, sl, [s0, *s_tau, s1]
+
+
+STOP_TURN = 2.0 * math.pi / 3.0  # rad: a path turning back at least so much at an instant
+
+
+def turn_angle(path: np.ndarray, arc: np.ndarray, at: float, window: float = WINDOW_M) -> float:
+    """The angle (rad) between the chords into and out of the path's point at arc length
+    ``at``, from the points ``window`` / 2 before and after it (0 at an end; pi: a reversal)."""
+
+    def point(a: float) -> np.ndarray:
+        return np.array([np.interp(a, arc, path[:, i]) for i in range(path.shape[1])])
+
+    p = point(at)
+    u = p - point(max(at - 0.5 * window, 0.0))
+    w = point(min(at + 0.5 * window, float(arc[-1]))) - p
+    nu, nw = float(np.linalg.norm(u)), float(np.linalg.norm(w))
+    if nu <= 1e-12 or nw <= 1e-12:
+        return 0.0
+    return float(np.arccos(np.clip(np.dot(u, w) / (nu * nw), -1.0, 1.0)))
