@@ -215,3 +215,73 @@ def test_the_farthest_point_of_a_box_is_bounded_from_its_rounded_centre() -> Non
         far = sum(max(abs(Fraction(float(c)) - Fraction(float(x))) for x in (a, b)) ** 2
                   for a, b, c in zip(lo, hi, e.center, strict=True))  # fmt: skip
         assert Fraction(_reach_hi(e)) ** 2 >= far
+
+
+def test_a_run_that_turns_back_at_an_instant_stops_there() -> None:
+    """A run out to a region and back the way it came (held-out RandomMultitarget seed 39, 6
+    groups): the profile passed the turn at a few cm/s and one C² spline through it asked
+    0.62 m/s² here (0.545 there) of A = 0.5; the run now stops at the instant (the profile at
+    rest, the spline cut there), under the profile's 0.9 A. The spline's own second
+    derivative, densely on both sides of every knot."""
+    from scipy.interpolate import CubicHermiteSpline
+
+    from pinstt_cli.learn.accel_timing import ACCEL_SHARE, run_knots, turn_angle
+    from pinstt_cli.learn.visit_runs import anchor_positions, rounded
+
+    poly = np.array([[0.0, 0.0], [3.0, 0.0], [0.5, 0.4]])  # the instant at the far vertex
+    path, _, at = rounded(poly, np.array([0, 1, 1]), np.array([-1, 0, -1]))
+    arc, s_at = anchor_positions(path, np.array([at[0]]))
+    assert turn_angle(path, arc, float(s_at[0])) > 2.5
+    t_c, accel = 20.0, 0.5
+    sk, pts, sl, marks = run_knots(path, arc, s_at, 0.0, 14.0, t_c, 1.0, accel)
+    assert np.all(sl[np.isin(sk, marks[1:2])] == 0.0)  # at rest at the instant
+    h = CubicHermiteSpline(sk * t_c, pts, sl / t_c)
+    t = np.linspace(0.0, 14.0, 28001)
+    assert np.linalg.norm(h(t, 2), axis=1).max() <= ACCEL_SHARE * accel
+
+
+def _room(name: str, x0: float, until: str) -> str:
+    """Four walls around the key box [x0 + 0.5, x0 + 1.5] x [1.5, 2.5]; the west one a door."""
+    walls = [("s", (x0, 1.0), (x0 + 2.0, 1.2)), ("n", (x0, 2.8), (x0 + 2.0, 3.0)),
+             ("w", (x0, 1.0), (x0 + 0.2, 3.0)),
+             ("e", (x0 + 1.8, 1.0), (x0 + 2.0, 3.0))]  # fmt: skip
+    return "".join(
+        f"    - {{name: {name}-{w}, box: {{lower: {list(lo)}, upper: {list(hi)}}}"
+        + (f", until: {until}}}\n" if w == "w" else "}\n")
+        for w, lo, hi in walls
+    )
+
+
+KEYS = """
+task:
+  horizon: 20
+  workspace: {box: {lower: [0, 0], upper: [10, 4]}}
+  start: {center: [0.5, 2], radius: 0.1}
+  target: {center: [0.5, 3.5], radius: 0.3}
+  min_radius: 0.1
+  obstacles:
+OBSTACLES  visits:
+    - {name: key-1, box: {lower: [FIRST, 1.5], upper: [FIRST1, 2.5]}, within: [0, 18]}
+    - {name: key-2, box: {lower: [6.5, 1.5], upper: [7.5, 2.5]}, within: [0, 18]}
+tube: {lipschitz: {center: 3.0}}
+system: {plant: single_integrator}
+"""
+
+
+def _keys(first_walled: bool) -> str:
+    """key 2 in a room whose door waits for key 1; key 1 open (a chain: feasible) or in a
+    room whose door waits for key 2 (a deadlock: whichever key comes first, its door is
+    still there)."""
+    x0 = 2.0 if first_walled else 3.0
+    rooms = _room("room-2", 6.0, "key-1") + (_room("room-1", 2.0, "key-2") if first_walled else "")
+    return (KEYS.replace("OBSTACLES", rooms).replace("FIRST1", f"{x0 + 1.5}")
+            .replace("FIRST", f"{x0 + 0.5}"))  # fmt: skip
+
+
+def test_two_keys_behind_each_others_doors_are_proved_infeasible() -> None:
+    deadlock = load_spec_text(_keys(True))
+    with pytest.raises(TaskInfeasible) as err:
+        unreachable_visit(deadlock, {"legs": [NO_ROUTE]})
+    assert "no key can be reached first: whichever of key-1, key-2" in err.value.reason
+    chain = load_spec_text(_keys(False))  # key 1 open: its door opens key 2's room
+    assert unreachable_visit(chain, {"legs": [NO_ROUTE]}) == frozenset()

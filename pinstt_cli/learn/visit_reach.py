@@ -18,6 +18,14 @@ visit in turn and each member R of it (one, or every ``any_of`` member), E = R e
 members of an ``any_of`` so proved are returned, and the planner builds the base curve again
 without them (its member was chosen by straight distances).
 
+Keys behind each other's doors: let K be the ``within`` visits that some door waits for
+(``until``). Whichever key of K has the least τ, every door until a key of K is present on all
+of [0, τ] (closed), so its centre path reaches the key's E by τ <= b with those doors as
+lasting obstacles, and goes on inside E (E inside F with the doors) to c_E. When the prover
+shows, for every key of K and each of its members, that no such path exists, no key can be
+the first one reached: TaskInfeasible (two keys, each inside a room whose door waits for the
+other's τ). A door until a ``during`` visit is left out (a superset of the free space).
+
 Anything else (a union or ball workspace, a map, moving obstacles, E not proved free, any
 member undecided) proves nothing and training goes on as before. Never a guess: the prover
 errs on the side of "reachable", and each step above is a necessary condition of a tube.
@@ -117,4 +125,56 @@ def unreachable_visit(
                     "end_independent": True,
                 },  # fmt: skip
             )
+    _first_key_out_of_reach(spec, ws, lasting, r_d, speed, c_s, budget_s)
     return frozenset(out)
+
+
+def _first_key_out_of_reach(
+    spec: Spec, ws: Any, lasting: list[Any], r_d: float, speed: float, c_s: np.ndarray,
+    budget_s: float,
+) -> None:  # fmt: skip
+    """Raise TaskInfeasible when no key can be the first one reached (module docstring, "keys
+    behind each other's doors"): the keys K are the ``within`` visits some door waits for;
+    whichever of them has the least τ, every door until a key of K is present on all of
+    [0, τ], so when each key is proved out of reach by its window's end with those doors kept
+    (as lasting obstacles; doors until a ``during`` visit left out), no tube exists."""
+    from ..proof.infeasibility import prove_infeasible
+
+    task = spec.task
+    names = {task.visit_name(i): i for i, v in enumerate(task.visit_list) if v.mode == "within"}
+    doors = [ob for ob in task.obstacles if ob.until is not None and ob.until in names]
+    keys = sorted({names[ob.until] for ob in doors})
+    if not keys:
+        return
+    shut = [*lasting, *doors]
+    obs = Obstacles.from_task(task.model_copy(update={"obstacles": tuple(shut)}))
+    why = []
+    for i in keys:
+        v = task.visit_list[i]
+        members = range(len(v.any_of)) if v.any_of is not None else (None,)
+        for k in members:
+            e = eroded(Region.of(v, k), r_d)
+            if e is None:
+                continue  # no ball of radius r_d fits: this member is met by no tube
+            if not _free(e, task, shut, r_d):
+                return  # not proved
+            horizon = add_hi(float(v.window[1]), math.nextafter(_reach_hi(e) / speed, math.inf))
+            proof = prove_infeasible(obs, ws, c_s, e.center, horizon, r_d, speed,
+                                     time_budget_s=budget_s)  # fmt: skip
+            if proof.status != "infeasible":
+                return
+            why.append(f"{task.visit_name(i)}: "
+                       + proof.reason.replace("joins S to T", "joins the start to it"))  # fmt: skip
+    raise TaskInfeasible(
+        "no key can be reached first: whichever of "
+        + ", ".join(task.visit_name(i) for i in keys)
+        + " has the least τ, every door until one of them is still there on [0, τ], and with "
+        "those doors kept no centre path from the start reaches any of them by its window's "
+        f"end (the sound prover, as for a visit out of reach: {'; '.join(why)})",
+        blocking=(),
+        record={
+            "method": "visit reach test (first key)",
+            "feasibility": "infeasible",
+            "end_independent": True,
+        },  # fmt: skip
+    )
