@@ -322,7 +322,7 @@ def test_an_internal_error_in_a_run_exits_70_and_leaves_no_stray_file(
 
 
 # ----------------------------------------------------------------------------------------
-# one run per folder, with two real processes
+# one run per folder: a real first process, the second run refused
 HOLD = """\
 import pathlib, sys, time
 import pinstt_cli.pipeline.stages as stages
@@ -368,18 +368,15 @@ def test_a_second_run_on_the_same_folder_is_refused_at_once(
             time.sleep(0.05)
         else:
             pytest.fail("the first run never took the folder's lock")
-        second = subprocess.run(
-            [sys.executable, "-m", "pinstt_cli", *args],
-            capture_output=True,
-            text=True,
-            timeout=120,
-            env=env,
-        )
-        assert second.returncode == 2, second.stdout + second.stderr
+        # the second run in this process: the lock is the first process's, this one is another
+        # (an interpreter start is 0.5 s of CPU; the first run is the real other process)
+        second = CliRunner().invoke(app, args)
+        assert second.exit_code == 2, second.output
         assert f"error: run folder {run} is in use (pid {first.pid})" in second.stderr
-        assert "Traceback" not in second.stderr
+        assert "Traceback" not in second.output, second.output
+        assert second.exception is None or isinstance(second.exception, SystemExit)
         # at once: the first run holds the lock until released, so a second run that waited
-        # for it would never return (subprocess.run's timeout above would fail the test)
+        # for it would never return (the test would hang until pytest's or CI's timeout)
         assert first.poll() is None  # the first run is still going, untouched
     finally:
         release.write_text("go")
