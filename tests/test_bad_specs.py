@@ -282,7 +282,21 @@ JUNK = st.one_of(
     st.just({"ball": {"center": [0, 0], "radius": 1}}),
     st.dates(),
 )
-SPEC_DATA = [yaml.safe_load(p.read_text(encoding="utf-8")) for p in EXAMPLE_SPECS]
+# The fuzzers' own data, read and written with libyaml (C; the pure parser took 0.1 s of every
+# xdist worker's collection): what the product reads is the mutated text, through its own
+# parser; test_the_fuzzers_data_is_the_pure_parsers checks that the data are the same.
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+SPEC_DATA = [yaml.load(p.read_text(encoding="utf-8"), Loader=_LOADER) for p in EXAMPLE_SPECS]
+
+
+def test_the_fuzzers_data_is_the_pure_parsers() -> None:
+    """libyaml reads the example specs as PyYAML's pure parser does, and writes them back as
+    the pure emitter does (the same text), so the fuzzers start from the same data."""
+    for path, data in zip(EXAMPLE_SPECS, SPEC_DATA, strict=True):
+        assert yaml.safe_load(path.read_text(encoding="utf-8")) == data, path
+        pure = yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
+        assert yaml.dump(data, Dumper=_DUMPER, sort_keys=False, allow_unicode=True) == pure
 
 
 def _containers(data: Any, path: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
@@ -351,7 +365,7 @@ FUZZ = settings(
 @FUZZ
 @given(mutated_specs())
 def test_mutated_specs_never_crash(data: Any) -> None:
-    text = yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
+    text = yaml.dump(data, Dumper=_DUMPER, sort_keys=False, allow_unicode=True)
     code, output, path = _validate_bytes(text.encode("utf-8"))
     _assert_clean(code, output, path)
 
