@@ -120,20 +120,28 @@ def _two_crossing() -> str:
     return _fleet_yaml([([-6, 0], [6, 0], 0.3), ([0, -6], [0, 6], 0.3)])
 
 
+def _proof_inputs(tube) -> tuple:
+    """What ``verify`` reads of a fleet: the function (its sha256 covers every weight and the
+    spec) and each agent's collocation times (the Lipschitz route's epsilon,
+    proof/lipschitz.collocation_times), the only metadata the proof reads."""
+    times = tuple(tuple(t.metadata["training"]["collocation_times"]) for t in tube.tubes)
+    return tube.sha256, times
+
+
 def _train_and_prove(spec, **kw):
     """``train(spec)`` and the certificate of the tube it returns: the verifier in the training
-    loop (``verify``, the default) is recorded, and its last call was on the tube returned
-    (checked by the tube's sha256, which covers every weight), so its certificate is what
-    ``verify(tube)`` would give again (verify is deterministic); one proof instead of two."""
-    seen: list[tuple[str, object]] = []
+    loop (``verify``, the default) is recorded, and its last call read what verify reads of
+    the tube returned (:func:`_proof_inputs`), so its certificate is what ``verify(tube)``
+    gives again (verify is deterministic); one proof instead of two."""
+    seen: list[tuple[tuple, object]] = []
 
     def verifier(tube):
         cert = verify_fleet(tube)
-        seen.append((tube.sha256, cert))
+        seen.append((_proof_inputs(tube), cert))
         return cert
 
     tube = train(spec, verifier=verifier, **kw).tube
-    assert seen and seen[-1][0] == tube.sha256, "the last proof was not of the tube returned"
+    assert seen and seen[-1][0] == _proof_inputs(tube), "the last proof was of another tube"
     return tube, seen[-1][1]
 
 

@@ -12,6 +12,7 @@ argument.
 from __future__ import annotations
 
 import copy
+import functools
 
 import numpy as np
 import pytest
@@ -34,6 +35,14 @@ FEASIBLE = [
 INFEASIBLE = [("corridor", {"variant": "lane"}), ("corridor", {"variant": "deadline"})]
 
 
+@functools.cache
+def _generated(family: str, seed: int, **kw) -> tuple[str, dict]:
+    """``ft.generate(family, seed, **kw)`` once per process: the tests below only read it
+    (a test that breaks a witness or a spec breaks a deep copy). A generator is
+    deterministic (test_deterministic_and_defaults compares a fresh call with this one)."""
+    return ft.generate(family, seed, **kw)
+
+
 def _ids(cases):
     return [f"{f}-{'-'.join(f'{k}{v}' for k, v in kw.items())}" for f, kw in cases]
 
@@ -41,10 +50,12 @@ def _ids(cases):
 @pytest.mark.parametrize(("family", "kw"), FEASIBLE, ids=_ids(FEASIBLE))
 def test_witness_passes_and_spec_loads(family, kw):
     for seed in SEEDS if family not in ("hall", "scale") else SEEDS[:2]:
-        text, info = ft.generate(family, seed, **kw)
+        text, info = _generated(family, seed, **kw)
         assert info["feasible"] and info["witness"] is not None
-        rep = ft.check_witness(info["spec"], info["witness"])
-        assert rep["ok"], rep["problems"]
+        # the generator's own dense check of its witness, check_witness(spec, witness) at the
+        # default samples and clearance (a feasible task whose witness fails is never given)
+        rep = info["report"]
+        assert rep is not None and rep["ok"], rep and rep["problems"]
         assert rep["pair"][0] >= ft.CLEARANCE
         if seed == 0:  # a finer check agrees
             assert ft.check_witness(info["spec"], info["witness"], samples=16001)["ok"]
@@ -64,7 +75,7 @@ def test_infeasible_specs_load(family, kw):
 
 
 def test_targets_of_the_issue():
-    _, info = ft.swap(0)
+    _, info = _generated("swap", 0)
     t = info["spec"]["task"]
     assert len(t["agents"]) == 8 and t["horizon"] == 12.0
     assert {a["start"]["radius"] for a in t["agents"]} == {0.3}
@@ -72,7 +83,7 @@ def test_targets_of_the_issue():
     c = np.array([a["start"]["center"] for a in t["agents"]])
     g = np.array([a["target"]["center"] for a in t["agents"]])
     assert np.allclose(c, -g, atol=1e-3)  # antipodal
-    _, info = ft.quad_corners(0)
+    _, info = _generated("quad_corners", 0)
     t = info["spec"]["task"]
     assert info["spec"]["system"]["plant"] == "double_integrator"
     assert t["workspace"]["box"] == {"lower": [-1.0] * 3, "upper": [9.0] * 3}
@@ -81,7 +92,7 @@ def test_targets_of_the_issue():
     g = np.array([a["target"]["center"] for a in t["agents"]])
     centre = c.mean(axis=0)
     assert np.allclose(c + g, 2 * centre, atol=1e-3)  # opposite corners
-    _, info = ft.hall(0)
+    _, info = _generated("hall", 0)
     t = info["spec"]["task"]
     assert t["workspace"]["box"]["upper"] == [20.0, 9.5]
     assert len(t["agents"]) == 16 and len(t["obstacles"]) == 3
@@ -95,7 +106,7 @@ def _shifted(info, i, dx):
 
 
 def test_broken_witnesses_fail():
-    _, info = ft.swap(0)
+    _, info = _generated("swap", 0)
     spec, w = info["spec"], info["witness"]
     # one agent shifted: it starts outside its start ball
     assert not ft.check_witness(spec, _shifted(info, 3, (0.5, 0.0)))["ok"]
@@ -117,7 +128,7 @@ def test_broken_witnesses_fail():
     rep = ft.check_witness(spec, bad)
     assert any("speed" in p for p in rep["problems"])
     # a hall robot through a rack
-    _, info = ft.hall(1)
+    _, info = _generated("hall", 1)
     rack = info["spec"]["task"]["obstacles"][0]["box"]
     bad = copy.deepcopy(info["witness"])
     mid = np.add(rack["lower"], rack["upper"]) / 2
@@ -184,8 +195,11 @@ def test_corridor_infeasible_for_the_stated_reason():
 
 
 def test_deterministic_and_defaults():
+    # a fresh call against another call of the process (_generated's, made by the witness
+    # tests or here): the same seed the same text, another seed another text
     for fam, kw in (("swap", {}), ("scale", {"agents": 4})):
-        assert ft.generate(fam, 1, **kw)[0] == ft.generate(fam, 1, **kw)[0]
-        assert ft.generate(fam, 1, **kw)[0] != ft.generate(fam, 2, **kw)[0]
+        fresh = ft.generate(fam, 1, **kw)[0]
+        assert fresh == _generated(fam, 1, **kw)[0]
+        assert fresh != _generated(fam, 2, **kw)[0]
     assert LipschitzSpec().center == ft.L_C_DEFAULT
     assert TubeConfig().margin >= ft.CLEARANCE

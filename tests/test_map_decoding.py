@@ -278,9 +278,9 @@ def occ_of(px, a, matte: bool, mode: str, negate: bool) -> float:
     return shade if negate else 1.0 - shade
 
 
-def nav2_value(px, a, matte: bool, mode: str, negate: bool, occ_t: float, free_t: float) -> int:
-    """map_server's cell value: -1, or 0 ... 100."""
-    occ = occ_of(px, a, matte, mode, negate)
+def nav2_of(occ: float, shade: float | None, a, mode: str, occ_t: float, free_t: float) -> int:
+    """map_server's cell value, -1 or 0 ... 100, from the pixel's occ (occ_of) and, raw, its
+    shade (occ_of with negate), which map_server computes before it reads the thresholds."""
     if mode == "trinary":
         return 100 if occ_t < occ else 0 if occ < free_t else -1
     if mode == "scale":
@@ -291,8 +291,7 @@ def nav2_value(px, a, matte: bool, mode: str, negate: bool, occ_t: float, free_t
         if occ < free_t:
             return 0
         return int(round((occ - free_t) / (occ_t - free_t) * 100.0))  # rint: half to even
-    shade = occ_of(px, a, matte, mode, True)  # negate: occ is the shade itself
-    v = c_round(shade * 255)
+    v = c_round(shade * 255)  # the shade: occ_of with negate, occ is the shade itself
     return int(v) if 0 <= v <= 100 else -1
 
 
@@ -306,14 +305,27 @@ def pinstt_rule(value: int, mode: str, occ_t: float, free_t: float) -> int:
     return {100: OCCUPIED, 0: FREE}.get(value, UNKNOWN)
 
 
-def reference_states(rgb, alpha, mode, negate, occ_t, free_t) -> np.ndarray:
+def pixel_occs(rgb, alpha, mode, negate) -> list[tuple[int, float, float | None]]:
+    """(alpha, occ, raw's shade) of every pixel, row by row: occ_of per pixel, which depends on
+    the mode and negate but not on the thresholds (computed once for all of them)."""
     h, w, _ = rgb.shape
-    out = np.zeros((h, w), np.uint8)
+    out = []
     for r, c in itertools.product(range(h), range(w)):
         a = 65535 if alpha is None else int(alpha[r, c])
-        v = nav2_value(rgb[r, c], a, alpha is not None, mode, negate, occ_t, free_t)
-        out[r, c] = pinstt_rule(v, mode, occ_t, free_t)
+        occ = occ_of(rgb[r, c], a, alpha is not None, mode, negate)
+        shade = occ_of(rgb[r, c], a, alpha is not None, mode, True) if mode == "raw" else None
+        out.append((a, occ, shade))
     return out
+
+
+def reference_states(rgb, alpha, mode, negate, occ_t, free_t, occs=None) -> np.ndarray:
+    """The test's map_server and pinstt's reading of it, pixel by pixel; ``occs``: the
+    pixels' :func:`pixel_occs` for this mode and negate, if already made."""
+    h, w, _ = rgb.shape
+    occs = pixel_occs(rgb, alpha, mode, negate) if occs is None else occs
+    vals = [pinstt_rule(nav2_of(occ, shade, a, mode, occ_t, free_t), mode, occ_t, free_t)
+            for a, occ, shade in occs]  # fmt: skip
+    return np.array(vals, np.uint8).reshape(h, w)
 
 
 def map_yaml(mode="trinary", negate=False, occ_t=0.65, free_t=0.196) -> MapYaml:
@@ -324,11 +336,10 @@ def map_yaml(mode="trinary", negate=False, occ_t=0.65, free_t=0.196) -> MapYaml:
 BASE_THRESHOLDS = [(0.65, 0.196), (0.65, 0.25), (0.5, 0.2), (0.9, 0.1), (1.0, 0.0)]
 
 
-def exact_thresholds(rgb, alpha, mode, negate) -> list[tuple[float, float]]:
+def exact_thresholds(rgb, alpha, mode, negate, occs=None) -> list[tuple[float, float]]:
     """Thresholds equal (in double) to some pixels' occ, so those pixels sit on them."""
-    cells = itertools.product(range(rgb.shape[0]), range(rgb.shape[1]))
-    occs = sorted({occ_of(rgb[r, c], 65535 if alpha is None else alpha[r, c],
-                          alpha is not None, mode, negate) for r, c in cells})  # fmt: skip
+    table = pixel_occs(rgb, alpha, mode, negate) if occs is None else occs
+    occs = sorted({occ for _, occ, _ in table})
     occs = [o for o in occs if 0.0 <= o <= 1.0]
     if len(occs) < 2:
         return []
@@ -338,13 +349,14 @@ def exact_thresholds(rgb, alpha, mode, negate) -> list[tuple[float, float]]:
 def assert_classified_like_map_server(rgb, alpha, label="") -> None:
     rgb = np.asarray(rgb, np.int64)
     for mode, negate in itertools.product(("trinary", "scale", "raw"), (False, True)):
-        for occ_t, free_t in BASE_THRESHOLDS + exact_thresholds(rgb, alpha, mode, negate):
+        occs = pixel_occs(rgb, alpha, mode, negate)
+        for occ_t, free_t in BASE_THRESHOLDS + exact_thresholds(rgb, alpha, mode, negate, occs):
             if not free_t < occ_t:
                 continue
             got = classify(rgb.astype(np.uint16),
                            None if alpha is None else np.asarray(alpha).astype(np.uint16),
                            map_yaml(mode, negate, occ_t, free_t))  # fmt: skip
-            want = reference_states(rgb, alpha, mode, negate, occ_t, free_t)
+            want = reference_states(rgb, alpha, mode, negate, occ_t, free_t, occs)
             np.testing.assert_array_equal(got, want, err_msg=f"{label} {mode} negate={negate} "
                                           f"occ={occ_t!r} free={free_t!r}")  # fmt: skip
 
