@@ -131,7 +131,10 @@ ARGVS = [["--help"], ["validate", *map(str, SPECS)], ["schema"]] + [[c, "--help"
 def test_cli_does_not_import_heavy_modules() -> None:
     """One fresh interpreter: `import pinstt_cli` (and its load_spec), then each command line
     in turn, the heavy modules listed after each. None may appear: a command that imported one
-    is named (and every later line would list it too)."""
+    is named (and every later line would list it too). Then, in the same interpreter, the
+    package's ``__main__`` as ``python -m pinstt_cli --help`` runs it (runpy, the machinery of
+    ``-m``): the help with its commands and exit codes, exit 0 (issue 23: one interpreter start
+    for both, 0.5 s of CPU less)."""
     code = f"""
 import sys
 HEAVY = {HEAVY!r}
@@ -149,6 +152,13 @@ for argv in {ARGVS!r}:
     except SystemExit as exc:
         assert exc.code in (0, None), (argv, exc.code)
     print("HEAVY", " ".join(argv[:2])[:40] + ":", heavy(), flush=True)
+import runpy
+sys.argv = ["pinstt_cli", "--help"]
+print("MODULE HELP", flush=True)
+try:
+    runpy.run_module("pinstt_cli", run_name="__main__", alter_sys=True)  # python -m pinstt_cli
+except SystemExit as exc:
+    print("MODULE EXIT", exc.code, flush=True)
 """
     proc = _python(code)
     assert proc.returncode == 0, proc.stderr
@@ -156,20 +166,11 @@ for argv in {ARGVS!r}:
     assert len(rows) == 1 + len(ARGVS), proc.stdout[-2000:]
     for row in rows:
         assert row.endswith(": []"), row
-
-
-def test_python_m_pinstt_cli_help() -> None:
-    proc = subprocess.run(
-        [sys.executable, "-m", "pinstt_cli", "--help"],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-        timeout=60,
-    )
-    assert proc.returncode == 0, proc.stderr
+    module = proc.stdout.split("MODULE HELP\n", 1)[1]
     for command in ("validate", "schema"):
-        assert command in proc.stdout
-    assert "Exit codes" in proc.stdout
+        assert command in module
+    assert "Exit codes" in module
+    assert module.splitlines()[-1] in ("MODULE EXIT 0", "MODULE EXIT None"), module[-500:]
 
 
 # ----------------------------------------------------------------------------------------
