@@ -219,9 +219,13 @@ def shared_work(trained: Any, monkeypatch: pytest.MonkeyPatch) -> None:
       session's ``trained(stem).result`` (tests/conftest.py: training is deterministic given
       the spec, so it is the tube, hash for hash, that training again gives; the fleet example
       is trained there for other tests too). Any other argument trains for real.
-    * ``simulate`` with the same tube (by its hash), spec (by content) and arguments as an
+    * ``simulate`` with the same tube (by its hash), spec (by content) and settings as an
       earlier call of this module gives that call's rollouts (seeded: the same arrays); a
-      progress callback is called once at the end, with the total.
+      progress callback is called once at the end, with the total. The settings are what
+      simulate itself resolves them to (the tube's spec where none is given, each None of
+      rollouts, seed, dt, workers and start_fraction from the spec's simulation section), so
+      README.md's ``simulate(tube, spec, rollouts=2)`` and docs/report.md's ``simulate(tube,
+      rollouts=2)`` of the same tube are one simulation.
     Every other step (verify, the reports, the writers, the CLI) runs for real."""
     import inspect
 
@@ -242,10 +246,19 @@ def shared_work(trained: Any, monkeypatch: pytest.MonkeyPatch) -> None:
             return real_train(spec, **kwargs)
         return trained(stem).result
 
+    signature = inspect.signature(real_simulate)
+
     def simulate(tube: Any, spec: Any = None, **kwargs: Any) -> Any:
         progress = kwargs.pop("progress", None)
-        key = json.dumps([tube.sha256, None if spec is None else spec.model_dump_json(),
-                          sorted(kwargs.items())], default=repr)  # fmt: skip
+        args = signature.bind(tube, spec, **kwargs)
+        args.apply_defaults()
+        a = args.arguments
+        # what simulate does first: the spec it simulates, then its settings
+        eff = tube.spec if spec is None else spec.with_end_of(tube.spec)
+        settings = simulation.resolve_settings(
+            eff, a["rollouts"], a["seed"], a["dt"], a["workers"], a["start_fraction"]
+        )
+        key = json.dumps([tube.sha256, eff.model_dump_json(), settings, a["record_every"]])
         if key not in _SIMULATED:
             _SIMULATED[key] = real_simulate(tube, spec, progress=progress, **kwargs)
         elif progress is not None:
