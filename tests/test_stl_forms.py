@@ -357,18 +357,25 @@ def test_tour_orders_the_visits_and_members_by_the_shortest_way() -> None:
     assert taus == pytest.approx([12 / 7, 36 / 7, 60 / 7], abs=1e-6)
 
 
-@pytest.mark.parametrize(("wall", "member"), [("", 0), (", until: a", 1), ("-", 1)])
+WHOLE = "{lower: [4.4, 1.4], upper: [5.6, 2.6]}"  # the near member and more
+CENTRE = "{lower: [4.8, 1.8], upper: [5.2, 2.2]}"  # its centre only
+
+
+@pytest.mark.parametrize(("wall", "member"), [(WHOLE, 0), (f"{WHOLE}, until: a", 1),
+                                              ("-", 1), (CENTRE, 1)])  # fmt: skip
 def test_tour_puts_a_member_in_a_lasting_obstacle_after_the_clear_one(wall, member) -> None:
-    """The tour above with a wall over the near member's centre (issue 27, RandomMultitarget
-    seed 15, 4 groups): the far, clear member is chosen though the way is longer; a door
-    (``until``) there, or no wall, leaves the near one (the closed form of the test above)."""
+    """The tour above with a wall over the near member (issue 27, RandomMultitarget seed 15,
+    4 groups): the far, clear member is chosen though the way is longer; a door (``until``)
+    there, or no wall, leaves the near one (the closed form of the test above). A wall over
+    its centre only leaves the near one too: its anchor moves to a clear point of it
+    (learn/visit_points.py), so it is not blocked."""
     from pinstt_cli.learn.visits import tour
 
     ob = (
         ""
         if wall == "-"
         else f"""  obstacles:
-    - {{name: wall, box: {{lower: [4.8, 1.8], upper: [5.2, 2.2]}}{wall}}}
+    - {{name: wall, box: {wall}}}
 """
     )
     text = _with(EITHER_OR, EITHER_OR[EITHER_OR.index("  obstacles:") : EITHER_OR.index("tube:")],

@@ -285,3 +285,38 @@ def test_two_keys_behind_each_others_doors_are_proved_infeasible() -> None:
     assert "no key can be reached first: whichever of key-1, key-2" in err.value.reason
     chain = load_spec_text(_keys(False))  # key 1 open: its door opens key 2's room
     assert unreachable_visit(chain, {"legs": [NO_ROUTE]}) == frozenset()
+
+
+PILLAR = """
+task:
+  horizon: 20
+  min_radius: 0.05
+  workspace: {box: {lower: [0, 0], upper: [10, 10]}}
+  start: {center: [1, 2], radius: 0.1}
+  target: {center: [9, 1], radius: 0.3}
+  obstacles:
+    - {name: pillar, box: {lower: [5.5, 5.5], upper: [6.5, 6.5]}}
+  visits:
+    - {name: ring, box: {lower: [5, 5], upper: [7, 7]}, within: [0, 15]}
+tube: {lipschitz: {center: 1.0, acceleration: 0.5}}
+system: {plant: double_integrator}
+"""
+
+
+def test_an_anchor_whose_centre_is_in_a_pillar_holds_at_a_clear_point() -> None:
+    """The region's eroded centre (6, 6) lies inside the pillar: the base curve held there
+    (0.74 m inside it, both legs 'straight (no route)'; training took 5 attempts, 2396
+    epochs); now it holds at the clear point of the region nearest the centre, its ball
+    inside the region and clear of the pillar, and the legs find their way."""
+    from pinstt_cli.geometry import Obstacles
+    from pinstt_cli.spec.visits import Region
+
+    spec = load_spec_text(PILLAR)
+    base, rec = visit_base_curve(spec)
+    assert NO_ROUTE not in rec["legs"]
+    tau = base.visit_times[0]
+    c = base.evaluate(np.array([tau / 20.0]))[0][:, :2]
+    r = base.evaluate(np.array([tau / 20.0]))[0][:, 2]
+    sd = Obstacles.from_task(spec.task).signed_distance(c, np.zeros(1))[0, 0]
+    assert sd - r[0] >= spec.task.min_radius
+    assert Region.of(spec.task.visit_list[0]).margin(c, r)[0] >= 0.0

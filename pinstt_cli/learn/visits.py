@@ -31,13 +31,14 @@ import numpy as np
 
 from ..geometry import Obstacles
 from ..spec import Spec
-from ..spec.visits import Region, eroded, until_index, until_times
+from ..spec.visits import Region, eroded, until_times
 from ..tube import KNOT_QUANTUM, BaseCurve, Boundary
 from .base_curve import RADIUS_RATE_SHARE
 from .visit_legs import LEG_KNOT_SPACING, LEG_MAX_KNOTS
 from .visit_legs import clearance as _clearance
 from .visit_legs import leg_polyline as _leg_polyline
 from .visit_legs import snap as _snap
+from .visit_points import ClearPoints, lasting_indices
 
 TAU_CANDIDATES = 41  # τ candidates per `within` window
 
@@ -68,17 +69,14 @@ def _project(point: np.ndarray, regs: list[Region], iters: int = 50) -> np.ndarr
 
 def blocked_members(spec: Spec, points: list[list[np.ndarray]], r_d: float) -> list[list[bool]]:
     """Per visit's row of member anchor points: whether a member is *blocked* — its point
-    (the centre of its eroded region) lies within r_d of a lasting obstacle (static, no
+    (the centre of its eroded region, or the clear point of it that
+    :mod:`.visit_points` moves it to) lies within r_d of a lasting obstacle (static, no
     ``until``; a map's boxes included) — while another member of the same row is clear.
     A blocked member is chosen only after the clear ones (its legs would find no way in:
     RandomMultitarget seed 15, 4 groups). A row of one member, or whose members are all
     blocked, is not marked, so a mission with no such choice is untouched."""
-    task = spec.task
-    obs = Obstacles.from_task(task)
-    keep = [j for j in range(obs.count)
-            if (j >= len(task.obstacles) or until_index(task, j) is None)
-            and obs.omega[j] == 0 and not np.any(obs.velocity[j]) and not np.any(obs.amp[j])
-            and j not in obs.wp_index]  # fmt: skip
+    obs = Obstacles.from_task(spec.task)
+    keep = lasting_indices(spec, obs)
     out = []
     for row in points:
         near = [False] * len(row)
@@ -165,6 +163,7 @@ def choose_taus(
     branches: list[int | None] = [during_branch(spec, i) for i in range(len(task.visit_list))]
     within = [i for i, v in enumerate(task.visit_list) if v.mode == "within"]
     within.sort(key=lambda i: sum(task.visit_list[i].window))
+    clear = ClearPoints(spec, r_d + margin, margin)  # an anchor clear of lasting obstacles
     toured = None if fixed else tour(spec, within, excluded)
     if toured is not None:  # the shortest order and members, times along the way
         for i, k, tau in toured:
@@ -173,7 +172,7 @@ def choose_taus(
                 branches[i] = k
             reg = Region.of(v, branches[i])
             er = eroded(reg, r_d + margin)
-            x = reg.center if er is None else _project(reg.center, [er])
+            x = reg.center if er is None else clear.point(reg, er, _project(reg.center, [er]))
             taus[i] = tau
             anchors.append(Anchor(tau, tau + v.hold_s, x,
                                   _anchor_radius([reg], x, r_d, margin, cap), i))  # fmt: skip
@@ -190,14 +189,15 @@ def choose_taus(
         for k in members:
             reg = Region.of(v, k if v.any_of is not None else None)
             er = None if (i, k) in excluded else eroded(reg, r_d + margin)
-            points.append(np.full(len(cs), np.inf) if er is None else _project(reg.center, [er]))
+            points.append(np.full(len(cs), np.inf) if er is None
+                          else clear.point(reg, er, _project(reg.center, [er])))  # fmt: skip
         near = blocked_members(spec, [points], r_d + margin)[0]
         for k in members:
             if (i, k) in excluded:
                 continue
             reg = Region.of(v, k if v.any_of is not None else None)
             er = eroded(reg, r_d + margin)
-            x = reg.center if er is None else _project(reg.center, [er])
+            x = reg.center if er is None else clear.point(reg, er, _project(reg.center, [er]))
             for tau in cands:
                 end = tau + hold
                 if any(x0 <= end and tau <= x1 for x0, x1, _ in pts[1:-1]) and 0 < tau < t_c:
@@ -228,7 +228,7 @@ def choose_taus(
         if not a <= tau_rec <= b:
             tau_rec = tau
         taus[i] = tau_rec
-        x = reg.center if er is None else _project(reg.center, [er])
+        x = reg.center if er is None else clear.point(reg, er, _project(reg.center, [er]))
         anchors.append(Anchor(tau_rec, tau_rec + hold, x,
                               _anchor_radius([reg], x, r_d, margin, cap), i))  # fmt: skip
     anchors.sort(key=lambda x: (x.t0, x.t1))
@@ -254,13 +254,15 @@ def tour(
     t_c, r_d = float(task.horizon), float(task.min_radius) + float(spec.tube.margin)
     cs, ct = np.asarray(task.start.center, float), np.asarray(task.target.center, float)
     pts: list[list[np.ndarray]] = []
+    clear = ClearPoints(spec, r_d, float(spec.tube.margin))  # as choose_taus' anchors
     for i in within:
         v = task.visit_list[i]
         row = []
         for k in range(len(v.any_of) if v.any_of is not None else 1):
             reg = Region.of(v, k if v.any_of is not None else None)
             er = None if (i, k) in excluded else eroded(reg, r_d)
-            row.append(np.full(len(cs), np.inf) if er is None else _project(reg.center, [er]))
+            row.append(np.full(len(cs), np.inf) if er is None
+                       else clear.point(reg, er, _project(reg.center, [er])))  # fmt: skip
         pts.append(row)
     m = len(within)
     pen = blocked_members(spec, pts, r_d)  # a blocked member only after the clear ones
