@@ -433,3 +433,42 @@ def test_a_spec_task_from_the_spec_loader():
              horizon=tk.horizon, r_min=tk.min_radius, margin=MARGIN, speed=SPEED)  # fmt: skip
     for route in res.routes:
         check_route(t, route)
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_culled_clearance_is_the_clearance_of_every_obstacle(n, monkeypatch):
+    """true_clearance leaves out, per block of points, the static obstacles that cannot be the
+    nearest (route/grid.py): the same numbers, bit for bit, as every obstacle's distance
+    (``cull=False``), on random maps of boxes and balls with moving, waypoint and
+    oscillating obstacles, along random walks (blocks that cull most obstacles) and scattered
+    points (blocks that cull none), inside obstacles and outside the workspace too."""
+    from pinstt_cli.learn.route import true_clearance
+
+    kept: list[int] = []
+    real_take = Obstacles.take
+    monkeypatch.setattr(Obstacles, "take", lambda self, idx: kept.append(len(idx))
+                        or real_take(self, idx))  # fmt: skip
+    rng = np.random.default_rng(n)
+    for trial in range(4):
+        items: list[dict[str, Any]] = []
+        for j in range(int(rng.integers(20, 120))):
+            c = rng.uniform(0, 10, n)
+            item = (dict(box=(tuple(c), tuple(c + rng.uniform(0.05, 1.0, n)))) if j % 3
+                    else dict(ball=(tuple(c), float(rng.uniform(0.05, 0.6)))))  # fmt: skip
+            if j % 11 == 0:
+                item["vel"] = tuple(rng.uniform(-0.5, 0.5, n))
+            elif j % 13 == 0:
+                item["osc"] = (int(rng.integers(n)), 0.5, 3.0, 0.2)
+            elif j % 17 == 0:
+                item["wp"] = ([0.0, 5.0], [[0.0] * n, list(rng.uniform(-1, 1, n))])
+            items.append(item)
+        obs = make_obstacles(items, n)
+        ws = box_ws((0,) * n, (10,) * n) if trial % 2 else ball_ws((5,) * n, 6.0)
+        walk = np.cumsum(rng.normal(0, 0.01, (3000, n)), axis=0) + rng.uniform(0, 10, n)
+        scatter = rng.uniform(-1, 11, (700, n))
+        for x in (walk, scatter):
+            t = np.sort(rng.uniform(0, 10, len(x)))
+            got = true_clearance(obs, ws, x, t)
+            want = true_clearance(obs, ws, x, t, cull=False)
+            assert np.array_equal(got, want), float(np.abs(got - want).max())
+    assert min(kept) < 20 and max(kept) >= 20  # blocks that culled, blocks that kept all

@@ -115,17 +115,72 @@ def _ws_margin(x: np.ndarray, ws: Any) -> np.ndarray:
     return np.minimum((x - lo).min(axis=-1), (hi - x).min(axis=-1))
 
 
-def true_clearance(obstacles: Obstacles, ws: Any, x: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Exact clearance of points x (N, n) at times t (N,): obstacles and workspace -> (N,)."""
+_CULL_MIN = 16  # obstacles from which true_clearance culls per block of points
+_CULL_BLOCK = 512  # points per block (consecutive: a path's samples lie close together)
+_CULL_SLACK = 1e-6  # m: what a culled obstacle's distance exceeds the block's bound by, at least
+
+
+def _static(obstacles: Obstacles) -> np.ndarray:
+    """(K,) the obstacles that never move (and never go): their position is their center."""
+    still = (obstacles.omega == 0) & ~np.any(obstacles.velocity != 0, axis=1)
+    still[list(obstacles.wp_index)] = False
+    if obstacles.gone is not None:
+        still &= ~np.isfinite(obstacles.gone)
+    return still
+
+
+def true_clearance(obstacles: Obstacles, ws: Any, x: np.ndarray, t: np.ndarray,
+                   cull: bool = True) -> np.ndarray:  # fmt: skip
+    """Exact clearance of points x (N, n) at times t (N,): obstacles and workspace -> (N,).
+
+    With many obstacles (a map's boxes), each block of consecutive points leaves out the
+    static obstacles that cannot be the nearest anywhere in it: over the block's bounding box
+    B, an obstacle's distance is at least its distance to B (less its ball radius), and every
+    point's clearance is at most U = min(the largest workspace margin, the smallest of each
+    static obstacle's |B's farthest corner - center| - radius); an obstacle whose lower bound
+    exceeds U by _CULL_SLACK (far beyond rounding) is never the minimum. The others are the
+    same numbers (:meth:`Obstacles.take`), so the result is the same, bit for bit, as without
+    culling (``cull=False``; tests/test_route.py compares the two).
+    """
     out = _ws_margin(x, ws)
     k = obstacles.count
     if k == 0:
         return out
+    if cull and k >= _CULL_MIN and len(x) > 0:
+        return _culled_clearance(obstacles, x, t, out)
     step = max(1, _CHUNK // (k * x.shape[1]))
     for a in range(0, len(x), step):
         s = slice(a, a + step)
         sd = np.asarray(obstacles.signed_distance(x[s], t[s]))
         out[s] = np.minimum(out[s], sd.min(axis=1))
+    return out
+
+
+def _culled_clearance(obstacles: Obstacles, x: np.ndarray, t: np.ndarray,
+                      out: np.ndarray) -> np.ndarray:  # fmt: skip
+    still = _static(obstacles)
+    moving = np.flatnonzero(~still)
+    c, r = obstacles.center[still], obstacles.radius[still]
+    lo, hi = c - obstacles.half[still], c + obstacles.half[still]
+    ids = np.flatnonzero(still)
+    for a in range(0, len(x), _CULL_BLOCK):
+        s = slice(a, a + _CULL_BLOCK)
+        blo, bhi = x[s].min(axis=0), x[s].max(axis=0)
+        gap = np.maximum(np.maximum(lo - bhi, blo - hi), 0.0)
+        lower = np.sqrt((gap * gap).sum(axis=1)) - r
+        far = np.maximum(np.abs(blo - c), np.abs(bhi - c))
+        upper = float(out[s].max())
+        if len(c):
+            upper = min(upper, float((np.sqrt((far * far).sum(axis=1)) - r).min()))
+        idx = np.concatenate([ids[lower <= upper + _CULL_SLACK], moving])
+        if len(idx) == 0:
+            continue
+        sub = obstacles.take(np.sort(idx))
+        step = max(1, _CHUNK // (len(idx) * x.shape[1]))
+        for b in range(a, min(a + _CULL_BLOCK, len(x)), step):
+            q = slice(b, min(b + step, a + _CULL_BLOCK))
+            sd = np.asarray(sub.signed_distance(x[q], t[q]))
+            out[q] = np.minimum(out[q], sd.min(axis=1))
     return out
 
 
