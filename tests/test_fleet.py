@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from train_helpers import train_and_prove
 from typer.testing import CliRunner
 
 from pinstt_cli.cli import app
@@ -120,29 +121,11 @@ def _two_crossing() -> str:
     return _fleet_yaml([([-6, 0], [6, 0], 0.3), ([0, -6], [0, 6], 0.3)])
 
 
-def _proof_inputs(tube) -> tuple:
-    """What ``verify`` reads of a fleet: the function (its sha256 covers every weight and the
-    spec) and each agent's collocation times (the Lipschitz route's epsilon,
-    proof/lipschitz.collocation_times), the only metadata the proof reads."""
-    times = tuple(tuple(t.metadata["training"]["collocation_times"]) for t in tube.tubes)
-    return tube.sha256, times
-
-
 def _train_and_prove(spec, **kw):
-    """``train(spec)`` and the certificate of the tube it returns: the verifier in the training
-    loop (``verify``, the default) is recorded, and its last call read what verify reads of
-    the tube returned (:func:`_proof_inputs`), so its certificate is what ``verify(tube)``
-    gives again (verify is deterministic); one proof instead of two."""
-    seen: list[tuple[tuple, object]] = []
-
-    def verifier(tube):
-        cert = verify_fleet(tube)
-        seen.append((_proof_inputs(tube), cert))
-        return cert
-
-    tube = train(spec, verifier=verifier, **kw).tube
-    assert seen and seen[-1][0] == _proof_inputs(tube), "the last proof was of another tube"
-    return tube, seen[-1][1]
+    """train(spec) and the certificate of its tube from the training loop's own proof
+    (tests/train_helpers.train_and_prove: checked to be of the tube returned)."""
+    result, cert = train_and_prove(spec, **kw)
+    return result.tube, cert
 
 
 @pytest.fixture(scope="module")

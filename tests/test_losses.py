@@ -202,7 +202,10 @@ def test_terms_zero_exactly_at_the_margin():
 
 # ----------------------------------------------------------------------------------------
 # Box distance
-@settings(max_examples=200, deadline=None)
+# 100 boxes of 50 points each (some 33 per dimension): every one of the 3^n regions around a
+# box (inside, beside a face, an edge, a corner) gets points in each n, counted for 50 boxes
+# (3-D: all 27 regions, the rarest with 2 points); 200 gave more points of the same regions
+@settings(max_examples=100, deadline=None)
 @given(
     n=st.integers(1, 3),
     seed=st.integers(0, 2**32 - 1),

@@ -76,3 +76,33 @@ tube:
   lipschitz: {center: 2.0}
 system: {plant: single_integrator}
 """
+
+
+def proof_inputs(tube: Any) -> tuple[str, tuple[tuple[float, ...], ...]]:
+    """What ``verify`` reads of a tube or fleet: the function (its sha256 covers the spec, the
+    base curve and every weight) and each agent's collocation times (the Lipschitz route's
+    epsilon, proof/lipschitz.collocation_times), the only metadata a proof reads."""
+    tubes = getattr(tube, "tubes", (tube,))
+    times = tuple(tuple(t.metadata["training"]["collocation_times"]) for t in tubes)
+    return tube.sha256, times
+
+
+def train_and_prove(spec: Spec, **kw: Any) -> tuple[Any, Any]:
+    """``train(spec, **kw)`` and the certificate of the tube it returns: the verifier in the
+    training loop (``verify``, the default) is recorded, and its last call read what verify
+    reads of the tube returned (:func:`proof_inputs`), so its certificate is what
+    ``verify(tube)`` gives again (verify is deterministic; the same JSON, checked on the
+    crossing fleet of tests/test_fleet.py): one proof instead of two."""
+    from pinstt_cli.learn.training import train
+    from pinstt_cli.proof.verification import verify
+
+    seen: list[tuple[Any, Any]] = []
+
+    def verifier(tube: Any) -> Any:
+        cert = verify(tube)
+        seen.append((proof_inputs(tube), cert))
+        return cert
+
+    result = train(spec, verifier=verifier, **kw)
+    assert seen and seen[-1][0] == proof_inputs(result.tube), "the last proof was of another tube"
+    return result, seen[-1][1]
