@@ -151,3 +151,29 @@ def test_the_report_process_ends_without_teardown_yet_says_everything(tmp_path) 
     bad = subprocess.run([*cmd[:4], str(tmp_path / "none")], capture_output=True, text=True,
                          timeout=120)  # fmt: skip
     assert bad.returncode == 2 and "not a folder" in bad.stderr
+
+
+def test_jobs_shared_by_this_process_and_a_worker_in_order_a_failed_one_drawn_here() -> None:
+    """render_jobs on two processes: every job's bytes in the jobs' order, whoever drew it; a
+    job that fails in the worker is drawn again here; one that fails here raises here."""
+    import os
+
+    from pinstt_cli.outputs.report.render import render_jobs
+
+    parent = os.getpid()
+
+    def only_here() -> bytes:
+        if os.getpid() != parent:
+            raise RuntimeError("a worker's failure")
+        return b"drawn here"
+
+    jobs = [(lambda k=k: bytes([k]) * (70_000 * (k % 3))) for k in range(7)]
+    jobs.insert(3, only_here)
+    out = render_jobs(jobs, 2)
+    assert out == [job() for job in jobs] and out[3] == b"drawn here"
+
+    def fails() -> bytes:
+        raise ValueError("no figure")
+
+    with pytest.raises(ValueError, match="no figure"):
+        render_jobs([jobs[0], fails], 2)

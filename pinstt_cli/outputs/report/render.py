@@ -2,8 +2,8 @@
 
 :meth:`~.assemble.Inputs.fig` with ``workers > 1`` does not draw: it records the figure's
 ``draw`` and ``gif`` callables as jobs and returns a placeholder; :func:`render_jobs` then
-runs every job (a PNG or a GIF each, the slowest first) on a ``fork`` pool of ``workers``
-processes, which inherit the callables and the imported matplotlib, and :func:`fill` puts
+runs every job (a PNG or a GIF each, the slowest first) on this process and ``workers - 1``
+forked ones, which inherit the callables and the imported matplotlib, and :func:`fill` puts
 the bytes into the report's sections. The figures are the same bytes as drawn in order in
 one process (Agg is deterministic). Whether a pool pays is the caller's choice
 (:func:`pinstt_cli.pipeline.artifacts.figure_workers`: only with a free core).
@@ -12,34 +12,102 @@ one process (Agg is deterministic). Whether a pool pays is the caller's choice
 from __future__ import annotations
 
 import dataclasses
+import gc
 from collections.abc import Callable
 from typing import Any
 
 _JOBS: list[Callable[[], bytes]] = []  # what the forked workers run (inherited, not pickled)
 
 
-def _run(k: int) -> bytes:
-    return _JOBS[k]()
-
-
 def render_jobs(jobs: list[Callable[[], bytes]], workers: int) -> list[bytes]:
-    """Every job's bytes, in order; on ``workers`` forked processes when there are several
-    jobs and workers, else here."""
+    """Every job's bytes, in order; with several jobs and ``workers``, drawn by this process
+    and ``workers - 1`` forked ones together, each taking the next job not yet taken (the
+    jobs come longest first), else here.
+
+    This process draws too (before, it waited on a pool of ``workers``): one process fewer
+    to fork and end. A worker sends each result as it is done, received by a thread here
+    (so a worker never waits on a full pipe while this process draws); a job a worker took
+    and did not finish (it raised, or the worker died) is drawn again here, where its error
+    is raised."""
     if workers <= 1 or len(jobs) <= 1:
         return [job() for job in jobs]
     import multiprocessing
+    import threading
 
     from ..figures.style import warm_up
 
     warm_up()  # once here, not once in each worker
     global _JOBS
     _JOBS = jobs
+    ctx = multiprocessing.get_context("fork")
+    taken = ctx.Value("i", 0)  # the index of the next job to take
+    out: list[bytes | None] = [None] * len(jobs)
+    procs, readers = [], []
+    # Every object of this process moved to the collector's permanent generation before the
+    # fork: a worker's collections then never visit (and so copy) the parent's pages
+    # (the gc module's documented use of freeze() before fork)
+    gc.freeze()
     try:
-        ctx = multiprocessing.get_context("fork")
-        with ctx.Pool(min(workers, len(jobs))) as pool:
-            return pool.map(_run, range(len(jobs)), chunksize=1)
+        pipes = []
+        for _ in range(min(workers, len(jobs)) - 1):
+            recv, send = ctx.Pipe(duplex=False)
+            proc = ctx.Process(target=_worker, args=(taken, send), daemon=True)
+            proc.start()
+            send.close()
+            procs.append(proc)
+            pipes.append(recv)
+        for recv in pipes:  # the threads after every fork
+            reader = threading.Thread(target=_receive, args=(recv, out), daemon=True)
+            reader.start()
+            readers.append(reader)
+        for k in _untaken(taken, len(jobs)):
+            out[k] = jobs[k]()
+        for proc, reader in zip(procs, readers, strict=True):
+            reader.join()
+            proc.join()
     finally:
         _JOBS = []
+        gc.unfreeze()
+        for proc in procs:
+            if proc.is_alive():  # an error or an interruption here
+                proc.terminate()
+    return [b if b is not None else jobs[k]() for k, b in enumerate(out)]
+
+
+def _untaken(taken: Any, count: int):  # noqa: ANN202 - a generator of job indices
+    """The indices of the jobs not yet taken by any process, each taken as it is yielded."""
+    while True:
+        with taken.get_lock():
+            k = taken.value
+            taken.value = k + 1
+        if k >= count:
+            return
+        yield k
+
+
+def _worker(taken: Any, send: Any) -> None:
+    """A forked worker: draw the next untaken job until none is left, sending each
+    (index, bytes); a job that raises is left to the parent (drawn there again)."""
+    try:
+        for k in _untaken(taken, len(_JOBS)):
+            try:
+                data = _JOBS[k]()
+            except Exception:  # noqa: BLE001 - the parent draws it again and raises
+                continue
+            send.send_bytes(k.to_bytes(4, "little") + data)
+    finally:
+        send.close()
+
+
+def _receive(recv: Any, out: list[bytes | None]) -> None:
+    """A thread of the parent: a worker's results into ``out`` until its pipe closes."""
+    with recv:
+        while True:
+            try:
+                msg = recv.recv_bytes()
+            except (EOFError, OSError):
+                return
+            out[int.from_bytes(msg[:4], "little")] = msg[4:]
 
 
 def fill(sections: list[Any], pending: dict[int, tuple[int, int | None]], out: list[bytes]) -> list:
