@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from pathlib import Path
@@ -18,6 +19,14 @@ from pinstt_cli.tube import FleetTube
 
 _AGENTS = [([-5, 1], [5, 1], 0.3), ([5, -4], [-5, -4], 0.3)]
 _WALL = "  obstacles:\n    - {name: wall, box: {lower: [-0.5, 0.0], upper: [0.5, 2.0]}}\n"
+_FLEETS = {"two": _AGENTS, "three": [*_AGENTS, ([5, 4], [-5, 4], 0.3)]}
+
+
+@functools.cache
+def _proved(fleet: str = "two") -> str:
+    """The certificate (JSON) of the straight fleet of _FLEETS[fleet], proved once per
+    process for the tests that each edit their own copy of it (json.loads gives a fresh one)."""
+    return verify_fleet(_straight_fleet(load_spec_text(_fleet_yaml(_FLEETS[fleet])))).to_json()
 
 
 def test_a_fleet_of_tubes_for_other_agent_specs_is_refused() -> None:
@@ -52,8 +61,7 @@ def test_a_malformed_fleet_certificate_is_an_artifact_error(
     tmp_path: Path, field: str, value: object
 ) -> None:
     # a damaged file is refused as a bad artifact (exit 2), never a crash with a traceback
-    fleet = _straight_fleet(load_spec_text(_fleet_yaml(_AGENTS)))
-    data = json.loads(verify_fleet(fleet).to_json())
+    data = json.loads(_proved())  # the straight fleet's certificate, damaged below
     data[field] = value
     if not (isinstance(value, float) and math.isinf(value)):
         data["payload_sha256"] = payload_sha256(data)
@@ -93,8 +101,7 @@ def _rewritten(tmp_path: Path, data: dict) -> Path:
 
 @pytest.mark.parametrize("edit", ["pair unproved", "agent inconclusive", "no pairs", "pairs"])
 def test_a_certified_fleet_certificate_must_agree_with_its_parts(tmp_path: Path, edit: str) -> None:
-    fleet = _straight_fleet(load_spec_text(_fleet_yaml([*_AGENTS, ([5, 4], [-5, 4], 0.3)])))
-    data = json.loads(verify_fleet(fleet).to_json())
+    data = json.loads(_proved("three"))  # three straight agents' certificate, edited below
     assert data["status"] == "certified"
     if edit == "pair unproved":
         data["constraints"][1]["status"] = "unproved"

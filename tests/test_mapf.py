@@ -104,8 +104,8 @@ MAP = "type octile\nheight 6\nwidth 6\nmap\n......\n.@@...\n......\n...@..\n.@..
 def test_a_four_agent_fleet_on_a_small_map_is_planned_by_pibt_and_proved(
     tmp_path: Path,
 ) -> None:
-    from pinstt_cli.learn.training import train
-    from pinstt_cli.proof.verification import verify
+    from train_helpers import train_and_prove
+
     from pinstt_cli.spec import load_spec_text
 
     (tmp_path / "six.map").write_text(MAP)
@@ -126,11 +126,11 @@ def test_a_four_agent_fleet_on_a_small_map_is_planned_by_pibt_and_proved(
         "system: {plant: omnidirectional_robot}\n"
     )
     spec = load_spec_text(text, base=tmp_path)
-    result = train(spec)
+    result, cert = train_and_prove(spec)  # cert: verify's, of the tube returned
     plan = result.tube.metadata["training"]["route"]
     assert plan["method"].startswith("MAPF plan (PIBT)") and plan["mapf_steps"] > 10
     assert result.converged and result.verified == "certified"
-    assert verify(result.tube).status == "certified"  # the pairs' separation proved
+    assert cert.status == "certified"  # the pairs' separation proved
 
 
 def _conflict_free(g: Graph, plan: np.ndarray) -> None:
