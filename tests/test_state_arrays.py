@@ -35,7 +35,12 @@ def _same_both_ways(path) -> None:  # noqa: ANN001
         for name in GRID:
             np.testing.assert_array_equal(getattr(ra, name), getattr(rb, name), err_msg=name)
         assert ra.summary() == rb.summary()
-    assert fast.scenes == slow.scenes and fast.summary == slow.summary
+    # the same scene messages, byte for byte, so the same ``scenes`` (json.loads of each):
+    # parsing a fleet's 300 scenes twice was most of the CPU of this check
+    raw = [log.scene_data() if callable(log.scene_data) else log.scene_data
+           for log in (fast, slow)]  # fmt: skip
+    assert raw[0] == raw[1] and len(raw[0]) > 0
+    assert fast.summary == slow.summary
 
 
 def test_one_robot_with_stopped_rollouts_and_a_subsampled_log(tmp_path) -> None:
