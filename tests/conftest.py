@@ -111,10 +111,13 @@ _build_each_cli_once()
 
 @dataclass(frozen=True)
 class Trained:
-    """A spec, what ``train(spec)`` gave for it, and (on first use) ``verify`` of its tube."""
+    """A spec, what ``train(spec)`` gave for it, and (on first use) ``verify`` of its tube:
+    once per session for every xdist worker together when ``folder`` is the session's shared
+    folder (verify is deterministic but for its timing fields: the same certificate)."""
 
     spec: Any
     result: Any  # TrainResult
+    folder: Path | None = None
 
     @property
     def tube(self) -> Any:
@@ -124,7 +127,9 @@ class Trained:
     def certificate(self) -> Any:
         from pinstt_cli.proof.verification import verify
 
-        return verify(self.tube)
+        if self.folder is None:
+            return verify(self.tube)
+        return _train_once(self.folder, f"verify\n{self.tube.sha256}", lambda: verify(self.tube))
 
 
 def _shared_folder(factory: pytest.TempPathFactory) -> Path:
@@ -169,7 +174,7 @@ def trained(tmp_path_factory: pytest.TempPathFactory) -> Any:
             else:
                 spec = load_spec(ROOT / "specs" / f"{source}.yaml")
             text = source if "\n" in source else f"specs/{source}.yaml\n" + spec.model_dump_json()
-            cache[source] = Trained(spec, _train_once(folder, text, lambda: train(spec)))
+            cache[source] = Trained(spec, _train_once(folder, text, lambda: train(spec)), folder)
         return cache[source]
 
     return get

@@ -226,13 +226,22 @@ def shared_work(trained: Any, monkeypatch: pytest.MonkeyPatch) -> None:
       rollouts, seed, dt, workers and start_fraction from the spec's simulation section), so
       README.md's ``simulate(tube, spec, rollouts=2)`` and docs/report.md's ``simulate(tube,
       rollouts=2)`` of the same tube are one simulation.
-    Every other step (verify, the reports, the writers, the CLI) runs for real."""
+    * ``verify(tube)`` with no argument, of a tube that ``train`` gave here, is the session's
+      ``trained(stem).certificate`` (verify's result for that tube, made once per session for
+      every worker; README.md's fleet certificate is tests/test_fleet_review.py's). Any
+      other call verifies for real.
+    Every other step (the pipeline's verify, the reports, the writers, the CLI) runs for
+    real."""
     import inspect
 
     from pinstt_cli.learn import training
+    from pinstt_cli.proof import verification
     from pinstt_cli.sim import simulation
 
     real_train, real_simulate = training.train, simulation.simulate
+    real_verify = verification.verify
+    stems: dict[str, str] = {}  # the tubes train gave here, by hash -> their spec's stem
+    verifying: list[bool] = []  # trained(...).certificate calls verify: that one is real
     defaults = {
         name: param.default
         for name, param in inspect.signature(real_train).parameters.items()
@@ -244,7 +253,18 @@ def shared_work(trained: Any, monkeypatch: pytest.MonkeyPatch) -> None:
         given = {k: v for k, v in kwargs.items() if k != "progress"}
         if stem is None or any(v is not defaults[k] and v != defaults[k] for k, v in given.items()):
             return real_train(spec, **kwargs)
+        stems[trained(stem).tube.sha256] = stem
         return trained(stem).result
+
+    def verify(tube: Any, **kwargs: Any) -> Any:
+        stem = stems.get(tube.sha256)
+        if kwargs or stem is None or verifying:
+            return real_verify(tube, **kwargs)
+        verifying.append(True)
+        try:
+            return trained(stem).certificate
+        finally:
+            verifying.pop()
 
     signature = inspect.signature(real_simulate)
 
@@ -266,6 +286,7 @@ def shared_work(trained: Any, monkeypatch: pytest.MonkeyPatch) -> None:
         return _SIMULATED[key]
 
     monkeypatch.setattr(training, "train", train)
+    monkeypatch.setattr(verification, "verify", verify)
     monkeypatch.setattr(simulation, "simulate", simulate)
 
 
