@@ -320,3 +320,19 @@ def test_an_anchor_whose_centre_is_in_a_pillar_holds_at_a_clear_point() -> None:
     sd = Obstacles.from_task(spec.task).signed_distance(c, np.zeros(1))[0, 0]
     assert sd - r[0] >= spec.task.min_radius
     assert Region.of(spec.task.visit_list[0]).margin(c, r)[0] >= 0.0
+
+
+def test_a_key_that_its_walls_touch_is_proved_out_of_reach() -> None:
+    """The ring's key box fitted inside the walls (touching them from inside): the region
+    shrunk by r_d, rounded outward, lies nearer than r_d to the walls, so no claim was made
+    (the key was trained for a whole budget); the exact erosion keeps r_d from walls that
+    only touch the region, so the claim holds; one wall taken away, nothing is proved."""
+    key = "    - {name: key, box: {lower: [7, 1.5], upper: [8, 2.5]}, within: [0, 10]}"
+    touching = "    - {name: key, box: {lower: [6.7, 1.2], upper: [8.3, 2.8]}, within: [0, 10]}"
+    spec = load_spec_text(RING.replace(key, touching))
+    with pytest.raises(TaskInfeasible) as err:
+        unreachable_visit(spec, {"legs": [NO_ROUTE]})
+    assert "visit key: no centre path from the start reaches its region" in err.value.reason
+    west = "    - {name: west, box: {lower: [6.5, 1.0], upper: [6.7, 3.0]}}\n"
+    opened = load_spec_text(RING.replace(key, touching).replace(west, ""))
+    assert unreachable_visit(opened, {"legs": [NO_ROUTE]}) == frozenset()

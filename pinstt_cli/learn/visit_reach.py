@@ -18,6 +18,12 @@ visit in turn and each member R of it (one, or every ``any_of`` member), E = R e
 members of an ``any_of`` so proved are returned, and the planner builds the base curve again
 without them (its member was chosen by straight distances).
 
+A region that its walls touch from outside (a key box fitted inside its ring): E's outward
+rounding comes nearer than r_d to the walls, but c(τ) lies in the *exact* erosion of R, whose
+every point is at least r_d from an obstacle that meets no interior point of R (exact
+comparisons of boxes) and inside the workspace shrunk by r_d when R is in the workspace; with
+c_E proved in it too, the way from c(τ) to c_E stays in it, and the argument above holds.
+
 Keys behind each other's doors: let K be the ``within`` visits that some door waits for
 (``until``). Whichever key of K has the least τ, every door until a key of K is present on all
 of [0, τ] (closed), so its centre path reaches the key's E by τ <= b with those doors as
@@ -41,7 +47,7 @@ import numpy as np
 from ..errors import TaskInfeasible
 from ..geometry import Obstacles
 from ..spec import Spec
-from ..spec.visits import Region, add_hi, eroded, region_gap, sub_hi
+from ..spec.visits import Region, add_hi, eroded, region_gap, sub_hi, sub_lo
 
 NO_ROUTE = "straight (no route)"
 
@@ -59,14 +65,49 @@ def _reach_hi(e: Region) -> float:
     return math.nextafter(math.sqrt(total), math.inf)
 
 
-def _free(e: Region, task: Any, lasting: list[Any], r_d: float) -> bool:
-    """Is every point of E an admissible centre (proved: distances rounded down)?"""
+def _free(e: Region, task: Any, lasting: list[Any], r_d: float, reg: Region) -> bool:
+    """Is every point of E an admissible centre (proved: distances rounded down)? Or, where
+    E's outward rounding comes nearer than r_d to a wall that only touches the region R from
+    outside (a key box fitted inside its walls; R inside the workspace), is every point of the
+    *exact* erosion of R, where c(τ) lies and the way to c_E runs, at least r_d from it?"""
     ws = task.workspace.box
     lo_ok = all(float(x) >= add_hi(float(w), r_d) for x, w in zip(e.lower, ws.lower, strict=True))
     hi_ok = all(add_hi(float(x), r_d) <= float(w) for x, w in zip(e.upper, ws.upper, strict=True))
-    if not (lo_ok and hi_ok):
+    exact = _centre_in_erosion(e, reg, r_d)  # the way from c(τ) to c_E inside the exact one
+    if not (lo_ok and hi_ok) and not (exact and _box_inside(reg, ws)):
         return False
-    return all(region_gap(e, Region.of(ob)) > r_d for ob in lasting)
+    return all(region_gap(e, Region.of(ob)) > r_d or (exact and _outside(reg, ob))
+               for ob in lasting)  # fmt: skip
+
+
+def _centre_in_erosion(e: Region, reg: Region, r_d: float) -> bool:
+    """Is E's (rounded) centre c_E in the exact erosion of the box R by r_d (proved with
+    outward rounding)? Then the segment from any c(τ) of it to c_E stays in it (convex)."""
+    if reg.kind != "box":
+        return False
+    return all(sub_lo(float(c), r_d) >= float(lo) and add_hi(float(c), r_d) <= float(hi)
+               for c, lo, hi in zip(e.center, reg.lower, reg.upper, strict=True))  # fmt: skip
+
+
+def _box_inside(reg: Region, box: Any) -> bool:
+    """Is the box region R inside the box (exact comparisons)? Then every centre of a ball of
+    radius r_d inside R is at least r_d inside the box."""
+    if reg.kind != "box":
+        return False
+    return all(float(w) <= float(x) for x, w in zip(reg.lower, box.lower, strict=True)) and all(
+        float(x) <= float(w) for x, w in zip(reg.upper, box.upper, strict=True)
+    )
+
+
+def _outside(reg: Region, ob: Any) -> bool:
+    """Does the box obstacle lie outside the box region R's interior (exact comparisons: some
+    axis parts them)? Then a ball of radius r_d inside R is at least r_d from its centre to
+    the obstacle: the exact erosion of R keeps r_d from it."""
+    if reg.kind != "box" or ob.box is None:
+        return False
+    return any(float(h) <= float(lo) or float(oh) <= float(rl)
+               for rl, h, lo, oh in zip(reg.lower, reg.upper, ob.box.lower, ob.box.upper,
+                                        strict=True))  # fmt: skip
 
 
 def unreachable_visit(
@@ -100,7 +141,7 @@ def unreachable_visit(
         why = []
         for k in members:
             e = eroded(Region.of(v, k), r_d)
-            if e is None or not _free(e, task, lasting, r_d):
+            if e is None or not _free(e, task, lasting, r_d, Region.of(v, k)):
                 continue
             horizon = add_hi(float(by), math.nextafter(_reach_hi(e) / speed, math.inf))
             proof = prove_infeasible(obs, ws, c_s, e.center, horizon, r_d, speed,
@@ -156,7 +197,7 @@ def _first_key_out_of_reach(
             e = eroded(Region.of(v, k), r_d)
             if e is None:
                 continue  # no ball of radius r_d fits: this member is met by no tube
-            if not _free(e, task, shut, r_d):
+            if not _free(e, task, shut, r_d, Region.of(v, k)):
                 return  # not proved
             horizon = add_hi(float(v.window[1]), math.nextafter(_reach_hi(e) / speed, math.inf))
             proof = prove_infeasible(obs, ws, c_s, e.center, horizon, r_d, speed,
