@@ -286,34 +286,25 @@ def test_an_internal_error_exits_70_with_one_line_and_the_traceback_in_tmp(
 
 
 def test_an_internal_error_in_a_run_exits_70_and_leaves_no_stray_file(
-    run_dir: tuple[Path, Path], tmp_path: Path
+    run_dir: tuple[Path, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """A real process: `pinstt run` with simulate replaced by a deliberate failure."""
+    """`pinstt run` with simulate replaced by a deliberate failure: exit 70, one line, the
+    traceback in the temporary folder, the run recorded as an error, no stray file. In this
+    process, as the verify case above (issue 23: a process of its own was 0.7 s of CPU; the
+    exit code is the SystemExit's, what the entry point passes on)."""
     spec, src = run_dir
     run = tmp_path / "run"
     shutil.copytree(src, run)
     (run / "rollout.mcap").unlink()  # the simulate stage must run
     tmp = tmp_path / "tmp"
     tmp.mkdir()
-    script = (
-        "import sys, pinstt_cli.sim.simulation as s\n"
-        "def boom(*a, **k):\n"
-        "    raise RuntimeError('deliberate failure\\nin two lines')\n"
-        "s.simulate = boom\n"
-        "from pinstt_cli.cli import app\n"
-        "app(sys.argv[1:], prog_name='pinstt')\n"
-    )
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp))
+    monkeypatch.setattr("pinstt_cli.sim.simulation.simulate", _deliberate_failure)
     before = sorted(p.name for p in run.iterdir())
-    proc = subprocess.run(
-        [sys.executable, "-c", script, "run", str(spec), "-o", str(run), "-q", "--no-figures"],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        env={**os.environ, "TMPDIR": str(tmp)},
-    )
-    assert proc.returncode == 70, proc.stdout + proc.stderr
-    assert "Traceback" not in proc.stdout
-    _saved_traceback(proc.stderr, tmp, where="boom")
+    res = CliRunner().invoke(app, ["run", str(spec), "-o", str(run), "-q", "--no-figures"])
+    assert res.exit_code == EXIT_INTERNAL == 70, res.output
+    assert "Traceback" not in res.stdout
+    _saved_traceback(res.stderr, tmp)
     record = load_run(run / "run.json")
     assert record.status == "error" and record.exit_code == 70
     assert "internal error (RuntimeError" in record.stage("simulate").message
