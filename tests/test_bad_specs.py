@@ -40,6 +40,16 @@ SPEC_COMMANDS = ("validate", "train", "run")
 SPEC_ARGUMENT_NAMES = ("spec", "specs", "spec_path", "spec_paths")  # or metavar SPEC
 
 
+_MODULE_FOLDER: list[Path] = []  # this module's own temporary folder, while its tests run
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _module_folder(tmp_path_factory: pytest.TempPathFactory) -> Any:
+    _MODULE_FOLDER.append(tmp_path_factory.mktemp("bad_specs"))
+    yield
+    _MODULE_FOLDER.pop()
+
+
 def _generated(kind: str, tmp: Path) -> tuple[Path, list[list[Any]]]:
     """Bad inputs that are not committed: returns (path, expected problems)."""
     if kind == "missing-file":
@@ -48,11 +58,12 @@ def _generated(kind: str, tmp: Path) -> tuple[Path, list[list[Any]]]:
         d = tmp / "a-folder.yaml"
         d.mkdir()
         return d, [[None, "", "is a directory, not a spec file"]]
-    if kind == "ten-megabytes":
-        p = tmp / "huge.yaml"
-        good = (EXAMPLE_SPECS[0]).read_text(encoding="utf-8")
-        filler = "# " + "x" * 1021 + "\n"  # 1 KiB of comment per line: valid YAML, but huge
-        p.write_text(good + filler * (10 * 1024), encoding="utf-8")
+    if kind == "ten-megabytes":  # written once per module (7 tests read it: 10 MB each)
+        p = _MODULE_FOLDER[-1] / "huge.yaml"
+        if not p.exists():
+            good = (EXAMPLE_SPECS[0]).read_text(encoding="utf-8")
+            filler = "# " + "x" * 1021 + "\n"  # 1 KiB of comment per line: valid YAML, huge
+            p.write_text(good + filler * (10 * 1024), encoding="utf-8")
         assert p.stat().st_size > 10 * 1024 * 1024 > MAX_SPEC_BYTES
         return p, [[None, "", "file is too large for a spec"]]
     raise AssertionError(kind)
