@@ -254,7 +254,7 @@ def robot_numbers(ro: Any, task: Any, i: int, row: int) -> tuple[list[float], bo
     y, z and, for a plant with a heading, its heading quaternion's z and w), and whether it
     is drawn failed (red: stopped by a violation before sample i)."""
     k = min(i, int(ro.last[row]))
-    nums = list(vec3(ro.x[row, k, : task.dim]).values())
+    nums = list(vec3(ro.x[row, k, : ro.n]).values())
     if ro.plant in HEADING_PLANTS:
         th = float(ro.x[row, k, 2])
         nums += [math.sin(th / 2), math.cos(th / 2)]

@@ -15,6 +15,7 @@ from .._version import __version__
 from ..atomic import atomic_write_text
 from ..errors import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, EXIT_TASK_FAILED, PinsttError
 from ..learn.checkpoint import file_sha256
+from ..proof.blas import single_threaded_blas
 from ..spec import Spec, load_spec, spec_sha256
 from .artifacts import (
     check_outputs,
@@ -149,7 +150,10 @@ def run_pipeline(
     out = Path(out_dir) if out_dir is not None else default_run_dir(spec, spec_path)
     check_outputs(out, (RUN_JSON, TUBE, CERTIFICATE, ROLLOUT, HTML, MARKDOWN), figures)
     t0, started = time.perf_counter(), now()
-    with folder_lock(out):
+    # BLAS on one thread for every stage (this thread's calls; the same for `pinstt run`, a
+    # batch worker and a library caller): 10-18 % less CPU a spec, the same results
+    # (docs/scaling.md, "All of BLAS on one thread")
+    with folder_lock(out), single_threaded_blas():
         run = _Run(spec, spec_path, out, force, log, {"route": bool(route)})
         error: BaseException | None = None
         failed = False

@@ -183,10 +183,10 @@ def warm_up() -> None:
     """One thread per worker (the workers are the parallelism), then the heavy imports.
 
     The variables come after numpy has loaded (unpickling the worker's target imports
-    pinstt_cli), so they set torch's threads, not OpenBLAS's: a worker's BLAS runs as many
-    threads as a ``pinstt run`` process does, on purpose. OpenBLAS on one thread takes its
-    small-matrix path, whose sums round differently, so its rollouts would differ from
-    ``pinstt run``'s in the last bits; one thread measured no cheaper (docs/scaling.md)."""
+    pinstt_cli), so they set torch's threads, not OpenBLAS's; every stage's BLAS calls run on
+    one thread anyway, inside ``run_pipeline`` (``proof.blas.single_threaded_blas``), as in a
+    ``pinstt run`` process, so a worker's results are bit for bit ``pinstt run``'s
+    (docs/scaling.md, "All of BLAS on one thread")."""
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
     import importlib
