@@ -69,6 +69,14 @@ def _witness_tube(spec, side: np.ndarray, radius_bump: float = 0.0, wiggle: floa
     return Tube(spec, tuple(ws), tuple(bs), "tanh", {})
 
 
+def _assert_close(got: torch.Tensor, want: torch.Tensor, rtol: float) -> None:
+    """|got - want| <= rtol |want| entry by entry, with the same shape and dtype (what
+    torch.testing.assert_close checks with atol = 0; its first call imports
+    torch.distributed.tensor, a second of CPU in every process that runs this file)."""
+    assert got.shape == want.shape and got.dtype == want.dtype, (got.shape, want.shape)
+    assert torch.allclose(got, want, rtol=rtol, atol=0.0), (got - want).abs().max()
+
+
 def _random_point_tube(p: losses.LossProblem, rng: np.random.Generator):
     m, _, n = p.obs_pos.shape
     c = torch.tensor(rng.uniform(0.0, 10.0, (m, n)), dtype=F64, requires_grad=True)
@@ -118,7 +126,7 @@ def test_active_set_is_exactly_the_pairs_near_a_violation():
     dense = losses.obstacle_violations(c, r, p)
     per_point = losses.pair_violations(c, r, act)[:, 0]
     assert torch.equal(per_point > 0, dense.sum(dim=1) > 0)
-    torch.testing.assert_close(per_point, dense.sum(dim=1), rtol=1e-14, atol=0.0)
+    _assert_close(per_point, dense.sum(dim=1), rtol=1e-14)
 
 
 def test_pairs_left_out_stay_clear_while_the_tube_drifts_less_than_half_the_buffer():
@@ -140,8 +148,7 @@ def test_pairs_left_out_stay_clear_while_the_tube_drifts_less_than_half_the_buff
             continue
         v = losses.obstacle_violations(c2, r2, p)
         assert not (v[out] > 0).any()
-        torch.testing.assert_close(losses.pair_violations(c2, r2, act)[:, 0], v.sum(dim=1),
-                                   rtol=1e-14, atol=0.0)  # fmt: skip
+        _assert_close(losses.pair_violations(c2, r2, act)[:, 0], v.sum(dim=1), rtol=1e-14)
     assert not act.valid(c.detach() + 0.5 * buffer, r)
 
 
