@@ -1,8 +1,9 @@
 """The layer rule of docs/architecture.md, enforced by import-linter (pyproject.toml).
 
 The contracts pass on the package as it is, and fail on a copy with one deliberate upward
-import (the proof importing training) or one import circle (geometry importing the spec):
-a test that the linter would catch the mistakes it exists for.
+import (the proof importing training) and one import circle (the spec's messages importing
+its load), each named in its contract's report: a test that the linter would catch the
+mistakes it exists for.
 """
 
 from __future__ import annotations
@@ -49,18 +50,19 @@ def _append(path: Path, line: str) -> None:
     path.write_text(path.read_text() + "\n" + line + "\n")
 
 
-def test_an_upward_import_breaks_the_layers(tmp_path):
+def test_an_upward_import_and_an_import_circle_break_the_contracts(tmp_path):
+    """One copy with both mistakes, one run of the linter (issue 23: a run is 0.35 s of CPU):
+    each is named in its own contract's report. The upward import makes a circle between
+    proof and learn too; the spec's circle is reported apart, in the spec package."""
     repo = _copy(tmp_path)
     _append(repo / "pinstt_cli/proof/verification.py", "from ..learn import training  # noqa")
-    res = _lint(repo)
-    assert res.returncode != 0
-    assert "stages in layers, no circles BROKEN" in res.stdout
-    assert "pinstt_cli.proof.verification -> pinstt_cli.learn.training" in res.stdout
-
-
-def test_an_import_circle_breaks_the_contracts(tmp_path):
-    repo = _copy(tmp_path)
     _append(repo / "pinstt_cli/spec/messages.py", "from . import load  # noqa")
     res = _lint(repo)
     assert res.returncode != 0
-    assert "no import circles among the modules of any package BROKEN" in res.stdout
+    out = res.stdout
+    assert "stages in layers, no circles BROKEN" in out
+    assert "pinstt_cli.proof.verification -> pinstt_cli.learn.training" in out
+    assert "no import circles among the modules of any package BROKEN" in out
+    spec_circle = out.split("No cycles are allowed in pinstt_cli.spec.", 1)
+    assert len(spec_circle) == 2, out
+    assert "- .messages -> .load" in spec_circle[1].split("No cycles are allowed", 1)[0], out
