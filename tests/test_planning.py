@@ -30,11 +30,21 @@ def _fast(data: dict) -> dict:
     return data
 
 
+_HARD: dict[str, tuple] = {}  # family -> (spec, train result, certificate) of its seed-0 task
+
+
+def _hard(hard, family: str) -> tuple:
+    """The seed-0 task of ``family`` trained once per process (train_and_prove): the
+    determinism test trains the maze again and compares."""
+    if family not in _HARD:
+        spec = spec_from_dict(_fast(hard.generate(family, 0).spec))
+        _HARD[family] = (spec, *train_and_prove(spec))
+    return _HARD[family]
+
+
 @pytest.mark.parametrize("family", ["maze", "tunnel", "door"])
 def test_a_hard_task_trains_from_a_route_and_is_certified(hard, family):
-    task = hard.generate(family, 0)
-    spec = spec_from_dict(_fast(task.spec))
-    res, cert = train_and_prove(spec)  # cert: the loop's verify of the tube returned
+    spec, res, cert = _hard(hard, family)  # cert: the loop's verify of the tube returned
     assert res.converged and res.verified == "certified", res.route
     assert res.tube.base is not None  # trained around a route, not the straight line
     assert res.route["feasibility"] == "route found" and res.route["candidates"] >= 1
@@ -47,8 +57,11 @@ def test_a_hard_task_trains_from_a_route_and_is_certified(hard, family):
 
 
 def test_same_seed_same_route_and_tube(hard):
-    spec = spec_from_dict(_fast(hard.generate("maze", 1).spec))
-    a, b = train(spec), train(spec)
+    # a training of the maze against another of this process (the one the test above checks,
+    # made here when this test runs first): two calls of train, the same spec and seed
+    spec, a, _ = _hard(hard, "maze")
+    b = train(spec_from_dict(_fast(hard.generate("maze", 0).spec)))
+    assert b.tube.base is not None  # a route, so the route's digest is compared too
     for x, y in zip(a.tube.base.digest_parts(), b.tube.base.digest_parts(), strict=True):
         assert x == y
     for x, y in zip(a.tube.weights, b.tube.weights, strict=True):
