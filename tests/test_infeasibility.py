@@ -211,13 +211,20 @@ def test_random_feasible_tasks_never_fire(n: int) -> None:
     assert set(seen) == KINDS and min(seen.values()) >= 4, seen
 
 
+FULL_DEPTH_SEEDS = (7000, 7002, 7021, 7023)  # n = 2 + seed % 2: two tasks per dimension
+
+
 def test_random_feasible_tasks_full_depth() -> None:
     # The finest cells (r_d / 32) within a larger budget: two tasks per dimension, together
     # holding every kind of KINDS (asserted); the sweep above repeats each kind many times.
+    # Each of these four splits leaves down to the finest lattice level within its 0.6 s of
+    # work (the 3-D tasks before, 7001 and 7003, took four times the CPU of these two, and
+    # 7001 never got there); chosen among seeds 7000-7029, and a prover with L_c 20 % or 40 %
+    # too small still fails the test (on 7002, as it did on the tasks before).
     seen: set[str] = set()
-    for seed in range(4):
+    for seed in FULL_DEPTH_SEEDS:
         n = 2 + seed % 2
-        obs, ws, w, r, speed = random_feasible(7000 + seed, n, kinds=seen)
+        obs, ws, w, r, speed = random_feasible(seed, n, kinds=seen)
         check_feasible(obs, ws, w, r, speed, time_budget_s=0.6)
     assert seen == KINDS, KINDS - seen
 
@@ -230,6 +237,14 @@ def test_random_feasible_tasks_full_depth() -> None:
 # budgets with the rest of this file run all 1024 arcs of proof/infeasibility that the file
 # ran at full budgets; at a quarter they miss the finer bucket grid (prover.py 312-315).
 HALF = 0.5
+# The moving gap and the example specs at half of that again (issue 23's sixth pass,
+# docs/architecture.md): with it, and the generated families' feasible tasks at half theirs,
+# the two files still run all 1026 arcs they ran before (`tools/prover_arcs.py --scale`),
+# every answer is the same, and a prover that inflates r_d by 15 % or shrinks L_c by 20 % or
+# 40 % fails each test it failed before. Kept: the doors (at a quarter the door open in
+# [8, 20] s no longer fails with L_c 20 % too small), the walls and the grid worlds (they
+# refine to the end within less: the same work) and the random sweep (as much work at half).
+QUARTER = 0.5 * HALF
 
 
 # ----------------------------------------------------------------------------------------
@@ -408,7 +423,7 @@ def test_moving_wall_with_a_moving_gap() -> None:
             # the gap center is 5 + 1.5 sin(2 pi t / 8); cross the wall following it
             y1, y2 = (5 + 1.5 * math.sin(2 * math.pi * t / 8) for t in (3.9, 4.1))
             w = Witness([[1, 5], [4.7, y1], [5.3, y2], [9, 5]], [0, 3.9, 4.1, 7.8])
-            check_feasible(obs, ws, w, r, w.speed * 1.000001, time_budget_s=1.5 * HALF)
+            check_feasible(obs, ws, w, r, w.speed * 1.000001, time_budget_s=1.5 * QUARTER)
         else:
             check_sealed(obs, ws, [1, 5], [9, 5], 10, r, 2.0)
 
@@ -585,6 +600,6 @@ def test_spec_files_are_not_called_infeasible(path: Path) -> None:
             task.horizon,
             task.min_radius,
             speed,
-            time_budget_s=1.0 * HALF,
+            time_budget_s=1.0 * QUARTER,
         )
         assert res.status == "undecided", (path.name, res.reason)

@@ -54,11 +54,12 @@ def test_every_sealed_generated_task_is_proved(family: str, seed: int) -> None:
 def test_no_feasible_generated_task_is_called_infeasible(family: str, seed: int) -> None:
     task = generated_task(family, seed)
     assert task.feasible and task.witness is not None
-    # 0.15 s of work: the 19 tasks run every line-to-line step (arc) of proof/infeasibility
-    # that they run at 0.5 and 0.25 s (`tools/prover_arcs.py --families 0.25 0.15`: 853 of
-    # 853), at 0.3 of the first's work; a false "infeasible" is an answer one of those steps
-    # gives
-    res = _prove(task, time_budget_s=0.15)
+    # 0.075 s of work: the 19 tasks ran every line-to-line step (arc) of proof/infeasibility
+    # at 0.15 s that they ran at 0.5 and 0.25 s (`tools/prover_arcs.py --families 0.25
+    # 0.15`: 853 of 853); at 0.075 s they run 852 of them, the one left is run by
+    # tests/test_infeasibility.py (its QUARTER says what else shows the smaller budget tests
+    # what the larger one did); a false "infeasible" is an answer one of those steps gives
+    res = _prove(task, time_budget_s=0.075)
     assert res.status == "undecided", (task.name, res.reason)  # it has a witness
 
 
