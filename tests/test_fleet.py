@@ -9,6 +9,7 @@ import re
 
 import numpy as np
 import pytest
+import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from train_helpers import train_and_prove
@@ -21,7 +22,7 @@ from pinstt_cli.learn.training import train
 from pinstt_cli.proof.certificate import Certificate, FleetCertificate
 from pinstt_cli.proof.separation import prove_separation
 from pinstt_cli.proof.verification import verify as verify_fleet  # the one path, A >= 1
-from pinstt_cli.spec import agent_spec, load_spec_text
+from pinstt_cli.spec import agent_spec, load_spec_text, spec_from_dict
 from pinstt_cli.tube import FleetTube, Tube, layer_shapes
 
 HORIZON = 12.0
@@ -93,8 +94,8 @@ def test_a_tight_pair_is_proved_and_a_violated_one_refuted() -> None:
 def test_separation_proof_is_sound_against_brute_force(xs: list[float], sep: float) -> None:
     a = ([xs[0], xs[1]], [xs[2], xs[3]], 0.3)
     b = ([xs[4], xs[5]], [xs[6], xs[7]], 0.3)
-    try:
-        spec = load_spec_text(_fleet_yaml([a, b], sep))
+    try:  # validated as data (the spec's YAML reading is not what this checks)
+        spec = spec_from_dict(yaml.safe_load(_fleet_yaml([a, b], sep)))
     except Exception:  # noqa: BLE001 - overlapping starts or targets: not a fleet
         return
     fleet = _straight_fleet(spec)
@@ -102,11 +103,12 @@ def test_separation_proof_is_sound_against_brute_force(xs: list[float], sep: flo
     # brute force: the tubes are straight (the network's last layer zero), so c_0 - c_1 is
     # affine in t and its norm is convex, smallest at the closest approach t*; the samples are
     # a grid plus t* itself, so their minimum is the true minimum (a 20001-point grid alone
-    # missed it by up to 1e-7 and cost ten times as much)
+    # missed it by up to 1e-7 and cost ten times as much; 401 points and t* find the same
+    # minimum, t* being the minimizer)
     ends, _ = fleet.evaluate(np.array([0.0, HORIZON]))
     d0, dv = ends[0, 0] - ends[0, 1], (ends[1, 0] - ends[1, 1]) - (ends[0, 0] - ends[0, 1])
     closest = HORIZON * np.clip(-(d0 @ dv) / max(dv @ dv, 1e-300), 0.0, 1.0)
-    t = np.sort(np.append(np.linspace(0.0, HORIZON, 2001), closest))
+    t = np.sort(np.append(np.linspace(0.0, HORIZON, 401), closest))
     c, r = fleet.evaluate(t)
     true = np.linalg.norm(c[:, 0] - c[:, 1], axis=1) - r[:, 0] - r[:, 1] - sep
     if proof.status == "certified":
