@@ -239,11 +239,13 @@ def test_random_feasible_tasks_full_depth() -> None:
 HALF = 0.5
 # The moving gap and the example specs at half of that again (issue 23's sixth pass,
 # docs/architecture.md): with it, and the generated families' feasible tasks at half theirs,
-# the two files still run all 1026 arcs they ran before (`tools/prover_arcs.py --scale`),
+# the two files still run all 1026 arcs they ran before (`tools/prover_trace.py`),
 # every answer is the same, and a prover that inflates r_d by 15 % or shrinks L_c by 20 % or
-# 40 % fails each test it failed before. Kept: the doors (at a quarter the door open in
-# [8, 20] s no longer fails with L_c 20 % too small), the walls and the grid worlds (they
-# refine to the end within less: the same work) and the random sweep (as much work at half).
+# 40 % fails each test it failed before (the finer bucket grid, prover.py 312-315, which
+# these two no longer reach, is reached by the doors and the sealed families). Kept: the
+# doors (at a quarter the door open in [8, 20] s no longer fails with L_c 20 % too small),
+# the walls and the grid worlds (they refine to the end within less: the same work) and the
+# random sweep (as much work at half).
 QUARTER = 0.5 * HALF
 
 
