@@ -31,3 +31,56 @@ def test_ticks_in_view_draw_the_same_pixels(monkeypatch: pytest.MonkeyPatch) -> 
     assert type(fig.axes[1].yaxis.get_major_locator()).__name__ == "LogLocator"
     monkeypatch.setattr(style, "ticks_in_view", lambda fig: None)
     assert style.png(_figure()) == fixed
+
+
+def _panels() -> object:
+    """Axes of each kind a report draws: plain curves, numbers left off (small multiples),
+    an offset, a log axis, an equal aspect (the top view), a legend below."""
+    fig = style.new_figure(9.0, 5.0)
+    t = np.linspace(0.0, 10.0, 200)
+    ax = fig.add_subplot(2, 3, 1)
+    ax.plot(t, np.sin(t), label="sin")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("plain")
+    ax.legend(loc="best")
+    ax = fig.add_subplot(2, 3, 2)
+    ax.plot(t, -3.0 * t)
+    ax.tick_params(labelbottom=False)
+    ax.set_ylabel("numbers on the left only")
+    ax = fig.add_subplot(2, 3, 3)
+    ax.plot(t, np.sin(t) * 1e-4 + 1.0)
+    ax.set_ylabel("an offset")
+    ax = fig.add_subplot(2, 3, 4)
+    ax.semilogy(t, np.exp(t))
+    ax.set_xlabel("epoch")
+    ax = fig.add_subplot(2, 3, 5)
+    ax.plot(t / 3, np.cos(t))
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax = fig.add_subplot(2, 3, 6)
+    ax.step(t, np.round(t) * 0.1, where="post")
+    ax.set_xlim(0.0, 10.0)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("u [m/s]")
+    return fig
+
+
+def test_rows_of_ticks_draw_the_same_pixels_as_matplotlibs_ticks(monkeypatch) -> None:
+    """tick_rows: each plain axis' ticks drawn by one of its ticks moved along the axis (and
+    its label placed off their extents) give the same PNG bytes as matplotlib's own ticks; the
+    axes that keep matplotlib's ticks (an offset, a log scale, an equal aspect) are left so."""
+    from pinstt_cli.outputs.figures import tick_rows
+
+    fig = _panels()
+    rows = style.png(fig)
+    moved = [
+        (k, name)
+        for k, ax in enumerate(fig.axes)
+        for name, axis in (("x", ax.xaxis), ("y", ax.yaxis))
+        if getattr(axis, tick_rows._MOVED, False)
+    ]
+    assert moved == [(0, "x"), (0, "y"), (1, "x"), (1, "y"), (2, "x"), (3, "x"), (5, "x"),
+                     (5, "y")]  # fmt: skip
+    monkeypatch.setattr(tick_rows, "rows_of_ticks", lambda fig: None)
+    assert style.png(_panels()) == rows

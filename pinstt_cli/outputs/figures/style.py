@@ -137,12 +137,16 @@ def ticks_in_view(fig: Any) -> None:
 
 def png(fig: Any, dpi: int = DPI) -> bytes:
     """The figure as PNG bytes (Agg; placed by :func:`place`, its ticks those in view
-    (:func:`ticks_in_view`), a fast zlib level); PNG bytes already drawn (the frames' strip)
-    as they are."""
+    (:func:`ticks_in_view`), a plain axis' drawn by one tick moved along it
+    (:mod:`.tick_rows`), a fast zlib level); PNG bytes already drawn (the frames' strip) as
+    they are."""
     if isinstance(fig, bytes):
         return fig
+    from . import tick_rows
+
     place(fig)
     ticks_in_view(fig)
+    tick_rows.rows_of_ticks(fig)  # each plain axis' ticks: one tick moved along it
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None},
                 pil_kwargs={"compress_level": PNG_COMPRESS})  # fmt: skip

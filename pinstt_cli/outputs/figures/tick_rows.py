@@ -1,0 +1,136 @@
+"""A 2-D axis' major ticks drawn by one of matplotlib's own ticks moved along the axis.
+
+matplotlib makes one :class:`~matplotlib.axis.Tick` per tick location, five artists each
+(two tick marks, a grid line, two labels), and sets each one's properties one by one; a tick
+costs more to make than to draw, and the ticks were a quarter of a report's drawing
+(docs/report.md). :func:`rows_of_ticks`, called just before a figure is saved with its ticks
+fixed to those in view (``style.ticks_in_view``), hands each plain axis' major ticks to a
+:class:`TickRow`: the axis' first tick (made by matplotlib with the axis' tick parameters) is
+moved to each location, given its label and drawn there, as matplotlib would draw every tick;
+the axis then draws none itself, and its label is placed where matplotlib would put it (off
+the tick labels' extents and the spine, by its ``labelpad``). The same pixels
+(tests/test_figure_ticks.py). An axis with anything else (a log scale, minor ticks, an
+offset or a multiplier, labels aligned across axes, the label on the other side, axes of a
+fixed aspect or placed by a locator, which move when drawn) keeps matplotlib's ticks.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+_MOVED = "pinstt_tick_row"  # attribute of an axis whose ticks a TickRow draws
+
+
+def _artist_base() -> type:
+    from matplotlib.artist import Artist
+
+    return Artist
+
+
+def rows_of_ticks(fig: Any) -> None:
+    """Each plain 2-D axis' major ticks of ``fig`` drawn by a :class:`TickRow` (see the module);
+    others as they are. Call after the figure is placed and its ticks fixed, before drawing."""
+    from matplotlib.ticker import FixedLocator, NullLocator
+
+    renderer = None
+    for ax in fig.axes:
+        if (
+            getattr(ax, "name", "") != "rectilinear"
+            or not ax.axison
+            or ax.get_aspect() != "auto"  # placed again when drawn: its labels move
+            or ax.get_axes_locator() is not None
+        ):
+            continue
+        for axis, side in ((ax.xaxis, "bottom"), (ax.yaxis, "left")):
+            if getattr(axis, _MOVED, False) or not _plain(axis, side, FixedLocator, NullLocator):
+                continue
+            locs = list(axis.get_major_locator()())
+            labels = axis.major.formatter.format_ticks(locs)
+            if axis.major.formatter.get_offset():  # an offset or a multiplier: matplotlib's
+                continue
+            if renderer is None:
+                renderer = fig.canvas.get_renderer()
+            row = TickRow(axis, locs, labels)
+            _place_label(axis, side, row.label_extents(renderer))
+            axis.set_major_locator(NullLocator())
+            ax.add_artist(row)
+            setattr(axis, _MOVED, True)
+
+
+def _plain(axis: Any, side: str, fixed: type, null: type) -> bool:
+    """An axis whose major ticks a TickRow draws as matplotlib would."""
+    name = "x" if side == "bottom" else "y"
+    fig = axis.get_figure(root=False)
+    return (
+        axis.get_visible()
+        and axis.get_scale() == "linear"
+        and type(axis.get_major_locator()) is fixed
+        and type(axis.get_minor_locator()) is null
+        and axis.get_label_position() == side
+        and not _aligned(fig, name, axis.axes)
+        and len(axis.get_major_locator()()) > 0
+    )
+
+
+def _aligned(fig: Any, name: str, ax: Any) -> bool:
+    """Whether ``ax``'s ``name`` axis label is aligned with other axes' (``align_xlabels``)."""
+    groups = getattr(fig, "_align_label_groups", {})
+    grouper = groups.get(name)
+    if grouper is None:
+        return False
+    return len(list(grouper.get_siblings(ax))) > 1
+
+
+def _place_label(axis: Any, side: str, extents: list[Any]) -> None:
+    """Put the axis label where matplotlib's automatic position would: ``labelpad`` points
+    beyond the union of the tick labels' extents and the spine's."""
+    from matplotlib import transforms
+
+    ax = axis.axes
+    dpi = axis.get_figure(root=True).dpi
+    spine = ax.spines.get(side, ax).get_window_extent()
+    box = transforms.Bbox.union([*extents, spine])
+    x, y = axis.label.get_position()
+    pad = axis.labelpad * dpi / 72
+    if side == "bottom":
+        tr = transforms.blended_transform_factory(ax.transAxes, transforms.IdentityTransform())
+        axis.set_label_coords(x, box.y0 - pad, transform=tr)  # x: axes coordinates
+    else:
+        tr = transforms.blended_transform_factory(transforms.IdentityTransform(), ax.transAxes)
+        axis.set_label_coords(box.x0 - pad, y, transform=tr)  # y: axes coordinates
+
+
+class TickRow(_artist_base()):  # type: ignore[misc]
+    """The major ticks of ``axis`` at ``locs`` labelled ``labels``, drawn by the axis' first
+    tick moved to each location in turn (see the module)."""
+
+    def __init__(self, axis: Any, locs: list[float], labels: list[str]) -> None:
+        super().__init__()
+        self._tick = axis.get_major_ticks(1)[0]
+        self._locs = list(locs)
+        self._labels = list(labels)
+        self.set_zorder(axis.get_zorder())
+        self.set_figure(axis.get_figure(root=False))
+
+    def _at(self, k: int) -> Any:
+        tick = self._tick
+        tick.update_position(self._locs[k])
+        tick.label1.set_text(self._labels[k])
+        tick.label2.set_text(self._labels[k])
+        return tick
+
+    def label_extents(self, renderer: Any) -> list[Any]:
+        """The window extent of each visible label (for the axis label's place)."""
+        out = []
+        for k in range(len(self._locs)):
+            label = self._at(k).label1
+            if label.get_visible() and label.get_in_layout():
+                out.append(label.get_window_extent(renderer))
+        return out
+
+    def draw(self, renderer: Any) -> None:
+        if not self.get_visible():
+            return
+        for k in range(len(self._locs)):
+            self._at(k).draw(renderer)
+        self.stale = False
