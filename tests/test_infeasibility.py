@@ -194,16 +194,23 @@ KINDS = {f"{s} {m}" for s in ("ball", "box") for m in ("static", "osc", "vel", "
 }  # fmt: skip
 
 
+# The random sweep's seeds (task 1000 n + seed). The first 19 2-D and 10 3-D seeds hold each
+# kind of KINDS at least 4 times in each dimension and run every line-to-line step (arc) of
+# the prover that 24 and 12 seeds ran (834 and 819 arcs in proof/infeasibility, traced): what
+# 110 and 45 seeds tried, at under a fifth of the work. Of the 19 2-D ones, these 13 still do
+# both (all 858 arcs the 19 run, tools/prover_trace.py), and hold tasks that a prover with
+# r_d 15 % too large fails (seeds 6, 16), or L_c 20 % (6, 13, 16) or 40 % too small (0, 6,
+# 10, 13, 16; issue 23's sixth pass), at 0.6 of the 19's CPU; no 3-D seed can go.
+SWEEP_SEEDS = {2: (0, 2, 3, 4, 6, 8, 9, 10, 11, 13, 16, 17, 18), 3: tuple(range(10))}
+
+
 @pytest.mark.parametrize("n", [2, 3])
 def test_random_feasible_tasks_never_fire(n: int) -> None:
-    # Every task is a boundary case (its obstacles grown to almost touch the witness). 19 2-D
-    # and 10 3-D seeds (a 3-D task costs twice the work) hold each kind of KINDS at least 4
-    # times in each dimension (asserted), and run every line-to-line step (arc) of the prover
-    # that 24 and 12 seeds ran (834 and 819 arcs in proof/infeasibility, traced): what 110 and
-    # 45 seeds tried, at under a fifth of the work.
-    count = 19 if n == 2 else 10
+    # Every task is a boundary case (its obstacles grown to almost touch the witness); the
+    # seeds hold each kind of KINDS at least 4 times in each dimension (asserted; see
+    # SWEEP_SEEDS for what else they were chosen for)
     seen: collections.Counter[str] = collections.Counter()
-    for seed in range(count):
+    for seed in SWEEP_SEEDS[n]:
         kinds: set[str] = set()
         obs, ws, w, r, speed = random_feasible(1000 * n + seed, n, kinds=kinds)
         seen.update(kinds)
