@@ -116,7 +116,7 @@ def _ws_margin(x: np.ndarray, ws: Any) -> np.ndarray:
 
 
 _CULL_MIN = 16  # obstacles from which true_clearance culls per block of points
-_CULL_BLOCK = 512  # points per block (consecutive: a path's samples lie close together)
+_CULL_BLOCK = 64  # points per block (consecutive: a path's samples lie close together)
 _CULL_SLACK = 1e-6  # m: what a culled obstacle's distance exceeds the block's bound by, at least
 
 
@@ -136,8 +136,9 @@ def true_clearance(obstacles: Obstacles, ws: Any, x: np.ndarray, t: np.ndarray,
     With many obstacles (a map's boxes), each block of consecutive points leaves out the
     static obstacles that cannot be the nearest anywhere in it: over the block's bounding box
     B, an obstacle's distance is at least its distance to B (less its ball radius), and every
-    point's clearance is at most U = min(the largest workspace margin, the smallest of each
-    static obstacle's |B's farthest corner - center| - radius); an obstacle whose lower bound
+    point's clearance is at most U = min(the largest workspace margin, the smallest distance
+    of a static obstacle's box to the farthest point of B, less its radius: per axis
+    max(|B's ends - center|) - half, at least 0); an obstacle whose lower bound
     exceeds U by _CULL_SLACK (far beyond rounding) is never the minimum. The others are the
     same numbers (:meth:`Obstacles.take`), so the result is the same, bit for bit, as without
     culling (``cull=False``; tests/test_route.py compares the two).
@@ -160,15 +161,15 @@ def _culled_clearance(obstacles: Obstacles, x: np.ndarray, t: np.ndarray,
                       out: np.ndarray) -> np.ndarray:  # fmt: skip
     still = _static(obstacles)
     moving = np.flatnonzero(~still)
-    c, r = obstacles.center[still], obstacles.radius[still]
-    lo, hi = c - obstacles.half[still], c + obstacles.half[still]
+    c, half, r = obstacles.center[still], obstacles.half[still], obstacles.radius[still]
+    lo, hi = c - half, c + half
     ids = np.flatnonzero(still)
     for a in range(0, len(x), _CULL_BLOCK):
         s = slice(a, a + _CULL_BLOCK)
         blo, bhi = x[s].min(axis=0), x[s].max(axis=0)
         gap = np.maximum(np.maximum(lo - bhi, blo - hi), 0.0)
         lower = np.sqrt((gap * gap).sum(axis=1)) - r
-        far = np.maximum(np.abs(blo - c), np.abs(bhi - c))
+        far = np.maximum(np.maximum(np.abs(blo - c), np.abs(bhi - c)) - half, 0.0)
         upper = float(out[s].max())
         if len(c):
             upper = min(upper, float((np.sqrt((far * far).sum(axis=1)) - r).min()))
