@@ -52,7 +52,10 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 PINSTT = [sys.executable, "-m", "pinstt_cli"]
 FLOOR = (
     "import matplotlib; matplotlib.use('Agg'); import matplotlib.figure, "
-    "matplotlib.backends.backend_agg, numpy, jinja2, mcap, PIL.Image, yaml, pydantic, typer, rich"
+    "matplotlib.backends.backend_agg, numpy, jinja2, mcap, PIL.Image, yaml, pydantic, typer, rich; "
+    # it ends as `pinstt report` does (cli.leave_when_done): no interpreter teardown, so the
+    # ratio does not count the teardown the report skips as a gain of the report
+    "import os, sys; sys.stdout.flush(); os._exit(0)"
 )
 CASES = ("demo", "fleet16", "map2000", "rollouts1000", "rollouts1000-v5")
 TARGET = {"demo": 2.0, "fleet16": 4.0, "map2000": 4.0, "rollouts1000": 4.0,
