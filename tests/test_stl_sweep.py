@@ -336,3 +336,18 @@ def test_a_key_that_its_walls_touch_is_proved_out_of_reach() -> None:
     west = "    - {name: west, box: {lower: [6.5, 1.0], upper: [6.7, 3.0]}}\n"
     opened = load_spec_text(RING.replace(key, touching).replace(west, ""))
     assert unreachable_visit(opened, {"legs": [NO_ROUTE]}) == frozenset()
+
+
+def test_a_tour_under_an_acceleration_bound_times_its_legs_by_their_least_times() -> None:
+    """The free time is shared by each leg's least time from rest to rest at 0.95 L_c and
+    0.9 A (closed forms: 2 sqrt(L / a) for a leg too short to reach v, L / v + v / a else),
+    not by length: a hold placed by length left held-out EitherOr moved by seed 8 a last leg
+    of 2.43 m in 3.75 s (1.03 m/s² with A = 0.5; failed after 66 s of CPU)."""
+    from pinstt_cli.learn.visits import _accel_shares
+
+    spec = load_spec_text(PILLAR)  # L_c = 1, A = 0.5
+    v, a = 0.95, 0.45
+    stops = [np.zeros(2), np.array([1.0, 0.0]), np.array([1.0, 4.0])]  # legs of 1 and 4 m
+    short, long_ = 2.0 * np.sqrt(1.0 / a), 4.0 / v + v / a
+    assert _accel_shares(spec, stops) == pytest.approx([short / (short + long_)], rel=1e-12)
+    assert _accel_shares(load_spec_text(PILLAR.replace(", acceleration: 0.5", "")), stops) is None

@@ -306,19 +306,42 @@ def tour(
     free = t_c - holds
     if free <= 0 or total <= 0:
         return None
+    share = _accel_shares(spec, [cs, *(pts[j][k] for _, j, k in chain), ct])
     out, here, length, held = [], cs, 0.0, 0.0
-    for _, j, k in chain:
+    for n, (_, j, k) in enumerate(chain):
         i = within[j]
         v = task.visit_list[i]
         length += float(np.linalg.norm(pts[j][k] - here))
         here = pts[j][k]
-        tau = _snap((held + free * length / total) / t_c, "nearest") * t_c
+        part = length / total if share is None else share[n]
+        tau = _snap((held + free * part) / t_c, "nearest") * t_c
         a, b = v.window
         if not a <= tau <= b or tau + v.hold_s > t_c:
             return None
         out.append((i, k, tau))
         held += v.hold_s
     return out
+
+
+def _accel_shares(spec: Spec, stops: list[np.ndarray]) -> list[float] | None:
+    """Under an acceleration bound A: the share of the free time up to each visit of the
+    tour (the legs between ``stops``, straight), each leg's time in proportion to its least
+    time from rest to rest at 0.95 L_c and 0.9 A (L / v + v / a, or 2 sqrt(L / a) when it
+    never reaches v), so every leg is stretched alike; None without a bound (in proportion
+    to the length, as before). A hold's τ by length left its last leg too short to stop in
+    (held-out EitherOr moved by seed 8: 2.43 m in 3.75 s, 1.03 m/s² with A = 0.5)."""
+    accel = spec.tube.lipschitz.acceleration
+    if accel is None:
+        return None
+    from .accel_timing import ACCEL_SHARE, SPEED_SHARE
+
+    v, a = SPEED_SHARE * float(spec.tube.lipschitz.center), ACCEL_SHARE * float(accel)
+    legs = [float(np.linalg.norm(q - p)) for p, q in zip(stops[:-1], stops[1:], strict=True)]
+    need = [x / v + v / a if x > v * v / a else 2.0 * math.sqrt(x / a) for x in legs]
+    total = sum(need)
+    if total <= 0:
+        return None
+    return [float(x) / total for x in np.cumsum(need)[:-1]]
 
 
 def visit_base_curve(
