@@ -134,12 +134,20 @@ def test_two_figure_processes_only_with_a_core_free_now(tmp_path, monkeypatch) -
     assert artifacts.figure_workers() == 1
 
 
-def test_the_report_process_ends_without_teardown_yet_says_everything(tmp_path) -> None:
+def test_the_report_process_ends_without_teardown_yet_says_everything(
+    tmp_path, monkeypatch, capsys
+) -> None:
     """``pinstt report`` (the console script's main) leaves at once when done (no interpreter
-    teardown, cli.leave_when_done): its piped output is whole, its files written, exit 0; a
-    bad input still exits 2 the ordinary way."""
+    teardown, cli.leave_when_done): its piped output is whole, its files written, exit 0 (a
+    process of its own: what os._exit leaves behind is the point); a bad input still exits 2
+    the ordinary way. The bad input goes through the same ``cli.main`` in this process, with
+    ``_leave_now`` made to fail the test if main took the quick exit for it (a second process
+    cost 0.7 s of CPU to import pinstt again and checked no more: exit 2 and the message are
+    what main returns here, the quick exit is the only thing main could add)."""
     import subprocess
     import sys
+
+    from pinstt_cli import cli
 
     run = _folder(tmp_path, _tube(make_spec(moving=False)))
     cmd = [sys.executable, "-m", "pinstt_cli", "report", str(run), "--no-figures"]
@@ -148,9 +156,15 @@ def test_the_report_process_ends_without_teardown_yet_says_everything(tmp_path) 
     last = res.stdout.strip().splitlines()[-1]
     assert last == f"wrote {run / 'report.html'} and {run / 'report.md'} (0 figures)"
     assert (run / "report.html").read_text().rstrip().endswith("</html>")
-    bad = subprocess.run([*cmd[:4], str(tmp_path / "none")], capture_output=True, text=True,
-                         timeout=120)  # fmt: skip
-    assert bad.returncode == 2 and "not a folder" in bad.stderr
+
+    def no_quick_exit(code: int) -> None:
+        raise AssertionError(f"a bad input left through _leave_now({code})")
+
+    monkeypatch.setattr(cli, "_leave_now", no_quick_exit)
+    monkeypatch.setattr(sys, "argv", ["pinstt", "report", str(tmp_path / "none")])
+    with pytest.raises(SystemExit) as bad:
+        cli.main()
+    assert bad.value.code == 2 and "not a folder" in capsys.readouterr().err
 
 
 def test_jobs_shared_by_this_process_and_a_worker_in_order_a_failed_one_drawn_here() -> None:
