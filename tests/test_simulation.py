@@ -156,14 +156,56 @@ def test_stopped_rollouts_freeze_and_others_continue():
         assert not ro.satisfied[k]
 
 
+@pytest.fixture(scope="module")
+def spawned_pool():
+    """One pool of two spawned worker processes for this file's cases (each spawned worker
+    imports pinstt again: 0.55 s of CPU): ``run_parallel`` is given it in place of the pool
+    it would start (:func:`_shared_pool`), and uses it as its own."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from pinstt_cli.sim import simulation as S
+
+    ctx = mp.get_context("spawn")
+    with ProcessPoolExecutor(2, mp_context=ctx, initializer=S._init_worker,
+                             initargs=(ctx.Queue(),)) as pool:  # fmt: skip
+        yield pool
+
+
+def _shared_pool(monkeypatch, pool) -> list[int]:  # noqa: ANN001
+    """concurrent.futures.ProcessPoolExecutor as run_parallel calls it: the arguments it asks
+    for checked (a spawn context, one process a batch, its initializer), the shared pool
+    returned, not shut down when run_parallel's ``with`` ends. The calls counted."""
+    import concurrent.futures as cf
+    import contextlib
+
+    from pinstt_cli.sim import simulation as S
+
+    calls: list[int] = []
+
+    def make(n, mp_context, initializer, initargs):  # noqa: ANN001, ANN202
+        assert mp_context.get_start_method() == "spawn" and initializer is S._init_worker
+        assert n == pool._max_workers
+        calls.append(n)
+        return contextlib.nullcontext(pool)
+
+    monkeypatch.setattr(cf, "ProcessPoolExecutor", make)
+    return calls
+
+
 # the unicycle too: its look-ahead law and parameters go through the spawned workers
-# (tests/test_unicycle.py runs the example's 200 rollouts in one process)
+# (tests/test_unicycle.py runs the example's 200 rollouts in one process). Both cases' batches
+# go to the same two spawned processes (spawned_pool): the first case's are each a fresh
+# interpreter's first job, and each case's rollouts are pickled to, stepped in and returned
+# from another process, split in two batches and put back in order, as with a pool of its own.
 @pytest.mark.parametrize("plant, rollouts", [("double_integrator", 5), ("unicycle", 4)])
-def test_workers_give_the_same_results_as_one_process(plant, rollouts):
+def test_workers_give_the_same_results_as_one_process(plant, rollouts, spawned_pool, monkeypatch):
     spec = sim_spec(plant, disturbance={"kind": "uniform", "bound": 0.2})
     tube = straight_tube(spec)
     one = simulate(tube, rollouts=rollouts, seed=11, record_every=5)
+    calls = _shared_pool(monkeypatch, spawned_pool)
     two = simulate(tube, rollouts=rollouts, seed=11, record_every=5, workers=2)
+    assert calls == [2] and two.metadata["workers"] == 2
     a, b = one.to_dict(), two.to_dict()
     for d in (a, b):
         d.pop("controller_time")  # wall-clock timing
