@@ -60,8 +60,19 @@ def test_the_deadline_advice_is_true_and_passes_the_test() -> None:
         assert m, text
         bound, longer, faster = (Fraction(g) for g in m.groups())
         assert bound <= Fraction(float(dist)) / Fraction(float(speed))
+        if Fraction(float(dist)) / Fraction(float(speed)) > Fraction(float(horizon)) * 1.000001:
+            assert bound > Fraction(float(horizon))  # the bound stated is not met already
         assert speed_lo(float(dist), float(longer)) <= speed
         assert speed_lo(float(dist), float(horizon)) <= float(faster)
+
+
+def test_the_deadline_bound_exceeds_the_horizon_it_refuses() -> None:
+    """A held-out spec with t_c = 1.5984 s was told "a tube needs t_c ≥ 1.59 s" (true, and
+    already met by 1.5984): the bound gets the digits it takes to exceed the horizon."""
+    text = deadline_advice(1.6, 1.5984, 1.0)
+    assert text.startswith(": a tube needs t_c ≥ 1.5999 s") or text.startswith(
+        ": a tube needs t_c ≥ 1.6 s"), text  # fmt: skip
+    assert deadline_advice(5.65 * 2, 1.0, 2.0).startswith(": a tube needs t_c ≥ 5.65 s")
 
 
 def test_validate_warns_of_an_infeasible_deadline_and_exits_0(tmp_path: Path) -> None:

@@ -299,16 +299,32 @@ def deadline_advice(dist_lo: float, horizon: float, speed: float) -> str:
     ``speed_lo(dist_lo, t_c) > L_c``) passes with either (tests/test_diagnosis.py)."""
     from decimal import ROUND_CEILING, ROUND_FLOOR, Context, Decimal
 
-    from .diagnosis import round_down, round_up
+    from .diagnosis import round_up
 
     exact = Decimal(dist_lo)  # a float's exact value
     lo = Context(prec=40, rounding=ROUND_FLOOR).divide(exact, Decimal(speed))
     hi = Context(prec=40, rounding=ROUND_CEILING).divide(exact, Decimal(speed))
     fast = Context(prec=40, rounding=ROUND_CEILING).divide(exact, Decimal(horizon))
+    need = _beyond(lo, Decimal(horizon))
     return (
-        f": a tube needs t_c ≥ {round_down(lo, 3)} s at this L_c; try task.horizon: "
+        f": a tube needs t_c ≥ {need} s at this L_c; try task.horizon: "
         f"{round_up(hi, 3)}, or tube.lipschitz.center: {round_up(fast, 3)}"
     )
+
+
+def _beyond(lo: Any, horizon: Any) -> str:
+    """``lo`` rounded down to 3 significant digits, or to as many more as it takes to exceed
+    ``horizon`` (both Decimals; the test refused, so ``lo > horizon``): "needs t_c ≥ 1.59 s"
+    of a spec whose t_c is 1.5984 s is true but reads as met; "≥ 1.5985 s" is not."""
+    from decimal import Decimal
+
+    from .diagnosis import round_down
+
+    for digits in range(3, 28):  # the decimal context holds 28 digits
+        text = round_down(lo, digits)
+        if Decimal(text) > horizon:
+            return text
+    return round_down(lo, 3)  # lo == horizon to 27 digits: the 3 digits stay true
 
 
 def _too_fast(bases: tuple[Any, ...], horizon: float, speed: float) -> float | None:
