@@ -193,3 +193,28 @@ def test_a_detour_too_long_for_the_deadline_says_the_shortest_horizon() -> None:
     shortest = 2 * tangent + arc
     assert bound * 1.0 <= length <= shortest
     assert "try task.horizon:" in reason
+
+
+def test_a_fleet_pair_that_meets_is_a_blocker() -> None:
+    """Two agents on one line towards each other (x = t and x = 10 - t over 10 s, radii 0.2,
+    no separation): the gap |10 - 2t| - 0.4 is least, -0.4 m, at t = 5 s, closed form; the
+    same pair 1 m apart sideways keeps 0.6 m and is no blocker. A held-out corridor pass was
+    told "every constraint holds on a dense grid" of a tube whose two agents met."""
+    from types import SimpleNamespace
+
+    from pinstt_cli.learn.diagnosis import _pair_blockers
+
+    def agent(x0: float, v: float, y: float) -> SimpleNamespace:
+        def evaluate(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return np.stack([x0 + v * t, np.full_like(t, y)], axis=1), np.full_like(t, 0.2)
+
+        return SimpleNamespace(evaluate=evaluate)
+
+    task = SimpleNamespace(horizon=10.0, separation_m=0.0, min_radius=0.1)
+    spec = SimpleNamespace(task=task)
+    ((rel, i, b),) = _pair_blockers(spec, [agent(0, 1, 0), agent(10, -1, 0)], ("l", "r"))
+    assert (i, b.what) == (0, "separation of 'l' and 'r'")
+    assert b.margin == pytest.approx(-0.4, abs=1e-9) and b.time == pytest.approx(5.0, abs=1e-9)
+    assert rel == pytest.approx(-4.0, abs=1e-8)  # relative to min_radius, as the others
+    assert _pair_blockers(spec, [agent(0, 1, 0), agent(10, -1, 1.0)], ("l", "r")) == []
+    assert _pair_blockers(spec, [agent(0, 1, 0)], ("l",)) == []  # one robot: no pairs

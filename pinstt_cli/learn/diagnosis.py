@@ -192,6 +192,32 @@ def _route_speed(route: dict[str, Any]) -> float | None:
     return float(m.group(1)) if m else None
 
 
+def _pair_blockers(spec: Any, tubes: Any, names: Any) -> list[tuple[float, int, Blocker]]:
+    """Each pair of a fleet whose sampled gap ||c_i - c_j|| - r_i - r_j falls below the
+    separation (``task.separation_m``, the footprints included) somewhere on the dense grid:
+    (relative margin, i, blocker) with the pair's least margin and its time. A fleet whose
+    agents each keep their constraints while two of them meet is not "every constraint
+    holds" (a held-out corridor pass was told so)."""
+    if len(tubes) < 2:
+        return []
+    from ..proof.separation import pair_gaps
+
+    t = np.linspace(0.0, float(spec.task.horizon), SAMPLES)
+    out = [tb.evaluate(t) for tb in tubes]
+    c = np.stack([np.asarray(o[0], float).reshape(t.size, -1) for o in out], axis=1)
+    r = np.stack([np.asarray(o[1], float).reshape(t.size) for o in out], axis=1)
+    gaps = pair_gaps(c, r, float(spec.task.separation_m))
+    scale = max(float(spec.task.min_radius), 1e-12)
+    found = []
+    for p, (i, j) in enumerate(zip(*np.triu_indices(len(tubes), 1), strict=True)):
+        k = int(np.argmin(gaps[:, p]))
+        if gaps[k, p] < 0:
+            what = f"separation of '{names[i]}' and '{names[j]}'"
+            b = Blocker(what, float(gaps[k, p]), float(t[k]), quantity="margin")
+            found.append((b.margin / scale, int(i), b))
+    return found
+
+
 def _suggestions(spec: Any, blockers: list[Blocker], need: float | None) -> list[str]:
     task, lip = spec.task, spec.tube.lipschitz
     horizon, l_c, r_d = float(task.horizon), float(lip.center), float(task.min_radius)
@@ -232,7 +258,7 @@ def _suggestions(spec: Any, blockers: list[Blocker], need: float | None) -> list
 def diagnose(spec: Any, tube: Any, route: dict[str, Any] | None = None) -> Diagnosis:
     """The diagnosis of a tube that did not converge (one robot or a fleet: every agent's
     constraints, the agent named in a fleet, the suggestions from the worst agent's spec;
-    the pairs are not read here)."""
+    a fleet's pairs too: a pair closer than ``separation`` is a blocker, named by both)."""
     from ..spec.agents import agent_specs
 
     trained = getattr(tube, "spec", None)  # an open end: the end ball training chose
@@ -247,10 +273,12 @@ def diagnose(spec: Any, tube: Any, route: dict[str, Any] | None = None) -> Diagn
                 float(sub.task.min_radius) if b.unit == "m" else float(sub.tube.lipschitz.center)
             )
             found.append((b.margin / max(scale, 1e-12), k, b))  # relative: worst first
+    who = [f"{nm}: " if nm else "" for nm in names]  # an agent's words (one robot: unnamed)
+    found = [(m, k, replace(b, what=who[k] + b.what)) for m, k, b in found]
+    found.extend(_pair_blockers(spec, tube.agent_tubes, names))
     found.sort(key=lambda x: x[0])
     worst_agent = found[0][1] if found else 0
-    who = [f"{nm}: " if nm else "" for nm in names]  # an agent's words (one robot: unnamed)
-    blockers = tuple(replace(b, what=who[k] + b.what) for _, k, b in found)
+    blockers = tuple(b for _, _, b in found)
     own = [b for _, k, b in found if k == worst_agent]
     suggestions = _suggestions(specs[worst_agent], own, _route_speed(route or {}))
     notes: list[str] = []
