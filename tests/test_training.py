@@ -70,6 +70,25 @@ def test_tiny_spec_trains_to_zero_loss():
     assert TrainResult.from_dict(res.to_dict(), res.tube) == res
 
 
+def test_start_and_target_touching_the_workspace_converge():
+    """S and T touch the workspace's walls (valid: the balls lie inside it). The exact ansatz
+    pins Γ(0) = S and Γ(t_c) = T, so no weight gives them the margin: there the constraints
+    must hold, the margin is demanded at the other points (a held-out task with its start
+    against a wall spent whole budgets, 16 attempts, before, on a tube verify certifies)."""
+    data = tiny_dict()
+    data["task"]["start"]["center"] = [0.3, 0.5]  # 0.3 - 0.3: on the wall x = 0
+    data["task"]["target"]["center"] = [3.5, 3.75]  # 3.75 + 0.25: on the wall y = 4
+    data["task"]["target"]["radius"] = 0.25
+    spec = spec_from_dict(data)
+    res = train(spec, verifier=None)
+    assert res.converged and 0 < res.epochs < spec.tube.epochs
+    t = np.asarray(res.collocation_times)
+    m = _margins_at(res.tube, t)
+    assert np.min(m[[0, -1]]) == 0.0  # the pinned ends touch, exactly
+    assert np.all(m[[0, -1]] >= 0.0)
+    assert np.all(m[1:-1] >= spec.tube.margin - 1e-12)  # the margin everywhere else
+
+
 def test_same_seed_same_weights_other_seed_other_weights():
     spec = tiny_spec()
     a = train(spec, seed=3, verifier=None)

@@ -193,6 +193,12 @@ class Trainer:
         """Use the collocation set ``times`` (any order) demanding ``margin`` at each."""
         order = np.argsort(times, kind="stable")
         self.times, self.margins = times[order], margin[order]
+        if self.exact:  # the exact ansatz pins Γ(0) = S and Γ(t_c) = T whatever the weights:
+            # a margin demanded there is a constant violation when S or T touches a
+            # constraint (a start ball against the workspace's wall, valid), and training then
+            # never converged (whole budgets) on tubes verify certifies; there, only hold
+            pinned = (self.times == 0.0) | (self.times == self.bc.horizon)
+            self.margins = np.where(pinned, np.minimum(self.margins, 0.0), self.margins)
         self.problem = self.losses.build_problem(
             self.spec,
             self.times,
