@@ -45,6 +45,16 @@ DEFAULT_INNER_DT_FACTOR = 0.1
 AUTO_P_RHO = 0.9  # automatic p = 1.001 q + |x_k(0) - r_k(0)| / rho, so |e_k(0)| < rho
 
 
+def float_norm(v: list[float]) -> float:
+    """||v|| of a short list of Python floats: the squares summed left to right, then the
+    root (the order numpy's norm of one row of 2-3 numbers takes here: tests/test_float_step.py
+    compares the float step with the array step bit for bit)."""
+    s = v[0] * v[0]
+    for x in v[1:]:
+        s = s + x * x
+    return math.sqrt(s)
+
+
 @dataclass(frozen=True)
 class ControllerConfig:
     """Per-stage gains kappa_k (N,) and funnels (p, q, mu) of stages 2..N ((N - 1,) each)."""
@@ -249,10 +259,7 @@ class FunnelController:
         in the same order as :meth:`control` on one row (the same numbers; a test compares)."""
         n = self.n
         d = [a - b for a, b in zip(x[:n], c, strict=True)]
-        s = d[0] * d[0]
-        for v in d[1:]:
-            s = s + v * v
-        e1 = math.sqrt(s) / r if r > 0.0 else math.inf
+        e1 = float_norm(d) / r if r > 0.0 else math.inf
         bad = 0 if e1 < 1.0 else 1  # also NaN and a tube radius r <= 0
         g = self._m1 * math.atanh(e1 if bad == 0 else 0.0)
         cmd = [g * v for v in d]

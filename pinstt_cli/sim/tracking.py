@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..spec.robot_speed import initial_velocity, uses_tracking
+from .controller import float_norm
 from .limits import disturbance_speed, up_one
 
 # the sampling: the theorem is about the continuous law, simulate holds u for dt. No proof
@@ -192,17 +193,11 @@ class TrackingController:
         operations in the same order, so the same numbers)."""
         n = self.n
         d = [a - b for a, b in zip(x[:n], c, strict=True)]
-        s = d[0] * d[0]
-        for v in d[1:]:
-            s = s + v * v
-        e1 = math.sqrt(s) / r if r > 0.0 else math.inf
+        e1 = float_norm(d) / r if r > 0.0 else math.inf
         dv = [a - b for a, b in zip(x[n : 2 * n], velocity, strict=True)]
         two, sq = 2.0 * self.omega, self.omega * self.omega
         cmd = [a - two * b - sq * e for a, b, e in zip(acceleration, dv, d, strict=True)]
-        s = dv[0] * dv[0]
-        for v in dv[1:]:
-            s = s + v * v
-        e_inner = math.sqrt(s) / self._vbar
+        e_inner = float_norm(dv) / self._vbar
         if e1 < 1.0:
             return cmd, e1, e_inner, 0
         return [0.0] * n, e1, e_inner, 1
