@@ -75,8 +75,12 @@ def figure_digest(fig: Any) -> bytes:
 def stand_in_png(monkeypatch: pytest.MonkeyPatch, calls: list[int] | None = None) -> None:
     """Every report figure of this test gets :func:`figure_digest` instead of its rendered PNG
     (PNG bytes given as they are, as ``png`` does: the frames' strip); each call appends 1 to
-    ``calls`` when given."""
+    ``calls`` when given. Counting needs every figure drawn in this process: a forked figure
+    worker's calls would append to its own copy of ``calls``, so the report's figures are then
+    drawn on one process (pipeline.artifacts.figure_workers gives 2 when a core is free, as on
+    an idle machine, and these counts came out short)."""
     from pinstt_cli.outputs import figures as F
+    from pinstt_cli.pipeline import artifacts, stages
 
     def png(fig: Any, *_a: Any, **_kw: Any) -> bytes:
         if calls is not None:
@@ -84,3 +88,6 @@ def stand_in_png(monkeypatch: pytest.MonkeyPatch, calls: list[int] | None = None
         return fig if isinstance(fig, bytes) else figure_digest(fig)
 
     monkeypatch.setattr(F, "png", png)
+    if calls is not None:
+        for module in (artifacts, stages):
+            monkeypatch.setattr(module, "figure_workers", lambda: 1)
