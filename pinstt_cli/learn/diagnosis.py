@@ -198,9 +198,7 @@ def _pair_blockers(spec: Any, tubes: Any, names: Any) -> list[tuple[float, int, 
     (relative margin, i, blocker) with the pair's least margin and its time. A fleet whose
     agents each keep their constraints while two of them meet is not "every constraint
     holds" (a held-out corridor pass was told so)."""
-    if len(tubes) < 2:
-        return []
-    from ..proof.separation import pair_gaps
+    from ..proof.separation import pair_gaps  # one robot: no pairs, an empty loop
 
     t = np.linspace(0.0, float(spec.task.horizon), SAMPLES)
     out = [tb.evaluate(t) for tb in tubes]
