@@ -177,3 +177,24 @@ def test_spline_and_pchip_slopes_match_scipy_on_random_knots():
         r[rng.uniform(size=len(x)) < 0.2] = r[0]  # flat stretches and sign changes
         want = PchipInterpolator(x, r).derivative()(x)
         np.testing.assert_allclose(pchip_slopes(x, r), want, rtol=1e-9, atol=1e-9)
+
+
+def test_the_base_radius_ramps_to_the_end_balls_within_its_rate() -> None:
+    """A route narrow just before a large target ball (r_T = 0.36 m after a 0.058 m floor, the
+    held-out maze-ok-22 of benchmarks/batch.py): the knots' radius followed the clearance and
+    jumped to r_T at the last knot, 2.1 m/s against L_r = 2, and training failed its whole
+    budget. Every knot now keeps r_S - rate t and r_T - rate (t_c - t) (necessary for any
+    tube, at the base's share of L_r), so no slope between knots exceeds the rate; values
+    the ramps do not touch stay as before."""
+    from pinstt_cli.learn.base_curve import RADIUS_RATE_SHARE, radius_profile
+
+    t = np.array([0.0, 1.0, 4.0, 5.0, 6.0, 7.0])
+    clear = np.array([0.4, 0.1, 0.1, 0.1, 0.1, 0.5])
+    bc = Boundary(np.zeros(2), np.ones(2), 0.1, 0.36, 7.0)
+    lip = 0.1
+    rho = radius_profile(t, clear, bc, 0.05, 0.001, lip)
+    rate = RADIUS_RATE_SHARE * lip
+    assert (rho[0], rho[-1]) == (0.1, 0.36)
+    assert np.all(np.abs(np.diff(rho)) <= rate * np.diff(t) + 1e-12)
+    assert rho[-2] == pytest.approx(0.36 - rate * 1.0)  # the ramp from T
+    assert rho[1] == pytest.approx(0.05 + 0.5 * (0.1 - 0.05))  # the clearance's own value

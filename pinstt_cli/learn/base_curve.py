@@ -200,8 +200,9 @@ def radius_profile(
     # min-plus pass: rho_i <= rho_j + rate |t_i - t_j| for all j (lowers values only)
     lim = rho[None, :] + rate * np.abs(t[:, None] - t[None, :])
     rho = lim.min(axis=1)
-    if cap < top:  # ramps from the fixed ends: rho_i >= r_end - rate |t_i - t_end|
-        rho = np.maximum(rho, bc.r_start - rate * (t - t[0]))
-        rho = np.maximum(rho, bc.r_target - rate * (t[-1] - t))
+    # ramps from the fixed ends: rho_i >= r_end - rate |t_i - t_end| (necessary for any tube:
+    # without them a narrow route before a large target ball jumped to r_T at the last knot)
+    rho = np.maximum(rho, bc.r_start - rate * (t - t[0]))
+    rho = np.maximum(rho, bc.r_target - rate * (t[-1] - t))
     rho[0], rho[-1] = bc.r_start, bc.r_target
     return rho
