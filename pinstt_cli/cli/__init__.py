@@ -86,10 +86,14 @@ def _leave_now(code: int) -> None:
     rich's console) can take a second SIGINT path and end the process with -SIGINT instead of
     130 (seen in about one run in six); the exit code is part of the contract (docs/errors.md).
     """
+    import contextlib
     import os
 
-    sys.stdout.flush()
-    sys.stderr.flush()
+    for stream in (sys.stdout, sys.stderr):
+        # a reader gone (`| head`) or a closed stream: nothing more can reach it, and the
+        # exit code stays the command's
+        with contextlib.suppress(OSError, ValueError):
+            stream.flush()
     os._exit(code)
 
 
