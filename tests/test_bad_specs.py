@@ -293,9 +293,10 @@ JUNK = st.one_of(
     st.just({"ball": {"center": [0, 0], "radius": 1}}),
     st.dates(),
 )
-# The fuzzers' own data, read and written with libyaml (C; the pure parser took 0.1 s of every
-# xdist worker's collection): what the product reads is the mutated text, through its own
-# parser; test_the_fuzzers_data_is_the_pure_parsers checks that the data are the same.
+# The fuzzers' own data, read with libyaml (C; the pure parser took 0.1 s of every xdist
+# worker's collection): what the product reads is the mutated text, through its own parser;
+# test_the_fuzzers_data_is_the_pure_parsers checks that the data are the same. The mutated
+# texts are written by the pure emitter (test_mutated_specs_never_crash).
 _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 SPEC_DATA = [yaml.load(p.read_text(encoding="utf-8"), Loader=_LOADER) for p in EXAMPLE_SPECS]
@@ -376,7 +377,10 @@ FUZZ = settings(
 @FUZZ
 @given(mutated_specs())
 def test_mutated_specs_never_crash(data: Any) -> None:
-    text = yaml.dump(data, Dumper=_DUMPER, sort_keys=False, allow_unicode=True)
+    # the pure emitter, not libyaml's: libyaml escapes characters above U+FFFF, which the pure
+    # emitter writes raw (11 of 400 mutated specs), so the product's reader would no longer
+    # see them
+    text = yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
     code, output, path = _validate_bytes(text.encode("utf-8"))
     _assert_clean(code, output, path)
 

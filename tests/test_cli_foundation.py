@@ -131,10 +131,11 @@ ARGVS = [["--help"], ["validate", *map(str, SPECS)], ["schema"]] + [[c, "--help"
 def test_cli_does_not_import_heavy_modules() -> None:
     """One fresh interpreter: `import pinstt_cli` (and its load_spec), then each command line
     in turn, the heavy modules listed after each. None may appear: a command that imported one
-    is named (and every later line would list it too). Then, in the same interpreter, the
-    package's ``__main__`` as ``python -m pinstt_cli --help`` runs it (runpy, the machinery of
-    ``-m``): the help with its commands and exit codes, exit 0 (issue 23: one interpreter start
-    for both, 0.5 s of CPU less)."""
+    is named (and every later line would list it too). Right after `import pinstt_cli`, before
+    anything else of the package is imported (as a fresh ``python -m pinstt_cli`` finds it),
+    the package's ``__main__`` runs as ``python -m pinstt_cli --help`` would (runpy, the
+    machinery of ``-m``): the help with its commands and exit codes, exit 0 (issue 23: one
+    interpreter start for both, 0.5 s of CPU less)."""
     code = f"""
 import sys
 HEAVY = {HEAVY!r}
@@ -143,15 +144,7 @@ def heavy():
     return sorted(m for m in sys.modules if m.split(".")[0] in HEAVY)
 
 import pinstt_cli
-pinstt_cli.load_spec
 print("HEAVY import pinstt_cli:", heavy())
-from pinstt_cli.cli import app
-for argv in {ARGVS!r}:
-    try:
-        app(argv, prog_name="pinstt")
-    except SystemExit as exc:
-        assert exc.code in (0, None), (argv, exc.code)
-    print("HEAVY", " ".join(argv[:2])[:40] + ":", heavy(), flush=True)
 import runpy
 sys.argv = ["pinstt_cli", "--help"]
 print("MODULE HELP", flush=True)
@@ -159,14 +152,23 @@ try:
     runpy.run_module("pinstt_cli", run_name="__main__", alter_sys=True)  # python -m pinstt_cli
 except SystemExit as exc:
     print("MODULE EXIT", exc.code, flush=True)
+pinstt_cli.load_spec
+print("HEAVY load_spec:", heavy())
+from pinstt_cli.cli import app
+for argv in {ARGVS!r}:
+    try:
+        app(argv, prog_name="pinstt")
+    except SystemExit as exc:
+        assert exc.code in (0, None), (argv, exc.code)
+    print("HEAVY", " ".join(argv[:2])[:40] + ":", heavy(), flush=True)
 """
     proc = _python(code)
     assert proc.returncode == 0, proc.stderr
     rows = [ln for ln in proc.stdout.splitlines() if ln.startswith("HEAVY")]
-    assert len(rows) == 1 + len(ARGVS), proc.stdout[-2000:]
+    assert len(rows) == 2 + len(ARGVS), proc.stdout[-2000:]
     for row in rows:
         assert row.endswith(": []"), row
-    module = proc.stdout.split("MODULE HELP\n", 1)[1]
+    module = proc.stdout.split("MODULE HELP\n", 1)[1].split("\nHEAVY load_spec", 1)[0]
     for command in ("validate", "schema"):
         assert command in module
     assert "Exit codes" in module

@@ -153,6 +153,12 @@ def test_joint_training_separates_crossing_agents(crossing) -> None:
     assert np.linalg.norm(c[:, 0] - c[:, 1], axis=1).min() > (r[:, 0] + r[:, 1]).max() * 0.5
     assert cert.certified and cert.weakest_pair.agents == ("a0", "a1")
     assert cert.weakest_pair.min_margin >= 0
+    # the training loop's proof, which other tests take in place of a second verify
+    # (train_helpers.train_and_prove), is what verify gives the returned tube again: one
+    # fresh proof here, the same JSON (the certificate holds no time)
+    from pinstt_cli.proof.verification import verify
+
+    assert verify(crossing_fleet).to_json() == cert.to_json()
 
 
 def test_fleet_checkpoint_round_trip_and_tamper(crossing_fleet: FleetTube, tmp_path) -> None:

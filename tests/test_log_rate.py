@@ -100,8 +100,10 @@ def test_writing_memory_does_not_grow_with_the_messages(tube: Path, tmp_path: Pa
     8 000 state messages of some 250 bytes, peaks of 2.6 and 2.7 MB, 16-32 bytes more per
     extra message (the compact state blocks, which are proportional by design). A writer that
     held only each message's encoded bytes adds some 435 bytes per message (measured: 3.6 and
-    5.4 MB); the bound of 100 is as strict as the earlier ratio of 1.5 between 4 000 and
-    16 000 messages (about 108 bytes per extra message), for half the messages (issue 23).
+    5.4 MB); the bound of 70 bytes is stricter than the earlier ratio of 1.5 between 4 000 and
+    16 000 messages (a writer keeping 55 bytes of each message failed that ratio, 1.53, and
+    passed a bound of 100 at 95 bytes: a review's mutation), for half the messages (issue 23),
+    and still twice the streaming writer's 16-32.
     One small log is written first, untraced, so that the first call's one-time allocations
     (imports, caches) are not in the first peak (they made it 0.3 MB larger: less sensitive).
     The smaller log has every fixed buffer full already (a 1 MiB chunk)."""
@@ -120,4 +122,4 @@ def test_writing_memory_does_not_grow_with_the_messages(tube: Path, tmp_path: Pa
         messages.append(int(sum(np.asarray(r.last).sum() + r.count for r in ro.agent_rollouts)))
     assert messages == [4 * 1001, 4 * 2001], messages  # every sample of every rollout
     per_message = (peaks[1] - peaks[0]) / (messages[1] - messages[0])
-    assert per_message < 100, (peaks, per_message)
+    assert per_message < 70, (peaks, per_message)

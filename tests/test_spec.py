@@ -808,7 +808,6 @@ def _clear(ob: dict[str, Any], task: dict[str, Any]) -> bool:
     return True
 
 
-_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 ROUND_TRIP = settings(
     max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
 )
@@ -824,10 +823,10 @@ def test_round_trip_spec_yaml_spec(data: dict[str, Any]) -> None:
     assert again == spec
     assert spec_sha256(again) == spec_sha256(spec)
     assert spec_to_dict(again) == spec_to_dict(spec)
-    # the user's own YAML (before defaults are filled in) gives the same spec too (written by
-    # libyaml's emitter: a YAML text of the data as any writer makes it; pinstt's own writer,
-    # spec_to_yaml, is checked above, and PyYAML's pure emitter was a sixth of this test's CPU)
-    user = load_spec_text(yaml.dump(data, Dumper=_DUMPER, sort_keys=False))
+    # the user's own YAML (before defaults are filled in) gives the same spec too, written by
+    # PyYAML's pure emitter: it folds long quoted strings with backslash continuations, which
+    # libyaml's does not, and those must reach pinstt's reader and its line map too
+    user = load_spec_text(yaml.safe_dump(data, sort_keys=False))
     assert spec_sha256(user) == spec_sha256(spec)
     # and the JSON form embedded in artifacts
     assert spec_from_dict(json.loads(json.dumps(spec_to_dict(spec)))) == spec
