@@ -40,6 +40,7 @@ errs on the side of "reachable", and each step above is a necessary condition of
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -128,26 +129,25 @@ def unreachable_visit(
     lasting = [ob for ob in task.obstacles if ob.until is None]
     if any(ob.motion is not None for ob in task.obstacles):
         return none
-    from ..proof.infeasibility import prove_infeasible
-
     relaxed = task.model_copy(update={"obstacles": tuple(lasting)})
     obs = Obstacles.from_task(relaxed)
     r_d, speed = float(task.min_radius), float(cfg.lipschitz.center)
     c_s = np.asarray(task.start.center, float)
+
+    def reach(e: Region, reg: Region, by: float, obs: Obstacles, kept: list[Any]) -> str | None:
+        return _out_of_reach(task, ws, obs, kept, e, reg, by, r_d, speed, c_s, budget_s)
+
     out: set[tuple[int, int]] = set()
     for i, v in enumerate(task.visit_list):
         by = v.window[1] if v.mode == "within" else v.window[0]
         members = range(len(v.any_of)) if v.any_of is not None else (None,)
         why = []
         for k in members:
-            e = eroded(Region.of(v, k), r_d)
-            if e is None or not _free(e, task, lasting, r_d, Region.of(v, k)):
-                continue
-            horizon = add_hi(float(by), math.nextafter(_reach_hi(e) / speed, math.inf))
-            proof = prove_infeasible(obs, ws, c_s, e.center, horizon, r_d, speed,
-                                     time_budget_s=budget_s)  # fmt: skip
-            if proof.status == "infeasible":
-                why.append(proof.reason.replace("joins S to T", "joins the start to it"))
+            reg = Region.of(v, k)
+            e = eroded(reg, r_d)
+            reason = None if e is None else reach(e, reg, by, obs, lasting)
+            if reason is not None:
+                why.append(reason)
                 if k is not None:
                     out.add((i, k))
         if len(why) == len(members):
@@ -166,21 +166,38 @@ def unreachable_visit(
                     "end_independent": True,
                 },  # fmt: skip
             )
-    _first_key_out_of_reach(spec, ws, lasting, r_d, speed, c_s, budget_s)
+    _first_key_out_of_reach(spec, lasting, reach)
     return frozenset(out)
 
 
+def _out_of_reach(
+    task: Any, ws: Any, obs: Obstacles, kept: list[Any], e: Region, reg: Region, by: float,
+    r_d: float, speed: float, c_s: np.ndarray, budget_s: float,
+) -> str | None:  # fmt: skip
+    """The sound prover's reason when no centre path from the start reaches E (the region
+    ``reg`` eroded by r_d) by ``by`` plus the time to cross E, with the obstacles ``obs`` (the
+    list ``kept``), E proved free of them; None when that is not proved."""
+    from ..proof.infeasibility import prove_infeasible
+
+    if not _free(e, task, kept, r_d, reg):
+        return None
+    horizon = add_hi(float(by), math.nextafter(_reach_hi(e) / speed, math.inf))
+    proof = prove_infeasible(obs, ws, c_s, e.center, horizon, r_d, speed,
+                             time_budget_s=budget_s)  # fmt: skip
+    if proof.status != "infeasible":
+        return None
+    return proof.reason.replace("joins S to T", "joins the start to it")
+
+
 def _first_key_out_of_reach(
-    spec: Spec, ws: Any, lasting: list[Any], r_d: float, speed: float, c_s: np.ndarray,
-    budget_s: float,
-) -> None:  # fmt: skip
+    spec: Spec, lasting: list[Any], reach: Callable[..., str | None]
+) -> None:
     """Raise TaskInfeasible when no key can be the first one reached (module docstring, "keys
     behind each other's doors"): the keys K are the ``within`` visits some door waits for;
     whichever of them has the least τ, every door until a key of K is present on all of
     [0, τ], so when each key is proved out of reach by its window's end with those doors kept
-    (as lasting obstacles; doors until a ``during`` visit left out), no tube exists."""
-    from ..proof.infeasibility import prove_infeasible
-
+    (as lasting obstacles; doors until a ``during`` visit left out), no tube exists.
+    ``reach``: :func:`_out_of_reach` bound to the task, as :func:`unreachable_visit` uses it."""
     task = spec.task
     names = {task.visit_name(i): i for i, v in enumerate(task.visit_list) if v.mode == "within"}
     doors = [ob for ob in task.obstacles if ob.until is not None and ob.until in names]
@@ -188,24 +205,21 @@ def _first_key_out_of_reach(
     if not keys:
         return
     shut = [*lasting, *doors]
+    r_d = float(task.min_radius)
     obs = Obstacles.from_task(task.model_copy(update={"obstacles": tuple(shut)}))
     why = []
     for i in keys:
         v = task.visit_list[i]
         members = range(len(v.any_of)) if v.any_of is not None else (None,)
         for k in members:
-            e = eroded(Region.of(v, k), r_d)
+            reg = Region.of(v, k)
+            e = eroded(reg, r_d)
             if e is None:
                 continue  # no ball of radius r_d fits: this member is met by no tube
-            if not _free(e, task, shut, r_d, Region.of(v, k)):
+            reason = reach(e, reg, float(v.window[1]), obs, shut)
+            if reason is None:
                 return  # not proved
-            horizon = add_hi(float(v.window[1]), math.nextafter(_reach_hi(e) / speed, math.inf))
-            proof = prove_infeasible(obs, ws, c_s, e.center, horizon, r_d, speed,
-                                     time_budget_s=budget_s)  # fmt: skip
-            if proof.status != "infeasible":
-                return
-            why.append(f"{task.visit_name(i)}: "
-                       + proof.reason.replace("joins S to T", "joins the start to it"))  # fmt: skip
+            why.append(f"{task.visit_name(i)}: {reason}")
     raise TaskInfeasible(
         "no key can be reached first: whichever of "
         + ", ".join(task.visit_name(i) for i in keys)
