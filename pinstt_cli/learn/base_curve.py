@@ -83,6 +83,8 @@ def base_curve(
     s, pts = s[idx], np.asarray(points, float)[idx].copy()
     clear = np.asarray(clearance, float)[idx]
     pts[0], pts[-1] = bc.c_start, bc.c_target
+    if len(s) > 2:  # issue 27: an end ball nearer a constraint than the margin leaves it fast
+        s, pts, clear = end_knots(s, pts, clear, bc, margin, lip_radius, clearance_at)
     rho = radius_profile(s * bc.horizon, clear, bc, r_min, margin, lip_radius, cap)
     if len(s) == 2:
         slope_c = np.tile(pts[1] - pts[0], (2, 1))
@@ -95,6 +97,47 @@ def base_curve(
     values[0, :-1], values[-1, :-1] = bc.c_start, bc.c_target
     values[0, -1], values[-1, -1] = bc.r_start, bc.r_target
     return BaseCurve.from_arrays(s, values, slopes)
+
+
+def end_knots(
+    s: np.ndarray, pts: np.ndarray, clear: np.ndarray, bc: Boundary, margin: float,
+    lip_radius: float, clearance_at: Callable[[np.ndarray, np.ndarray], np.ndarray] | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """The knots (s, points, clearance) with one knot added next to an end whose ball is
+    nearer a constraint than ``margin`` (clearance - r < margin: a valid start ball against an
+    obstacle or a wall), at the time the radius ramp (RADIUS_RATE_SHARE L_r) takes to bring it
+    2 margins inside the end knot's clearance, at most half the first (last) piece. Without it
+    the radius left the ball along the whole first piece (PCHIP from r_S to the next knot,
+    0.25 s of an accel-timed route) and the collocation points inside it asked a margin no
+    weights reached (held-out NarrowPassage moved, seed 10: 5000 epochs, not converged, on a
+    tube verify certifies). The point added lies on the natural spline through the knots, so
+    the centre's spline is the same; only the radius profile gets the knot. Ends with room keep
+    their knots exactly."""
+    rate = RADIUS_RATE_SHARE * lip_radius
+    for end, r_end in ((0, bc.r_start), (-1, bc.r_target)):
+        short = r_end + margin - float(clear[end])
+        if short <= 0.0 or rate <= 0.0:
+            continue
+        a, b = (0, 1) if end == 0 else (len(s) - 2, len(s) - 1)
+        dt = min((short + margin) / rate / bc.horizon, 0.5 * (s[b] - s[a]))
+        s_new = float(np.round((s[a] + dt if end == 0 else s[b] - dt) / KNOT_QUANTUM)
+                      * KNOT_QUANTUM)  # fmt: skip
+        if not s[a] < s_new < s[b]:
+            continue
+        slopes = spline_slopes(s, pts)
+        h = s[b] - s[a]
+        tau = (s_new - s[a]) / h
+        t2, t3 = tau * tau, tau**3
+        p = ((2 * t3 - 3 * t2 + 1) * pts[a] + (t3 - 2 * t2 + tau) * h * slopes[a]
+             + (3 * t2 - 2 * t3) * pts[b] + (t3 - t2) * h * slopes[b])  # fmt: skip
+        if clearance_at is not None:
+            c_new = float(clearance_at(p[None], np.array([s_new * bc.horizon]))[0])
+        else:
+            c_new = float(min(clear[a], clear[b]))
+        s = np.insert(s, b, s_new)
+        pts = np.insert(pts, b, p, axis=0)
+        clear = np.insert(clear, b, c_new)
+    return s, pts, clear
 
 
 def peak_speed(base: BaseCurve, horizon: float, per_piece: int = 8) -> float:

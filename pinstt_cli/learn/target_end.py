@@ -6,8 +6,9 @@ When the spec leaves the choice to training, :func:`end_candidates` lists the co
 user's) in the order they are tried, and :func:`train_open_end` trains them one after the
 other until one certifies:
 
-* ``target: {any_of: [B_0, ...]}``: every member, the nearest first (to the region of the
-  visit that ends last, or to the start without visits). The STL meaning is
+* ``target: {any_of: [B_0, ...]}``: every member, the nearest first by the route search's
+  way around the lasting obstacles (:func:`route_lengths`; from the region of the visit
+  that ends last, or from the start without visits). The STL meaning is
   F_[t_c, t_c] (Γ = B_0 ∨ Γ = B_1 ∨ ...): the task is infeasible exactly when it is so for
   every member, so "infeasible (proved)" is said only when every member's own spec is proved
   infeasible, with each member's reason.
@@ -141,12 +142,45 @@ def end_candidates(spec: Spec) -> list[tuple[Spec, int | None]]:
     if not task.end_open:
         return [(spec, None)]
     if task.target is not None:
-        ref = _reference(spec)
         members = task.target.any_of
+        ref = _reference(spec)
+        length = route_lengths(spec, ref)
         dist = [float(np.linalg.norm(np.asarray(b.center, float) - ref)) for b in members]
-        order = sorted(range(len(members)), key=lambda k: (dist[k], k))
+        order = sorted(range(len(members)), key=lambda k: (length[k], dist[k], k))
         return [(spec.with_end(None, 0.0, k), k) for k in order]
     return [(spec.with_end(c, r, None), None) for c, r in free_end_balls(spec)]
+
+
+ROUTE_ORDER_BUDGET_S = 0.5  # the route search's budget (in work) per target member
+
+
+def route_lengths(spec: Spec, ref: np.ndarray) -> list[float]:
+    """Per member of ``task.target.any_of``: the length of the route search's way (the first
+    route of :func:`.route.find_routes`, the lasting obstacles only: static, no ``until``)
+    from ``ref`` to the member's centre, at L_c over t_c; the straight distance when the
+    straight segment is clear; inf when no way is found (tried last, by straight
+    distance). The member nearer in
+    a straight line may have the longer way (held-out NarrowPassage moved, seed 10: 5.3 m
+    straight and 15.9 m of way against 6.9 and 10.5 m), so the members are tried by this."""
+    from ..geometry import Obstacles
+    from .route import find_routes
+    from .visit_points import lasting_indices
+
+    task, cfg = spec.task, spec.tube
+    obs = Obstacles.from_task(task)
+    obs = obs.take(np.asarray(lasting_indices(spec, obs), dtype=int))
+    r_d = float(task.min_radius)
+    out = []
+    for b in task.target.any_of:
+        found = find_routes(
+            obs, task.workspace, ref, b.center, r_d, float(b.radius), float(task.horizon), r_d,
+            float(cfg.lipschitz.center), margin=float(cfg.margin), candidates=1,
+            time_budget_s=ROUTE_ORDER_BUDGET_S,
+        )  # fmt: skip
+        pts = found.routes[0].points if found.routes else None
+        out.append(np.inf if pts is None
+                   else float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()))  # fmt: skip
+    return out
 
 
 def _good(res: Any) -> bool:

@@ -35,6 +35,7 @@ BOUNDARY_TOL = 1e-3  # penalty mode: converged when max |Γ(0) - S|, |Γ(t_c) - 
 MAX_REFINE_POINTS = 256  # points added per refinement round at most
 ACTIVE_MIN_PAIRS = 20_000  # points x obstacles from which the obstacle term uses an active set
 ACTIVE_BUFFER = 0.05  # active-set buffer, as a fraction of the workspace extent (metres)
+END_CAP_RATE = 0.5  # m/s: the margin asked near an end ball short of it grows at most so fast
 
 
 def workspace_extent(spec: Spec) -> float:
@@ -199,6 +200,7 @@ class Trainer:
             # never converged (whole budgets) on tubes verify certifies; there, only hold
             pinned = (self.times == 0.0) | (self.times == self.bc.horizon)
             self.margins = np.where(pinned, np.minimum(self.margins, 0.0), self.margins)
+            self.margins = np.minimum(self.margins, self._end_caps(self.times))
         self.problem = self.losses.build_problem(
             self.spec,
             self.times,
@@ -211,6 +213,38 @@ class Trainer:
         buffer = ACTIVE_BUFFER * workspace_extent(self.spec)  # the active set: one per set
         self.pairs = self.losses.ActivePairs(self.problem, self.active_min_pairs, buffer)
         self.ansatz = self.ansatz_at(self.problem.times)
+
+    def _end_caps(self, t: np.ndarray) -> np.ndarray:
+        """The margin a collocation point at times ``t`` may be asked near a pinned end ball
+        nearer a constraint than ``tube.margin`` (issue 27: a valid start ball 0.004 m below an
+        obstacle, held-out NarrowPassage moved seed 10): the end ball's own least margin m_E
+        (workspace and obstacles, >= 0) plus END_CAP_RATE times the time from that end, so
+        the points just after t = 0 ask only what a radius leaving the ball at that rate
+        reaches (training otherwise spent 5000 epochs, not converged, on a tube verify
+        certifies). +inf where the end ball has the margin: other tasks are untouched.
+        Training's targets only: the proof asks every constraint at every instant."""
+        from ..geometry import Obstacles, workspace_margins
+
+        if not hasattr(self, "_end_margin"):
+            task, bc = self.spec.task, self.bc
+            obs = Obstacles.from_task(task)
+            ends = []
+            for c, r, at in ((bc.c_start, bc.r_start, 0.0), (bc.c_target, bc.r_target,
+                                                             bc.horizon)):  # fmt: skip
+                x = np.asarray(c, float)[None]
+                m = float(workspace_margins(x, np.array([r]), task.workspace).min())
+                if obs.count:
+                    m = min(m, float(obs.signed_distance(x, np.array([at])).min()) - r)
+                ends.append(max(m, 0.0))
+            self._end_margin = tuple(ends)
+        m_s, m_t = self._end_margin
+        margin = float(self.spec.tube.margin)
+        cap = np.full(t.shape, np.inf)
+        if m_s < margin:
+            cap = np.minimum(cap, m_s + END_CAP_RATE * t)
+        if m_t < margin:
+            cap = np.minimum(cap, m_t + END_CAP_RATE * (self.bc.horizon - t))
+        return cap
 
     def ansatz_at(self, t: Any) -> dict[str, Any]:
         """The time-only parts of the exact ansatz at times ``t`` (a tensor): what
