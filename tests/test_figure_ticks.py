@@ -33,6 +33,25 @@ def test_ticks_in_view_draw_the_same_pixels(monkeypatch: pytest.MonkeyPatch) -> 
     assert style.png(_figure()) == fixed
 
 
+def _shrunk() -> object:
+    """An equal aspect in a wide box: drawing shrinks the box, and fewer x ticks fit."""
+    fig = style.new_figure(6.0, 2.0)
+    ax = fig.add_subplot(1, 1, 1)
+    t = np.linspace(0.0, 10.0, 50)
+    ax.plot(t, t * 0.5)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    return fig
+
+
+def test_ticks_in_view_of_a_box_shrunk_by_its_aspect(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The locator asked after the box is shrunk, as drawing asks it: the same ticks (asked
+    before, the unshrunk box took a tick more, and the top views' frames drew it)."""
+    fixed = style.png(_shrunk())
+    monkeypatch.setattr(style, "ticks_in_view", lambda fig: None)
+    assert style.png(_shrunk()) == fixed
+
+
 def _panels() -> object:
     """Axes of each kind a report draws: plain curves, numbers left off (small multiples),
     an offset, a log axis, an equal aspect (the top view), a legend below."""
@@ -47,6 +66,7 @@ def _panels() -> object:
     ax = fig.add_subplot(2, 3, 2)
     ax.plot(t, -3.0 * t)
     ax.tick_params(labelbottom=False)
+    ax.set_xlabel("placed off the tick marks")  # no numbers: off the spine and its marks
     ax.set_ylabel("numbers on the left only")
     ax = fig.add_subplot(2, 3, 3)
     ax.plot(t, np.sin(t) * 1e-4 + 1.0)
@@ -69,7 +89,8 @@ def _panels() -> object:
 def test_rows_of_ticks_draw_the_same_pixels_as_matplotlibs_ticks(monkeypatch) -> None:
     """tick_rows: each plain axis' ticks drawn by one of its ticks moved along the axis (and
     its label placed off their extents) give the same PNG bytes as matplotlib's own ticks; the
-    axes that keep matplotlib's ticks (an offset, a log scale, an equal aspect) are left so."""
+    axes that keep matplotlib's ticks (an offset, a log scale) are left so; an equal aspect's
+    box is placed first, as drawing places it."""
     from pinstt_cli.outputs.figures import tick_rows
 
     fig = _panels()
@@ -80,7 +101,7 @@ def test_rows_of_ticks_draw_the_same_pixels_as_matplotlibs_ticks(monkeypatch) ->
         for name, axis in (("x", ax.xaxis), ("y", ax.yaxis))
         if getattr(axis, tick_rows._MOVED, False)
     ]
-    assert moved == [(0, "x"), (0, "y"), (1, "x"), (1, "y"), (2, "x"), (3, "x"), (5, "x"),
-                     (5, "y")]  # fmt: skip
+    assert moved == [(0, "x"), (0, "y"), (1, "x"), (1, "y"), (2, "x"), (3, "x"), (4, "x"),
+                     (4, "y"), (5, "x"), (5, "y")]  # fmt: skip
     monkeypatch.setattr(tick_rows, "rows_of_ticks", lambda fig: None)
     assert style.png(_panels()) == rows

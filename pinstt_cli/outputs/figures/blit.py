@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 
 from ...spec import Spec
-from .style import DPI, setup_matplotlib
+from . import tick_rows
+from .style import DPI, setup_matplotlib, ticks_in_view
 
 KEEP = "pinstt:keep"  # gid of a moving artist kept for the next time (moved, not remade)
 _STAMPED = "pinstt_stamped"  # attribute of a text stamped with Pillow (:func:`stamped`)
@@ -120,6 +121,8 @@ def blit_frames(
     for ax, plane in zip(axes, shown, strict=True):
         static(ax, plane)
     canvas = fig.canvas
+    ticks_in_view(fig)  # the panels' ticks drawn as a figure's are (style.png)
+    tick_rows.rows_of_ticks(fig)
     canvas.draw()  # axes, ticks, workspace, S and T once; then blit the moving parts
     background = canvas.copy_from_bbox(fig.bbox)
     frames = None

@@ -126,6 +126,9 @@ def ticks_in_view(fig: Any) -> None:
     for ax in fig.axes:
         if getattr(ax, "name", "") != "rectilinear":
             continue
+        fixed = ax.get_aspect() != "auto" and ax.get_adjustable() == "box"
+        if fixed and ax.get_axes_locator() is None:
+            ax.apply_aspect()  # its box shrunk first, as drawing does: the locator's count
         for axis in (ax.xaxis, ax.yaxis):
             loc = axis.get_major_locator()
             if axis.get_scale() != "linear" or type(loc) not in (AutoLocator, MaxNLocator):

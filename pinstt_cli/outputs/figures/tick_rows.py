@@ -10,8 +10,11 @@ moved to each location, given its label and drawn there, as matplotlib would dra
 the axis then draws none itself, and its label is placed where matplotlib would put it (off
 the tick labels' extents and the spine, by its ``labelpad``). The same pixels
 (tests/test_figure_ticks.py). An axis with anything else (a log scale, minor ticks, an
-offset or a multiplier, labels aligned across axes, the label on the other side, axes of a
-fixed aspect or placed by a locator, which move when drawn) keeps matplotlib's ticks.
+offset or a multiplier, labels aligned across axes, the label on the other side, axes placed
+by a locator or of a fixed aspect that adjusts their limits, which move when drawn) keeps
+matplotlib's ticks. An axes of a fixed aspect in a shrunk box (the top views) is placed first,
+as drawing places it again, and then has its rows; the animations' and the strip's panels
+(:mod:`.blit`) too, drawn once under their moving parts.
 """
 
 from __future__ import annotations
@@ -37,10 +40,12 @@ def rows_of_ticks(fig: Any) -> None:
         if (
             getattr(ax, "name", "") != "rectilinear"
             or not ax.axison
-            or ax.get_aspect() != "auto"  # placed again when drawn: its labels move
-            or ax.get_axes_locator() is not None
+            or ax.get_axes_locator() is not None  # placed again when drawn: its labels move
+            or (ax.get_aspect() != "auto" and ax.get_adjustable() != "box")
         ):
             continue
+        if ax.get_aspect() != "auto":  # a fixed aspect in a shrunk box: the box placed now,
+            ax.apply_aspect()  # as drawing places it again (the same box: its labels stay)
         for axis, side in ((ax.xaxis, "bottom"), (ax.yaxis, "left")):
             if getattr(axis, _MOVED, False) or not _plain(axis, side, FixedLocator, NullLocator):
                 continue
@@ -51,7 +56,7 @@ def rows_of_ticks(fig: Any) -> None:
             if renderer is None:
                 renderer = fig.canvas.get_renderer()
             row = TickRow(axis, locs, labels)
-            _place_label(axis, side, row.label_extents(renderer))
+            _place_label(axis, side, row.label_extents(renderer), row)
             axis.set_major_locator(NullLocator())
             ax.add_artist(row)
             setattr(axis, _MOVED, True)
@@ -81,15 +86,17 @@ def _aligned(fig: Any, name: str, ax: Any) -> bool:
     return len(list(grouper.get_siblings(ax))) > 1
 
 
-def _place_label(axis: Any, side: str, extents: list[Any]) -> None:
+def _place_label(axis: Any, side: str, extents: list[Any], row: TickRow) -> None:
     """Put the axis label where matplotlib's automatic position would: ``labelpad`` points
-    beyond the union of the tick labels' extents and the spine's."""
+    beyond the union of the tick labels' extents and the spine's (with its tick marks)."""
     from matplotlib import transforms
 
     ax = axis.axes
     dpi = axis.get_figure(root=True).dpi
-    spine = ax.spines.get(side, ax).get_window_extent()
-    box = transforms.Bbox.union([*extents, spine])
+    spine = ax.spines.get(side)
+    box = transforms.Bbox.union(
+        [*extents, ax.get_window_extent() if spine is None else _spine_extent(spine, row, dpi)]
+    )
     x, y = axis.label.get_position()
     pad = axis.labelpad * dpi / 72
     if side == "bottom":
@@ -98,6 +105,38 @@ def _place_label(axis: Any, side: str, extents: list[Any]) -> None:
     else:
         tr = transforms.blended_transform_factory(transforms.IdentityTransform(), ax.transAxes)
         axis.set_label_coords(box.x0 - pad, y, transform=tr)  # y: axes coordinates
+
+
+def _spine_extent(spine: Any, row: TickRow, dpi: float) -> Any:
+    """The extent of a bottom or left ``spine`` with its axis' major tick marks, as
+    matplotlib's ``Spine.get_window_extent`` gives it, but from the row's one tick: asked of
+    the spine, matplotlib makes the axis a tick per location first (``_update_ticks``), the
+    cost the row avoids (3 % of the demo's report; the same box, tests/test_figure_ticks.py)."""
+    from matplotlib import transforms
+    from matplotlib.patches import Patch
+
+    spine._adjust_location()
+    bb = Patch.get_window_extent(spine)  # the spine's own line (Spine's base class)
+    axis = spine.axis
+    if axis is None or not axis.get_visible() or not axis._tick_group_visible(axis._major_tick_kw):
+        return bb
+    shown = axis.get_transform().transform(sorted(axis.get_view_interval()))
+    if not any(
+        transforms._interval_contains_close(shown, axis.get_transform().transform(loc))
+        for loc in row._locs
+    ):
+        return bb  # no tick drawn: none pads the spine
+    tick = row._tick
+    if not tick.tick1line.get_visible():
+        return bb
+    padout, padin = {"out": (1.0, 0.0), "in": (0.0, 1.0)}.get(tick._tickdir, (0.5, 0.5))
+    padout, padin = padout * tick._size / 72 * dpi, padin * tick._size / 72 * dpi
+    ticked = bb.frozen()
+    if spine.spine_type == "left":
+        ticked.x0, ticked.x1 = ticked.x0 - padout, ticked.x1 + padin
+    elif spine.spine_type == "bottom":
+        ticked.y0, ticked.y1 = ticked.y0 - padout, ticked.y1 + padin
+    return transforms.Bbox.union([bb, ticked])
 
 
 class TickRow(_artist_base()):  # type: ignore[misc]
