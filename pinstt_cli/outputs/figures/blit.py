@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 
 from ...spec import Spec
-from . import tick_rows
 from .style import DPI, setup_matplotlib, ticks_in_view
 
 KEEP = "pinstt:keep"  # gid of a moving artist kept for the next time (moved, not remade)
@@ -112,6 +111,8 @@ def blit_frames(
     :func:`stamped` drawn on it last."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+
+    from . import tick_rows  # matplotlib's Artist at import: imported only to draw
 
     setup_matplotlib()
     fig = Figure(figsize=figsize, dpi=DPI)
