@@ -191,3 +191,15 @@ def test_jobs_shared_by_this_process_and_a_worker_in_order_a_failed_one_drawn_he
 
     with pytest.raises(ValueError, match="no figure"):
         render_jobs([jobs[0], fails], 2)
+
+
+def test_jobs_taken_the_costliest_first() -> None:
+    """With their costs the jobs are taken the costliest first (ties in order), and their
+    bytes come back in the jobs' order whoever drew them."""
+    from pinstt_cli.outputs.report.render import render_jobs, taking_order
+
+    costs = [1.0, 0.7, 3.5, 1.4, 3.0, 0.7]
+    assert taking_order(len(costs), costs) == [2, 4, 3, 0, 1, 5]
+    assert taking_order(3, None) == [0, 1, 2]
+    jobs = [(lambda k=k: bytes([k]) * (50_000 * (k % 3))) for k in range(len(costs))]
+    assert render_jobs(jobs, 2, costs) == [job() for job in jobs]

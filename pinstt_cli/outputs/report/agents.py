@@ -70,6 +70,8 @@ def overview(inp: Inputs) -> Section:
             ),
             lambda: F.agents_frames_png(spec, tube, fr, inp.frames),
             (lambda: F.agents_animation_gif(spec, tube, fr)) if inp.animate else None,
+            cost=1.0 + 0.03 * spec.task.agent_count,  # drawing costs: render_jobs' order
+            gif_cost=(3.0 + 0.1 * spec.task.agent_count) * (3 if spec.dim == 3 else 1),
         )
     return Section("Overview", figures=tuple(over))
 
@@ -104,6 +106,7 @@ def rollouts(inp: Inputs) -> Section:
         f"One panel for {which}: e_1 < 1 means the agent is inside its tube; a rollout that "
         "reaches 1 is stopped and reported as violating (black, x where it stopped).",
         lambda: F.agents_e1(spec, ro),
+        cost=0.5 + 0.1 * shown,  # a panel per agent shown
     )
     figs += inp.fig(
         "controls",
@@ -111,6 +114,7 @@ def rollouts(inp: Inputs) -> Section:
         f"One panel for {which}: the inputs of its first rollout (held over each step)"
         + ("; dashed: ±system.input_limits." if limits else "."),
         lambda: F.agents_controls(spec, ro, names, limits),
+        cost=0.5 + 0.13 * shown,
     )
     return Section("Rollouts", (rollout_table(ro),), tuple(figs))
 

@@ -32,6 +32,7 @@ class Inputs:
     reuse: dict[str, bytes] | None = None  # figure files of an earlier report of these inputs
     workers: int = 1  # > 1: figures recorded as jobs, rendered after (.render)
     jobs: list[Callable[[], bytes]] = field(default_factory=list)
+    costs: list[float] = field(default_factory=list)  # each job's, for the order they go in
     pending: dict[int, tuple[int, int | None]] = field(default_factory=dict)
 
     @property
@@ -46,9 +47,14 @@ class Inputs:
         caption: str,
         draw: Callable[[], Any],
         gif: Callable[[], bytes] | None = None,
+        cost: float = 1.0,
+        gif_cost: float = 3.5,
     ) -> list[FigureItem]:
         """One figure (``draw()`` rendered to PNG, ``gif()`` its animation), none without
-        figures; read from ``reuse`` (an earlier report of the same inputs) when it has it."""
+        figures; read from ``reuse`` (an earlier report of the same inputs) when it has it.
+        ``cost`` and ``gif_cost``: about how long each takes to draw, in tenths of a second
+        of CPU (a curve figure's about 1), so that two processes take the longest first and
+        end together (:func:`.render.render_jobs`); a wrong guess costs time, never bytes."""
         if not self.figures:
             return []
         old = self.reuse or {}
@@ -60,10 +66,12 @@ class Inputs:
             return [FigureItem(key, title, caption, F.png(draw()), gif() if gif else None)]
         item = FigureItem(key, title, caption, b"", None)
         g = None
-        if gif is not None:  # the animation first: the longest job
+        if gif is not None:
             g = len(self.jobs)
             self.jobs.append(gif)
+            self.costs.append(gif_cost)
         self.jobs.append(lambda: F.png(draw()))
+        self.costs.append(cost)
         self.pending[id(item)] = (len(self.jobs) - 1, g)
         return [item]
 

@@ -115,7 +115,7 @@ def _build(
     if inp.jobs:
         from .render import fill, render_jobs
 
-        sections = fill(sections, inp.pending, render_jobs(inp.jobs, workers))
+        sections = fill(sections, inp.pending, render_jobs(inp.jobs, workers, inp.costs))
     headline, ok = _headline(inp, view)
     return assemble_report(
         title=f"pinstt report: {spec.name or 'unnamed ' + view.NAME}",

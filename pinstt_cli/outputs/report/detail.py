@@ -52,6 +52,7 @@ def overview(inp: Inputs) -> Section:
         "Workspace, tube and trajectories",
         _overview_caption(spec, tube, ro),
         lambda: F.overview(spec, tube, ro),
+        cost=3.0,  # the space-time view's 3-D axes (drawing costs: render_jobs' order)
     )
     if F.is_dynamic(spec) and spec.dim >= 2:
         over += inp.fig(
@@ -67,6 +68,8 @@ def overview(inp: Inputs) -> Section:
             ),
             lambda: F.frames_png(spec, tube, ro, inp.frames),
             (lambda: F.animation_gif(spec, tube, ro)) if inp.animate else None,
+            cost=0.8,
+            gif_cost=3.5 * (3 if spec.dim == 3 else 1),  # a 3-D task: three planes a frame
         )
     return Section("Overview", figures=tuple(over))
 
@@ -82,6 +85,7 @@ def training(inp: Inputs) -> Section:
         "c(t) with the band c ± r (the tube's extent along each axis) and the "
         "rollouts' outputs; r(t) against the minimum radius r_d.",
         lambda: F.tube_vs_time(spec, tube, ro),
+        cost=1.4,
     )
     figs += inp.fig(
         "clearance",
@@ -89,6 +93,7 @@ def training(inp: Inputs) -> Section:
         "Solid: margins of the tube evaluated densely; dashed: the proved lower "
         f"bound over all of [0, t_c] from the certificate{bounds}.",
         lambda: F.clearance(spec, tube, own),
+        cost=1.7,
     )
     record = tube.metadata.get("training", {})
     hist = record.get("history") or {}
@@ -126,6 +131,7 @@ def rollouts(inp: Inputs) -> Section:
         "e_1 < 1 means the output is inside the tube; a rollout that reaches 1 is "
         "stopped and reported as violating.",
         lambda: F.e1_curves(ro),
+        cost=0.7,
     )
     figs += inp.fig(
         "controls",
@@ -137,6 +143,7 @@ def rollouts(inp: Inputs) -> Section:
             else "."
         ),
         lambda: F.controls(ro, names, limits),
+        cost=1.4,
     )
     from .replan_table import replan_table  # docs/replan.md: the surprises' timeline
 

@@ -16,13 +16,18 @@ import gc
 from collections.abc import Callable
 from typing import Any
 
-_JOBS: list[Callable[[], bytes]] = []  # what the forked workers run (inherited, not pickled)
+_JOBS: list[tuple[int, Callable[[], bytes]]] = []  # (index, job) as taken: inherited by the
+# forked workers, not pickled
 
 
-def render_jobs(jobs: list[Callable[[], bytes]], workers: int) -> list[bytes]:
+def render_jobs(
+    jobs: list[Callable[[], bytes]], workers: int, costs: list[float] | None = None
+) -> list[bytes]:
     """Every job's bytes, in order; with several jobs and ``workers``, drawn by this process
-    and ``workers - 1`` forked ones together, each taking the next job not yet taken (the
-    jobs come longest first), else here.
+    and ``workers - 1`` forked ones together, each taking the next job not yet taken, else
+    here. The jobs are taken the costliest first (``costs``, each job's guessed drawing
+    time; without, in order): the processes then end within about the last, smallest job
+    of each other (the longest-first rule), not within whatever job came last.
 
     This process draws too (before, it waited on a pool of ``workers``): one process fewer
     to fork and end. A worker sends each result as it is done, received by a thread here
@@ -38,7 +43,7 @@ def render_jobs(jobs: list[Callable[[], bytes]], workers: int) -> list[bytes]:
 
     warm_up()  # once here, not once in each worker
     global _JOBS
-    _JOBS = jobs
+    _JOBS = [(k, jobs[k]) for k in taking_order(len(jobs), costs)]
     ctx = multiprocessing.get_context("fork")
     taken = ctx.Value("i", 0)  # the index of the next job to take
     out: list[bytes | None] = [None] * len(jobs)
@@ -60,8 +65,9 @@ def render_jobs(jobs: list[Callable[[], bytes]], workers: int) -> list[bytes]:
             reader = threading.Thread(target=_receive, args=(recv, out), daemon=True)
             reader.start()
             readers.append(reader)
-        for k in _untaken(taken, len(jobs)):
-            out[k] = jobs[k]()
+        for n in _untaken(taken, len(jobs)):
+            k, job = _JOBS[n]
+            out[k] = job()
         for proc, reader in zip(procs, readers, strict=True):
             reader.join()
             proc.join()
@@ -74,8 +80,14 @@ def render_jobs(jobs: list[Callable[[], bytes]], workers: int) -> list[bytes]:
     return [b if b is not None else jobs[k]() for k, b in enumerate(out)]
 
 
-def _untaken(taken: Any, count: int):  # noqa: ANN202 - a generator of job indices
-    """The indices of the jobs not yet taken by any process, each taken as it is yielded."""
+def taking_order(count: int, costs: list[float] | None) -> list[int]:
+    """The jobs' indices in the order they are taken: the costliest first, ties in order."""
+    return sorted(range(count), key=lambda k: -costs[k]) if costs else list(range(count))
+
+
+def _untaken(taken: Any, count: int):  # noqa: ANN202 - a generator of positions
+    """The positions (in the order of taking) of the jobs not yet taken by any process, each
+    taken as it is yielded."""
     while True:
         with taken.get_lock():
             k = taken.value
@@ -89,9 +101,10 @@ def _worker(taken: Any, send: Any) -> None:
     """A forked worker: draw the next untaken job until none is left, sending each
     (index, bytes); a job that raises is left to the parent (drawn there again)."""
     try:
-        for k in _untaken(taken, len(_JOBS)):
+        for n in _untaken(taken, len(_JOBS)):
+            k, job = _JOBS[n]
             try:
-                data = _JOBS[k]()
+                data = job()
             except Exception:  # noqa: BLE001 - the parent draws it again and raises
                 continue
             send.send_bytes(k.to_bytes(4, "little") + data)
