@@ -1,7 +1,7 @@
 """Where a warm batch worker's time goes, per spec: CPU seconds by stage and part.
 
 Usage: python benchmarks/batch_cost.py [--specs 30] [--of M --every K] [--dir DIR]
-[--profile FILE] [--per-spec]
+[--profile FILE] [--per-spec [--top N]]
 
 Generates the specs of benchmarks/batch.py (its first N: hard-task families and example
 variants, one rollout at 5 ms), warms this process up as a batch worker does, then runs them
@@ -13,7 +13,7 @@ loop (CPU clock) for ``python -m pstats FILE``. ``--of M --every K`` generates M
 ``batch.py --big M``) and runs every K-th, up to ``--specs`` of them (a sample of the big set);
 ``--dir DIR`` keeps the run folders and their records in ``DIR/runs/index.jsonl`` (compare two
 with ``benchmarks/batch_compare.py``); ``--per-spec`` prints each family's CPU per spec by stage
-(median, max) and a histogram.
+(median, max), a histogram and the ``--top`` costliest specs (8 by default).
 """
 
 from __future__ import annotations
@@ -78,7 +78,7 @@ def family(key: str) -> str:
     return key.rsplit("-", 1)[0]
 
 
-def per_spec_table(per: list[tuple[str, float, dict[str, float]]]) -> None:
+def per_spec_table(per: list[tuple[str, float, dict[str, float]]], top: int = 8) -> None:
     """Per family: specs, CPU per spec (median, max) and each stage's median (ms); then a
     histogram of CPU per spec (100 ms bins)."""
     import statistics
@@ -99,7 +99,7 @@ def per_spec_table(per: list[tuple[str, float, dict[str, float]]]) -> None:
         bins[int(cpu * 10)] = bins.get(int(cpu * 10), 0) + 1
     print("CPU per spec (s): " + ", ".join(f"[{b / 10:.1f}, {(b + 1) / 10:.1f}) {n}"
                                           for b, n in sorted(bins.items())))  # fmt: skip
-    worst = sorted(per, key=lambda r: -r[1])[:8]
+    worst = sorted(per, key=lambda r: -r[1])[:top]
     print("costliest: " + ", ".join(f"{k} {1000 * c:.0f} ms" for k, c, _ in worst))
 
 
@@ -111,6 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--of", type=int, default=0, help="generate this many (default: --specs)")
     ap.add_argument("--every", type=int, default=1, help="run every K-th generated spec")
     ap.add_argument("--per-spec", action="store_true", help="CPU per spec by family and stage")
+    ap.add_argument("--top", type=int, default=8, help="--per-spec: list this many costliest")
     args = ap.parse_args(argv)
     tmp = args.dir or Path(tempfile.mkdtemp(prefix="pinstt-batch-cost-"))
     shutil.rmtree(tmp / "runs", ignore_errors=True)
@@ -146,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"| {label} | {v:.2f} | {1000 * v / n:.0f} |")
     print(f"| fsyncs (count) | {acc.get('fsyncs', 0)} | {acc.get('fsyncs', 0) / n:.1f} per spec |")
     if args.per_spec:
-        per_spec_table(per)
+        per_spec_table(per, args.top)
     outcome = sorted((Path(r["out_dir"]).name, r["status"], r.get("tube_sha256")) for r in recs)
     digest = hashlib.sha256(json.dumps(outcome).encode()).hexdigest()[:16]
     print(f"statuses: {sorted({r['status'] for r in recs})}; digest of (run, status, tube hash): "

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -112,6 +113,13 @@ def plan(spec: Spec, *, candidates: int = 3, lazy: bool = False) -> Plan:
         makers = [make(r) for r in search.routes]
         bases = tuple(DeferredBase(m) if lazy else m() for m in makers)
         rec["feasibility"] = "route found"
+        if obs.count and float(np.max(obs.speed_bound())) > 0.0:  # issue 30: moving obstacles
+            slower = _slower_routes(bases, rec, float(task.horizon), speed, lambda share: (
+                find_routes(obs, ws, cs, ct, rs, rt, float(task.horizon), r_min, share * speed,
+                            margin=margin, candidates=candidates,
+                            time_budget_s=ROUTE_BUDGET_S, seed=int(cfg.seed))),
+                lambda r: DeferredBase(make(r)) if lazy else make(r)())  # fmt: skip
+            bases = (*slower, *bases)
         if not obs.count or float(np.max(obs.speed_bound())) == 0.0:
             fast = _too_fast(bases, float(task.horizon), speed)
             if fast is not None:  # training then ends after a short try (learn/training.py)
@@ -344,6 +352,51 @@ def _too_fast(bases: tuple[Any, ...], horizon: float, speed: float) -> float | N
             return None
         least = min(least, fast)
     return None if least == math.inf else least
+
+
+SLOWER_SHARES = (0.9, 0.8)  # issue 30: a space-time route whose spline breaks L_c is searched
+# again at these shares of L_c in turn (the moving-gap windows keep 0.6-0.9 of it: route/gaps.py)
+
+
+def _slower_routes(
+    bases: tuple[Any, ...],
+    rec: dict[str, Any],
+    horizon: float,
+    speed: float,
+    search: Callable[[float], Any],
+    make: Callable[[Any], Any],
+) -> list[Any]:
+    """Among moving obstacles, the base curves of searches at SLOWER_SHARES of L_c when the
+    first route's base curve breaks L_c = ``speed`` (:func:`.base_curve.peak_speed`), to be
+    tried before the first search's (else []). The space-time grid times its route at up to
+    L_c and the spline through it overshoots that at the corners (a door or a gap crossed at
+    full speed: 1.05-1.17 L_c on moving_gap-ok-37 and door-ok-7 of benchmarks/batch.py), so
+    gradient steps had to slow it among obstacles that move (843-1 203 epochs). The searches
+    stop at the first whose route's spline keeps within L_c (or that finds no route); the last
+    search's routes go first. A route whose spline keeps within L_c is not searched again (no
+    change), and the first search's routes stay as later candidates, so nothing is lost;
+    ``rec`` gets the added labels first, their cells and their time. ``make``: a route's
+    (deferred) base curve."""
+    from .base_curve import peak_speed, resolve_base
+
+    curve = resolve_base(bases[0]) if bases else None  # built first by training anyway
+    if curve is None or peak_speed(curve, horizon) <= speed:
+        return []
+    found: list[Any] = []
+    for share in SLOWER_SHARES:
+        again = search(share)
+        rec["search_s"] = float(rec.get("search_s", 0.0)) + float(again.elapsed_s)
+        rec["cells"] = int(rec.get("cells", 0)) + int(again.cells)
+        if not again.routes:
+            break
+        made = [make(r) for r in again.routes]
+        found = made + found
+        rec["candidates"] = len(made) + int(rec.get("candidates", 0))
+        rec["labels"] = [f"{r.label} at {share:g} L_c (a faster route's spline broke L_c)"
+                         for r in again.routes] + list(rec.get("labels", []))  # fmt: skip
+        if peak_speed(resolve_base(made[0]), horizon) <= speed:
+            break
+    return found
 
 
 def _done(rec: dict[str, Any], t0: float) -> dict[str, Any]:
