@@ -9,7 +9,10 @@ spec, no training beyond a few dozen epochs:
   after t = 0, on the natural spline through the other knots (the centre's spline the same, at
   dense samples), the radius there 2 margins inside the clearance; with room, the same knots;
 * the margin asked of training near such a start ball grows from the ball's own margin at
-  0.5 m/s (trainer.END_CAP_RATE), and a start with room asks tube.margin everywhere.
+  0.5 m/s (trainer.END_CAP_RATE), and a start with room asks tube.margin everywhere;
+* a free end's ball in a region whose centre a pillar covers is put at a clear point of the
+  region, a margin from the pillar (it met the pillar at t_c: undecided), and a clear centre
+  is kept.
 """
 
 from __future__ import annotations
@@ -127,3 +130,36 @@ def test_the_margin_asked_near_a_short_start_grows_from_its_own() -> None:
         assert np.all(tr.margins <= np.maximum(m_s + END_CAP_RATE * tr.times, 0.0) + 1e-15)
         late = tr.times > (0.02 - m_s) / END_CAP_RATE
         assert np.all(tr.margins[late & (tr.times < 10)] == 0.02)
+
+
+PILLAR_FREE = """
+task:
+  horizon: 15
+  workspace: {box: {lower: [0, 0], upper: [10, 10]}}
+  start: {center: [1, 1], radius: 0.1}
+  min_radius: 0.05
+  obstacles:
+    - {name: pillar, box: {lower: [LO, LO], upper: [HI, HI]}}
+  visits:
+    - {name: v, box: {lower: [4, 4], upper: [6, 6]}, within: [0, 12]}
+tube: {lipschitz: {center: 1.0}}
+system: {plant: single_integrator}
+"""
+
+
+@pytest.mark.parametrize(("lo", "hi", "moved"), [(4.6, 5.4, True), (8.0, 8.5, False)])
+def test_a_free_end_ball_is_put_clear_of_a_pillar_over_its_regions_centre(lo, hi, moved) -> None:
+    # the pillar over the box's centre: the end ball at (5, 5) met it at t_c and the task
+    # ended undecided ("no tube for any end ball tried"); now a clear point of the box
+    from pinstt_cli.geometry import Obstacles
+    from pinstt_cli.learn.target_end import free_end_balls
+
+    spec = load_spec_text(PILLAR_FREE.replace("LO", str(lo)).replace("HI", str(hi)))
+    ((c, r),) = free_end_balls(spec)
+    assert np.all(c - r >= 4.0) and np.all(c + r <= 6.0)  # inside the visit's box
+    if not moved:
+        assert np.array_equal(c, [5.0, 5.0])
+        return
+    sd = float(Obstacles.from_task(spec.task).signed_distance(c[None], np.zeros(1))[0, 0])
+    assert sd - r >= 0.02  # clear of the pillar by the margin
+    assert r >= 0.05

@@ -250,5 +250,12 @@ def test_a_free_end_tries_a_member_in_an_obstacle_last(tmp_path: Path, walled: b
             else np.hypot(1, 4) + np.hypot(2.5, 0.5))  # fmt: skip
     assert costs[(0, 0)] == pytest.approx(to_a)
     assert tiers == {(0, 0): 0, (1, 0): 0, (1, 1): int(walled)}
-    assert ends == ([(10.5, 1.5), (5.0, 5.0), (2.5, 5.5)] if walled
+    # walled: b's near member last, its end ball at the clear point of its box nearest the
+    # centre (learn/visit_points; issue 27: a ball at the centre met the wall at t_c), clear
+    # of the wall by a margin
+    assert ends == ([(10.5, 1.5), (5.0, 5.0), (2.12, 5.5)] if walled
                     else [(5.0, 5.0), (2.5, 5.5), (10.5, 1.5)])  # fmt: skip
+    if walled:
+        c, r = free_end_balls(spec)[2]
+        gap = 2.3 - c[0]  # to the wall's west face, the nearest
+        assert gap - r >= float(spec.tube.margin) - 1e-12

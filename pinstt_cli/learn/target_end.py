@@ -14,9 +14,11 @@ other until one certifies:
   infeasible, with each member's reason.
 * no target, with visits (a free end): the tube ends wherever it is at t_c, inside the
   workspace (which every tube's proof already covers at t = t_c). The end ball is put in the
-  region of a visit that ends last (its eroded centre, the radius of a visit anchor,
-  :func:`.visits._anchor_radius`), first where the shortest way through the ``within``
-  visits ends (:func:`free_tour_costs`), so the route holds still there after the last visit.
+  region of a visit that ends last (its eroded centre, or the clear point of it that
+  :mod:`.visit_points` moves an anchor to when a lasting obstacle covers the centre; the
+  radius of a visit anchor, :func:`.visits._anchor_radius`, kept a margin from that
+  obstacle), first where the shortest way through the ``within`` visits ends
+  (:func:`free_tour_costs`), so the route holds still there after the last visit.
   Those are choices of ours, not of the task, so a free end is never proved infeasible here:
   when every candidate is, training ends undecided (:class:`~pinstt_cli.errors.TaskUndecided`).
 
@@ -55,11 +57,13 @@ def free_end_balls(spec: Spec) -> list[tuple[np.ndarray, float]]:
     eroded centre of a region of a visit that ends last; among those, the region where the
     shortest way from the start through one member of every such visit ends first
     (:func:`free_tour_costs`)."""
+    from .visit_points import ClearPoints
     from .visits import _anchor_radius, _project
 
     task = spec.task
     r_d, margin = float(task.min_radius), float(spec.tube.margin)
     cap = float(task.start.radius)
+    clear = ClearPoints(spec, r_d + margin, margin)  # as the visits' anchors (visit_points)
     visits = task.visit_list
     end = [visits[i].window[1] + visits[i].hold_s for i in range(len(visits))]
     cands: list[tuple[float, int, int | None, np.ndarray, float]] = []
@@ -71,7 +75,12 @@ def free_end_balls(spec: Spec) -> list[tuple[np.ndarray, float]]:
             reg = Region.of(v, k)
             er = eroded(reg, r_d + margin)
             x = reg.center if er is None else _project(reg.center, [er])
+            if er is not None:  # a lasting obstacle over the centre: a clear point of it
+                x = clear.point(reg, er, np.asarray(x, float))
             rho = _anchor_radius([reg], x, r_d, margin, cap)
+            room = float(clear.clearance(np.asarray(x, float)[None])[0])
+            if room < rho + margin:  # a moved point: the ball kept clear of the obstacle
+                rho = max(min(rho, room - margin), r_d)
             ik = (i, 0 if k is None else k)
             key = (tiers.get(ik, 0), costs.get(ik, np.inf))
             cands.append((-end[i], key, i, np.asarray(x, float), float(rho)))  # type: ignore[arg-type]
