@@ -14,7 +14,7 @@ from ..atomic import atomic_write_bytes, atomic_write_text, folder_syncs_deferre
 from ..errors import ArtifactError, InputError, PinsttError
 from ..learn.checkpoint import file_sha256
 from ..spec import Spec, load_spec, spec_from_dict, spec_sha256
-from .figure_reuse import figures_key, reusable_figures, write_manifest
+from .figure_reuse import MANIFEST, figures_key, reusable_figures, write_manifest
 from .record import (
     CERTIFICATE,
     FIGURE_KEYS,
@@ -207,22 +207,40 @@ def reprove_infeasibility(art: Artifacts) -> None:
     )
 
 
-def recheck_certificate(art: Artifacts) -> None:
+def recheck_certificate(art: Artifacts, meanwhile: Any = None) -> None:
     """Replace a certificate that matches the tube by its proof run again (what the report
     says is that proof's, :mod:`pinstt_cli.proof.recheck`); one whose claim the proof does not
-    give again is flagged, never shown as this tube's."""
+    give again is flagged, never shown as this tube's. With ``meanwhile`` (a callable), the
+    proof runs on a forked process while this one calls it (:func:`.beside.beside`: the
+    same result, pickled back)."""
     cert, art.to_recheck = art.to_recheck, None
     if cert is None:
+        if meanwhile is not None:
+            meanwhile()
         return
+    if meanwhile is not None:
+        from .beside import beside
+
+        ok, value = beside(lambda: _recheck(cert, art.tube), meanwhile)
+    else:
+        ok, value = _recheck(cert, art.tube)
+    if ok:
+        art.certificate = value
+    else:
+        art.certificate_problem = f"the certificate: {value}"
+        art.warnings.append(f"not certified for this tube: {art.certificate_problem}")
+
+
+def _recheck(cert: Any, tube: Any) -> tuple[bool, Any]:
+    """(True, the certificate proved again as a dict) or (False, why it is not given again)."""
     from ..proof.blas import single_threaded_blas
     from ..proof.recheck import recheck
 
     try:
         with single_threaded_blas():  # small products (the pairs' too): no worker threads
-            art.certificate = recheck(cert, art.tube).to_dict()
+            return True, recheck(cert, tube).to_dict()
     except ArtifactError as exc:
-        art.certificate_problem = f"the certificate: {exc}"
-        art.warnings.append(f"not certified for this tube: {art.certificate_problem}")
+        return False, str(exc)
 
 
 def read_rollouts(path: str | os.PathLike[str]) -> tuple[Any, dict[str, Any]]:
@@ -306,7 +324,15 @@ def generate_report(
     # before the figures (the slow part)
     art = load_artifacts(run_dir, tube=tube, certificate=certificate, rollout=rollout, spec=spec)
     check_outputs(out, (HTML, MARKDOWN), figures)
-    recheck_certificate(art)
+    workers = figure_workers() if workers is None else workers
+    if figures and workers > 1 and not (out / FIGURES / MANIFEST).is_file():
+        # with a core free and figures to draw: matplotlib imported while a forked process
+        # proves the certificate again (.beside); a manifest may mean nothing to draw
+        from ..outputs.figures.style import warm_up
+
+        recheck_certificate(art, meanwhile=warm_up)
+    else:
+        recheck_certificate(art)
     reprove_infeasibility(art)
     key = figures_key(art, animate) if figures else None
     rep = build_report(
@@ -322,7 +348,7 @@ def generate_report(
         animate=animate,
         figures=figures,
         reuse=reusable_figures(out / FIGURES, key) if key is not None else None,
-        workers=figure_workers() if workers is None else workers,
+        workers=workers,
     )
     return rep, write_report(rep, out, key)
 

@@ -82,10 +82,17 @@ def new_figure(width: float, height: float, **margins: float) -> Any:
     return fig
 
 
+_WARM: list[bool] = []  # [True] once warm_up has run in this process (or its parent)
+
+
 def warm_up() -> None:
     """Import what drawing needs (matplotlib, Agg, the 3-D axes) and draw a tiny figure with
     text (the font loaded, matplotlib's caches filled): before forking workers
-    (:mod:`..report.render`), so each does not do it again (0.4 s of CPU each)."""
+    (:mod:`..report.render`), so each does not do it again (0.4 s of CPU each). Once a
+    process: ``pinstt report`` may warm up early, beside the certificate's proof."""
+    if _WARM:
+        return
+    _WARM.append(True)
     import mpl_toolkits.mplot3d  # noqa: F401 - the overview's projection="3d"
 
     fig = new_figure(1.5, 1.2)

@@ -1,0 +1,86 @@
+"""The certificate proved again on a forked process while the report imports matplotlib
+(issue 31, ``pipeline.beside``): the same certificate, the same refusal of an edited one, and
+an error of the proof raised here as without the fork."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+from verify_helpers import make_spec, straight_tube
+
+from pinstt_cli.learn.checkpoint import save_tube
+from pinstt_cli.pipeline import artifacts
+from pinstt_cli.pipeline.beside import beside
+from pinstt_cli.proof.certificate import payload_sha256
+from pinstt_cli.proof.verification import verify
+
+
+def test_beside_gives_the_childs_result_and_redoes_a_failure_here() -> None:
+    parent = os.getpid()
+    seen: list[int] = []
+    assert beside(lambda: (os.getpid() != parent, [1.5, (2, "x")]), lambda: seen.append(1)) == (
+        True,
+        [1.5, (2, "x")],
+    )  # computed in the child, pickled back; meanwhile() ran here
+    assert seen == [1]
+
+    def fails_there() -> str:
+        if os.getpid() != parent:
+            raise RuntimeError("the child's failure")
+        return "done here"
+
+    assert beside(fails_there, lambda: None) == "done here"
+
+    def fails() -> str:
+        raise ValueError("the proof's own error")
+
+    with pytest.raises(ValueError, match="the proof's own error"):
+        beside(fails, lambda: None)
+
+
+ROCK = {"name": "rock", "ball": {"center": [5.0, 0.0], "radius": 0.6}}
+
+
+@pytest.fixture(scope="module")
+def rocky(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, dict]:
+    """A straight tube through a rock, its honest certificate (violated) and that data."""
+    folder = tmp_path_factory.mktemp("beside")
+    tube = straight_tube(make_spec(obstacles=[ROCK]))
+    cert = verify(tube)
+    assert cert.status == "violated"
+    tube_path = save_tube(tube, folder / "tube.pt")
+    cert_path = folder / "certificate.json"
+    cert_path.write_text(cert.to_json())
+    return tube_path, cert_path, json.loads(cert.to_json())
+
+
+@pytest.mark.parametrize("forked", [False, True])
+def test_the_certificate_proved_again_beside_as_here(rocky, tmp_path: Path, forked) -> None:
+    """Its own certificate: the same dict either way; one edited into "certified" (consistent,
+    re-hashed): refused either way, with the proof's reason."""
+    tube_path, cert_path, data = rocky
+    warmed: list[int] = []
+    meanwhile = (lambda: warmed.append(1)) if forked else None
+    art = artifacts.load_artifacts(tube=tube_path, certificate=cert_path)
+    artifacts.recheck_certificate(art, meanwhile=meanwhile)
+    here = artifacts.load_artifacts(tube=tube_path, certificate=cert_path)
+    artifacts.recheck_certificate(here)
+    assert art.certificate_problem is None and art.certificate == here.certificate
+    assert art.certificate["status"] == "violated" and warmed == ([1] if forked else [])
+    rows = [{**c, "status": "proved", "min_margin": abs(c["min_margin"] or 1.0)}
+            for c in data["constraints"]]  # fmt: skip
+    speeds = [{**v, "status": "proved"} for v in data["speed_limits"]]
+    forged = {**data, "status": "certified", "counterexample": None, "constraints": rows,
+              "unproved_pieces": [], "reason": None, "speed_limits": speeds}  # fmt: skip
+    forged.pop("payload_sha256")
+    forged["payload_sha256"] = payload_sha256(forged)
+    path = tmp_path / "forged.json"
+    path.write_text(json.dumps(forged))
+    art = artifacts.load_artifacts(tube=tube_path, certificate=path)
+    assert art.certificate["status"] == "certified"  # the file alone cannot tell
+    artifacts.recheck_certificate(art, meanwhile=meanwhile)
+    assert "the proof run again gives otherwise" in str(art.certificate_problem)
+    assert any("not certified for this tube" in w for w in art.warnings)
