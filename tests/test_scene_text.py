@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 
 from sim_helpers import BASE, straight_tube
 from test_fleet import _fleet_yaml, _straight_fleet
@@ -53,13 +54,50 @@ def test_one_robot_with_still_and_moving_obstacles() -> None:
     moving = {"name": "cart", "ball": {"center": [2.5, 0.6], "radius": 0.2},
               "motion": {"oscillate": {"axis": 0, "amplitude": 0.5, "period": 1.0}}}  # fmt: skip
     still = {"name": "crate", "box": {"lower": [0.2, 3.0], "upper": [0.6, 3.5]}}
-    data["task"]["obstacles"] += [moving, still]  # rock (still), cart (moving), crate (still)
+    sliding = {"name": "door", "box": {"lower": [3.6, 3.6], "upper": [3.9, 4.4]},
+               "motion": {"linear": {"velocity": [0.0, -0.3]}}}  # fmt: skip
+    # rock (still), cart (moving ball), crate (still), door (moving box)
+    data["task"]["obstacles"] += [moving, still, sliding]
     spec = spec_from_dict(data)
     ro = simulate(straight_tube(spec), rollouts=2, record_every=10)
     obs = geometry.Obstacles.from_task(spec.task)
     last = _check([ro], [spec], [""], [SCENE_PALETTE], obs)
-    assert [e["id"] for e in json.loads(last)["entities"]][3:7] == [
-        "tube", "obstacle/rock", "obstacle/cart", "obstacle/crate"]  # fmt: skip
+    assert [e["id"] for e in json.loads(last)["entities"]][3:8] == [
+        "tube", "obstacle/rock", "obstacle/cart", "obstacle/crate", "obstacle/door"]  # fmt: skip
+
+
+def test_obstacle_entities_are_the_boxes_and_balls_at_their_positions() -> None:
+    """obstacle_entities (what the moving obstacles' templates are made from) against the
+    entity written out by hand: a red cube of the box's size (a thin one in 2-D) or a red ball
+    of the obstacle's diameter, at its centre at time t."""
+    from pinstt_cli.outputs.foxglove_scene import RED, obstacle_entities
+
+    data = copy.deepcopy(BASE)
+    data["task"]["obstacles"] += [
+        {"name": "cart", "ball": {"center": [2.5, 0.6], "radius": 0.2},
+         "motion": {"oscillate": {"axis": 0, "amplitude": 0.5, "period": 1.0}}},
+        {"name": "door", "box": {"lower": [3.6, 3.6], "upper": [3.9, 4.4]},
+         "motion": {"linear": {"velocity": [0.0, -0.3]}}},
+    ]  # fmt: skip
+    spec = spec_from_dict(data)
+    obs = geometry.Obstacles.from_task(spec.task)
+    t, ns, thin = 0.3, 1_300_000_007, 0.1 * float(spec.task.min_radius)
+    cart, door = obs.count - 2, obs.count - 1
+    got = obstacle_entities(ns, t, spec.task, obs, [cart, door])
+    x = 2.5 + 0.5 * math.sin(2 * math.pi * t / 1.0)  # the oscillation's closed form
+    ident = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
+    assert got[0]["id"] == "obstacle/cart" and got[1]["id"] == "obstacle/door"
+    (ball,) = got[0]["spheres"]
+    assert abs(ball["pose"]["position"]["x"] - x) < 1e-12 and ball["pose"]["position"]["y"] == 0.6
+    assert ball["pose"]["orientation"] == ident and ball["color"] == RED
+    assert ball["size"] == {"x": 0.4, "y": 0.4, "z": 0.4} and got[0]["cubes"] == []
+    (cube,) = got[1]["cubes"]
+    pos = cube["pose"]["position"]
+    assert abs(pos["x"] - 3.75) < 1e-12 and abs(pos["y"] - (4.0 - 0.3 * t)) < 1e-12
+    assert pos["z"] == 0.0 and cube["pose"]["orientation"] == ident and cube["color"] == RED
+    assert abs(cube["size"]["x"] - 0.3) < 1e-12 and abs(cube["size"]["y"] - 0.8) < 1e-12
+    assert cube["size"]["z"] == thin and got[1]["spheres"] == []
+    assert got[0]["timestamp"] == {"sec": 1, "nsec": 300_000_007}
 
 
 def test_a_fleet_of_two() -> None:

@@ -224,15 +224,26 @@ def obstacle_entities(
     if not which:
         return []
     pos = obs.position(np.asarray([t]))[0] if pos is None else pos
-    n, out = task.dim, []
-    for j in which:
-        if obs.is_box[j]:
-            size = _flat_size(list(2.0 * obs.half[j]), n, _thin(task))
-            prim = {"cubes": [_cube(pos[j], size, RED)]}
-        else:
-            prim = {"spheres": [_sphere(pos[j], obs.radius[j], RED)]}
-        out.append(_entity(ns, f"obstacle/{obs.names[j]}", **prim))
-    return out
+    return [obstacle_layout(ns, task, obs, j, obstacle_numbers(pos, j)) for j in which]
+
+
+def obstacle_numbers(pos: Any, j: int) -> list[float]:
+    """The numbers obstacle ``j`` shows at a time: its centre's x, y, z (``pos``: every
+    obstacle's centre then, ``obs.position`` at that time, (K, n))."""
+    return list(vec3(pos[j]).values())
+
+
+def obstacle_layout(ns: int, task: Any, obs: Any, j: int, nums: list[float]) -> dict:
+    """Obstacle ``j``'s entity around :func:`obstacle_numbers`' numbers (put in as they are:
+    a moving obstacle's scene text is made from this entity with stand-ins for them,
+    outputs/scene_text.py): a red box or ball of its size."""
+    if obs.is_box[j]:
+        size = _flat_size(list(2.0 * obs.half[j]), task.dim, _thin(task))
+        pose = {"position": _point(nums), "orientation": _IDENTITY}
+        prim = {"cubes": [{"pose": pose, "size": vec3(size), "color": RED}]}
+    else:
+        prim = {"spheres": [_sphere_at(_point(nums), 2.0 * float(obs.radius[j]), RED)]}
+    return _entity(ns, f"obstacle/{obs.names[j]}", **prim)
 
 
 def robot_entities(

@@ -261,8 +261,11 @@ def write_rollouts(
         finite = all(bool(np.isfinite(r.x).all() and np.isfinite(r.u).all()) for r in ros)
         vec = str if finite else (lambda row: f"[{_fmt_list(row)}]")  # str(list) is JSON
         for i, t in enumerate(times):
+            states = state_set is None or i in state_set
+            if not (states or i in scene_set):  # a sample neither logged nor drawn
+                continue
             ns = int(log_start_ns) + _ns(t)
-            if state_set is None or i in state_set:
+            if states:
                 for a, r in enumerate(ros):
                     seq = _write_states(
                         w, c_state, ns, seq, r, i, lasts[a], ids, vec, fleet.agents[a].field

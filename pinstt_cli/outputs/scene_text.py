@@ -25,6 +25,8 @@ from .foxglove_scene import (
     _stamp,
     fixed_entities,
     obstacle_entities,
+    obstacle_layout,
+    obstacle_numbers,
     robot_layout,
     robot_numbers,
     still_obstacles,
@@ -185,6 +187,14 @@ class SceneText:
             self._template(key, trail, 1, ns)
         return self._templates[key]
 
+    def _obstacle(self, ns: int, task: Any, j: int, pos: Any) -> str:
+        nums = obstacle_numbers(pos, j)
+        key = ("obstacle", j)
+        if key not in self._templates:
+            stand = [_stand_in(k) for k in range(len(nums))]
+            self._template(key, obstacle_layout(ns, task, self.obs, j, stand), len(nums), ns)
+        return self._templates[key].fill(nums)
+
     def _positions(self, q: int) -> Any:
         """The obstacles at the q-th scene's time: every scene's at once (each obstacle's
         offset is elementwise in t, so the same numbers as one time at a time)."""
@@ -202,13 +212,10 @@ class SceneText:
         for a, plan in enumerate(self._plans(ns, t)):
             ro, sub, prefix, pal = self.agents[a]
             task, first = sub.task, a == 0
-            moving = [j for j in plan if isinstance(j, int)]
-            pos = self._positions(q) if moving else None
-            drawn = dict(zip(moving, obstacle_entities(ns, t, task, self.obs, moving, pos),
-                             strict=True))  # fmt: skip
+            pos = self._positions(q) if any(isinstance(j, int) for j in plan) else None
             for step in plan:
-                if isinstance(step, int):
-                    parts.append(dumps(drawn[step]))  # an obstacle: shared, never prefixed
+                if isinstance(step, int):  # a moving obstacle: shared, never prefixed
+                    parts.append(head + self._obstacle(ns, task, step, pos))
                 elif step == "tube":
                     parts.append(head + self._tube(ns, a, ro, i, prefix, pal))
                 else:
