@@ -126,6 +126,7 @@ def blit_frames(
     tick_rows.rows_of_ticks(fig)
     canvas.draw()  # axes, ticks, workspace, S and T once; then blit the moving parts
     background = canvas.copy_from_bbox(fig.bbox)
+    renderer = canvas.get_renderer()  # the one draw_artist asks for each artist (same size)
     frames = None
     for f, t in enumerate(times):
         canvas.restore_region(background)
@@ -137,7 +138,7 @@ def blit_frames(
                 if font is not None:
                     stamps.append((artist, font))
                 else:
-                    ax.draw_artist(artist)
+                    artist.draw(renderer)  # ax.draw_artist(artist), its renderer kept
             added += mine
         rgba = np.asarray(canvas.buffer_rgba())
         if frames is None:
