@@ -12,7 +12,7 @@ spec, no training beyond a few dozen epochs:
   0.5 m/s (trainer.END_CAP_RATE), and a start with room asks tube.margin everywhere;
 * a free end's ball in a region whose centre a pillar covers is put at a clear point of the
   region, a margin from the pillar (it met the pillar at t_c: undecided), and a clear centre
-  is kept.
+  is kept; so is a ``during`` visit's anchor.
 """
 
 from __future__ import annotations
@@ -163,3 +163,37 @@ def test_a_free_end_ball_is_put_clear_of_a_pillar_over_its_regions_centre(lo, hi
     sd = float(Obstacles.from_task(spec.task).signed_distance(c[None], np.zeros(1))[0, 0])
     assert sd - r >= 0.02  # clear of the pillar by the margin
     assert r >= 0.05
+
+
+PILLAR_DURING = """
+task:
+  horizon: 15
+  workspace: {box: {lower: [0, 0], upper: [10, 10]}}
+  start: {center: [1, 1], radius: 0.1}
+  target: {center: [9, 9], radius: 0.1}
+  min_radius: 0.05
+  obstacles:
+    - {name: pillar, box: {lower: [LO, LO], upper: [HI, HI]}}
+  visits:
+    - {name: v, box: {lower: [4, 4], upper: [6, 6]}, during: [6, 8]}
+tube: {lipschitz: {center: 1.0}}
+system: {plant: single_integrator}
+"""
+
+
+@pytest.mark.parametrize(("lo", "hi", "moved"), [(4.6, 5.4, True), (8.0, 8.5, False)])
+def test_a_during_anchor_holds_clear_of_a_pillar_over_its_regions_centre(lo, hi, moved) -> None:
+    # the anchor at the box's centre held the base curve inside the pillar for [6, 8]
+    # (double integrator, A = 0.5: 5000 epochs, 83 s of CPU, not converged); now a clear point
+    from pinstt_cli.geometry import Obstacles
+    from pinstt_cli.learn.visits import during_anchors
+
+    spec = load_spec_text(PILLAR_DURING.replace("LO", str(lo)).replace("HI", str(hi)))
+    (anchor,) = during_anchors(spec)
+    x, r = np.asarray(anchor.point, float), float(anchor.rho)
+    assert np.all(x - r >= 4.0) and np.all(x + r <= 6.0)
+    if not moved:
+        assert np.array_equal(x, [5.0, 5.0])
+        return
+    sd = float(Obstacles.from_task(spec.task).signed_distance(x[None], np.zeros(1))[0, 0])
+    assert sd - r >= 0.02 and r >= 0.05

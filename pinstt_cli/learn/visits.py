@@ -101,7 +101,9 @@ def _anchor_radius(
 
 
 def during_anchors(spec: Spec) -> list[Anchor]:
-    """The anchors of the `during` visits, overlapping windows merged (sorted by time)."""
+    """The anchors of the `during` visits, overlapping windows merged (sorted by time). A
+    lone region whose eroded centre a lasting obstacle covers holds at a clear point of it
+    (:mod:`.visit_points`, as a ``within`` anchor); merged windows keep their centre."""
     task = spec.task
     t_c, r_d, margin = float(task.horizon), float(task.min_radius), float(spec.tube.margin)
     cap = max(float(task.start.radius), float(task.target.radius))
@@ -116,7 +118,9 @@ def during_anchors(spec: Spec) -> list[Anchor]:
             groups.append((a, b, [reg]))
     out = []
     cs, ct = np.asarray(task.start.center, float), np.asarray(task.target.center, float)
+    clear = ClearPoints(spec, r_d + margin, margin)  # as the within anchors (choose_taus)
     for a, b, regs in groups:
+        moved = False
         if a <= 0.0:
             x = cs.copy()
         elif b >= t_c:
@@ -124,7 +128,13 @@ def during_anchors(spec: Spec) -> list[Anchor]:
         else:
             er = [e for e in (eroded(g, r_d + margin) for g in regs) if e is not None]
             x = _project(np.mean([g.center for g in regs], axis=0), er or regs)
-        out.append(Anchor(a, b, x, _anchor_radius(regs, x, r_d, margin, cap)))
+            if len(regs) == 1 and len(er) == 1:  # a lasting obstacle over the centre
+                y = clear.point(regs[0], er[0], x)
+                moved, x = bool(np.any(y != x)), y
+        rho = _anchor_radius(regs, x, r_d, margin, cap)
+        if moved:  # the ball kept a margin from the obstacle it was moved away from
+            rho = max(min(rho, float(clear.clearance(x[None])[0]) - margin), r_d)
+        out.append(Anchor(a, b, x, rho))
     return out
 
 
