@@ -197,3 +197,25 @@ def test_a_during_anchor_holds_clear_of_a_pillar_over_its_regions_centre(lo, hi,
         return
     sd = float(Obstacles.from_task(spec.task).signed_distance(x[None], np.zeros(1))[0, 0])
     assert sd - r >= 0.02 and r >= 0.05
+
+
+def test_a_taut_run_turning_back_in_a_key_keeps_the_margin_at_its_instant() -> None:
+    # held-out Doors-ordered-2-4 (keys in rings, entered and left the way the run came): the
+    # rounding cut each turn back, its point 0.097 m inside the key, and the radius held at
+    # its floor r_d + 1.5 margins gave a visit margin of 0.014-0.018 at each τ, so training
+    # had to find what the base curve lacked (3-key variants: up to 570 epochs, 14.5 s of CPU)
+    import yaml
+    from bench_helpers import load_benchmark
+
+    from pinstt_cli.learn.visits import visit_base_curve
+    from pinstt_cli.spec.visits import Region
+
+    make, horizon, _ = load_benchmark("stlpy_heldout").ordered(4, 2)
+    spec = load_spec_text(yaml.safe_dump(make(horizon)))
+    base, rec = visit_base_curve(spec)
+    assert "1 run(s) pulled taut" in rec["method"]
+    t_c, margin = float(spec.task.horizon), float(spec.tube.margin)
+    for i, v in enumerate(spec.task.visit_list):
+        val, _ = base.evaluate(np.array([base.visit_times[i] / t_c]))
+        assert float(Region.of(v, None).margin(val[:, :2], val[:, 2])[0]) >= margin
+        assert val[0, 2] - float(spec.task.min_radius) >= margin  # the radius constraint

@@ -480,10 +480,16 @@ def _run_radii(
     leg_at = np.searchsorted(np.asarray(anchor_s), s_k, side="right")
     clear_k = np.array([float(clear(pts[m : m + 1], int(leg_at[m]))[0])
                         for m in range(len(s_k))])  # fmt: skip
+    low = np.full(len(s_k), floor)
     for sj, j in zip(anchor_s, range(k + 1, q), strict=True):
         m = int(np.argmin(np.abs(s_k - sj)))
         reg = Region.of(task.visit_list[seq[j].visit], branches[seq[j].visit])
         clear_k[m] = min(clear_k[m], float(reg.margin(pts[m : m + 1], np.zeros(1))[0]))
+        # the rounding cuts a turn back at an instant (up to a quarter of ROUND_M), so its
+        # point may lie less deep than the region was eroded: there the radius may go down to
+        # r_d + margin (held-out Doors-ordered-3-7: 0.097 m inside the key, r = floor 0.08:
+        # a visit margin of 0.017 at three τ, 570 epochs, 14.5 s of CPU)
+        low[m] = min(floor, r_d + float(spec.tube.margin))
     cap = max(float(task.start.radius), float(task.target.radius))
-    rho = np.clip(r_d + 0.5 * (clear_k - r_d), floor, max(cap, floor))
+    rho = np.clip(r_d + 0.5 * (clear_k - r_d), low, max(cap, floor))
     return [(float(s_k[m]), pts[m], sl[m], float(rho[m])) for m in range(1, len(s_k) - 1)]
