@@ -84,3 +84,22 @@ def test_the_certificate_proved_again_beside_as_here(rocky, tmp_path: Path, fork
     artifacts.recheck_certificate(art, meanwhile=meanwhile)
     assert "the proof run again gives otherwise" in str(art.certificate_problem)
     assert any("not certified for this tube" in w for w in art.warnings)
+
+
+def test_a_ctrl_c_in_a_forked_process_ends_it_quietly(capfd: pytest.CaptureFixture) -> None:
+    """A Ctrl-C reaches the forked processes too (the terminal's process group): they end
+    without multiprocessing's traceback, and this process goes on (here: does the work, or
+    draws the job, itself). Before, each printed a KeyboardInterrupt traceback."""
+    from pinstt_cli.outputs.report.render import render_jobs
+
+    parent = os.getpid()
+
+    def interrupted_there() -> bytes:
+        if os.getpid() != parent:
+            raise KeyboardInterrupt
+        return b"here"
+
+    assert beside(interrupted_there, lambda: None) == b"here"
+    jobs = [interrupted_there, interrupted_there, interrupted_there]
+    assert render_jobs(jobs, 2) == [b"here"] * 3
+    assert "Traceback" not in capfd.readouterr().err

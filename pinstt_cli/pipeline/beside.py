@@ -11,6 +11,7 @@ raised as it would have been without the fork.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from typing import Any, TypeVar
 
@@ -45,12 +46,15 @@ def beside(work: Callable[[], T], meanwhile: Callable[[], Any]) -> T:
 
 def _child(work: Callable[[], Any], send: Any) -> None:
     """The forked process: ``(True, work())`` sent back, or ``(False, None)`` when it raised
-    (the parent then does the work itself and raises the error)."""
+    (the parent then does the work itself and raises the error). A Ctrl-C reaches this
+    process too (the terminal's process group): it ends quietly, the parent reports it."""
     try:
         try:
             result = (True, work())
         except Exception:  # noqa: BLE001 - done again by the parent, which raises it
             result = (False, None)
         send.send(result)
+    except KeyboardInterrupt:
+        os._exit(130)  # no traceback from multiprocessing's bootstrap
     finally:
         send.close()

@@ -99,7 +99,11 @@ def _untaken(taken: Any, count: int):  # noqa: ANN202 - a generator of positions
 
 def _worker(taken: Any, send: Any) -> None:
     """A forked worker: draw the next untaken job until none is left, sending each
-    (index, bytes); a job that raises is left to the parent (drawn there again)."""
+    (index, bytes); a job that raises is left to the parent (drawn there again). A Ctrl-C
+    reaches the worker too (the terminal's process group): it ends quietly, the parent
+    reports it."""
+    import os
+
     try:
         for n in _untaken(taken, len(_JOBS)):
             k, job = _JOBS[n]
@@ -108,6 +112,8 @@ def _worker(taken: Any, send: Any) -> None:
             except Exception:  # noqa: BLE001 - the parent draws it again and raises
                 continue
             send.send_bytes(k.to_bytes(4, "little") + data)
+    except KeyboardInterrupt:
+        os._exit(130)  # no traceback from multiprocessing's bootstrap
     finally:
         send.close()
 
