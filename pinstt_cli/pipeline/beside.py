@@ -1,9 +1,10 @@
 """One piece of work on a forked process while this one does another: :func:`beside`.
 
-``pinstt report`` proves a certificate again before it draws (a certificate file is a record
-anyone can edit), and drawing first imports matplotlib and fills its caches
-(``figures.style.warm_up``): neither needs the other, and each is a tenth to half a second
-of CPU, so with a core free the proof runs on a forked process while this one imports. The
+``pinstt report`` reads the rollout log and proves a certificate again before it draws (a
+certificate file is a record anyone can edit), and drawing first imports matplotlib and fills
+its caches (``figures.style.warm_up``): neither needs the other, and each is a tenth to half a
+second of CPU, so with a core free the log and the proof are done on a forked process while
+this one imports. The
 result comes back pickled through a pipe: the same object the work returns here. A child that
 gives none (it raised, or died) leaves the work to be done again here, where its error is
 raised as it would have been without the fork.
@@ -53,7 +54,10 @@ def _child(work: Callable[[], Any], send: Any) -> None:
             result = (True, work())
         except Exception:  # noqa: BLE001 - done again by the parent, which raises it
             result = (False, None)
-        send.send(result)
+        try:
+            send.send(result)
+        except Exception:  # noqa: BLE001 - a result that does not pickle: done there
+            send.send((False, None))
     except KeyboardInterrupt:
         os._exit(130)  # no traceback from multiprocessing's bootstrap
     finally:
