@@ -4,10 +4,8 @@ an error of the proof raised here as without the fork."""
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
-import pickle
 from pathlib import Path
 
 import pytest
@@ -65,15 +63,9 @@ def test_the_certificate_proved_again_beside_as_here(rocky, tmp_path: Path, fork
     re-hashed): refused either way, with the proof's reason."""
     tube_path, cert_path, data = rocky
     warmed: list[int] = []
-
-    def load(path: Path) -> artifacts.Artifacts:
-        art = artifacts.load_artifacts(tube=tube_path, certificate=path, log_later=forked)
-        if forked:
-            artifacts.finish_beside(art, lambda: warmed.append(1))
-        artifacts.recheck_certificate(art)
-        return art
-
-    art = load(cert_path)
+    meanwhile = (lambda: warmed.append(1)) if forked else None
+    art = artifacts.load_artifacts(tube=tube_path, certificate=cert_path)
+    artifacts.recheck_certificate(art, meanwhile=meanwhile)
     here = artifacts.load_artifacts(tube=tube_path, certificate=cert_path)
     artifacts.recheck_certificate(here)
     assert art.certificate_problem is None and art.certificate == here.certificate
@@ -87,10 +79,9 @@ def test_the_certificate_proved_again_beside_as_here(rocky, tmp_path: Path, fork
     forged["payload_sha256"] = payload_sha256(forged)
     path = tmp_path / "forged.json"
     path.write_text(json.dumps(forged))
-    assert artifacts.load_artifacts(tube=tube_path, certificate=path).certificate["status"] == (
-        "certified"
-    )  # the file alone cannot tell
-    art = load(path)
+    art = artifacts.load_artifacts(tube=tube_path, certificate=path)
+    assert art.certificate["status"] == "certified"  # the file alone cannot tell
+    artifacts.recheck_certificate(art, meanwhile=meanwhile)
     assert "the proof run again gives otherwise" in str(art.certificate_problem)
     assert any("not certified for this tube" in w for w in art.warnings)
 
@@ -112,43 +103,3 @@ def test_a_ctrl_c_in_a_forked_process_ends_it_quietly(capfd: pytest.CaptureFixtu
     jobs = [interrupted_there, interrupted_there, interrupted_there]
     assert render_jobs(jobs, 2) == [b"here"] * 3
     assert "Traceback" not in capfd.readouterr().err
-
-
-def test_the_log_read_beside_gives_the_same_artifacts(rocky, tmp_path: Path) -> None:
-    """The rollout log read on the forked process (``log_later``): the same rollouts, hashes,
-    sources and warnings in the same order (the log's of another tube before the proof's)."""
-    from pinstt_cli.learn.checkpoint import load_tube
-    from pinstt_cli.outputs import mcap_log
-    from pinstt_cli.sim.simulation import simulate
-
-    tube_path, cert_path, data = rocky
-    tube = load_tube(tube_path)
-    ro = simulate(tube, tube.spec, rollouts=1, dt=0.05)
-    log = mcap_log.write_rollouts(tmp_path / "other.mcap", ro, tube, tube_sha256="0" * 64)
-    forged = {**data, "status": "certified", "counterexample": None, "unproved_pieces": [],
-              "reason": None}  # fmt: skip
-    forged["constraints"] = [
-        {**c, "status": "proved", "min_margin": 1.0} for c in data["constraints"]
-    ]
-    forged["speed_limits"] = [{**v, "status": "proved"} for v in data["speed_limits"]]
-    forged.pop("payload_sha256")
-    forged["payload_sha256"] = payload_sha256(forged)
-    cert = tmp_path / "forged.json"
-    cert.write_text(json.dumps(forged))
-    here = artifacts.load_artifacts(tube=tube_path, certificate=cert, rollout=log)
-    artifacts.recheck_certificate(here)
-    aside = artifacts.load_artifacts(tube=tube_path, certificate=cert, rollout=log, log_later=True)
-    assert aside.rollouts is None and aside.log_later is not None
-    artifacts.finish_beside(aside, lambda: None)
-    assert aside.log_later is None and aside.to_recheck is None
-    assert (aside.warnings, aside.hashes, aside.sources) == (
-        here.warnings,
-        here.hashes,
-        here.sources,
-    )
-    assert len(here.warnings) == 2 and "made with another tube" in here.warnings[0]
-    assert "the proof run again gives otherwise" in here.warnings[1]
-    fields = [f.name for f in dataclasses.fields(here.rollouts)]
-    assert [pickle.dumps(getattr(aside.rollouts, f)) for f in fields] == [
-        pickle.dumps(getattr(here.rollouts, f)) for f in fields
-    ]  # every field the same (arrays, bit for bit)

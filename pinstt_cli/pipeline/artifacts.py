@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,7 +41,6 @@ class Artifacts:
     run: dict[str, Any] | None = None
     certificate_problem: str | None = None  # why the certificate is not this tube's
     to_recheck: Any = None  # the certificate, matched to the tube: proved again before use
-    log_later: tuple[Path, int] | None = None  # the rollout log to read, where its warning goes
     missing: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     sources: dict[str, str] = field(default_factory=dict)
@@ -56,16 +54,12 @@ def load_artifacts(
     certificate: str | os.PathLike[str] | None = None,
     rollout: str | os.PathLike[str] | None = None,
     spec: str | os.PathLike[str] | None = None,
-    log_later: bool = False,
 ) -> Artifacts:
     """Load any subset of the artifacts (explicit paths win over ``run_dir``'s files).
 
     An explicit path that does not exist is an InputError; a file of the run folder that does
     not exist is recorded as missing. A corrupt artifact raises ArtifactError (exit 2).
     Needs a spec: the tube's embedded one, else ``spec``, else the run.json's spec_path.
-    ``log_later``: with a tube (the spec is its), the rollout log is only found here and read
-    by :func:`attach_log` (``art.log_later``), so that it can be read on another process
-    (:func:`generate_report`); the same artifacts and warnings, in the same order.
     """
     from ..learn.checkpoint import load_tube
     from ..proof.certificate import certificate_mismatch, load_certificate
@@ -133,10 +127,23 @@ def load_artifacts(
         if why is not None:
             art.certificate_problem = f"the certificate {cert_path}: {why}"
             art.warnings.append(f"not certified for this tube: {art.certificate_problem}")
-    if roll_path is not None and log_later and art.tube is not None:
-        art.log_later = (roll_path, len(art.warnings))
-    elif roll_path is not None:
-        attach_log(art, roll_path, read_log(roll_path))
+    if roll_path is not None:
+        art.rollouts, meta = read_rollouts(roll_path)
+        art.hashes["rollouts"] = file_sha256(roll_path)
+        art.sources["rollouts"] = f"{roll_path} (sha256 {art.hashes['rollouts'][:12]})"
+        logged = meta.get("tube_sha256") or None
+        # schema_version 1 logs name the checkpoint file, later ones the tube's content
+        this = tube_file_sha if meta.get("schema_version") == "1" else None
+        if art.tube is not None and this is None:
+            this = art.tube.sha256
+        if this is not None and logged not in (None, this):
+            art.warnings.append(
+                f"the rollouts {roll_path} were made with another tube (tube_sha256 "
+                f"{str(logged)[:12]}, this tube {this[:12]})"
+            )
+        if art.spec is None and isinstance(meta.get("spec"), dict):
+            with contextlib.suppress(PinsttError):
+                art.spec = spec_from_dict(meta["spec"], str(roll_path))
     run_sha = None if art.run is None else art.run.get("spec_sha256")
     if art.spec is not None and art.run is not None and run_sha != spec_sha256(art.spec):
         art.warnings.append(  # another spec's run: none of its claims are this spec's
@@ -150,37 +157,6 @@ def load_artifacts(
             + (f" ({'; '.join(art.missing)})" if art.missing else "")
         )
     return art
-
-
-def read_log(path: Path) -> tuple[Any, dict[str, Any], str]:
-    """A rollout log as (its rollouts, its ``pinstt`` metadata, its file's sha256)."""
-    rollouts, meta = read_rollouts(path)
-    return rollouts, meta, file_sha256(path)
-
-
-def attach_log(art: Artifacts, roll_path: Path, log: tuple[Any, dict[str, Any], str]) -> None:
-    """The log :func:`read_log` read put into ``art``: its rollouts, hash and source, a
-    warning when it was made with another tube (at its place among the warnings when it was
-    read later, ``art.log_later``), the spec from it when nothing else gave one."""
-    at = len(art.warnings)
-    if art.log_later is not None:
-        at, art.log_later = art.log_later[1], None
-    art.rollouts, meta, art.hashes["rollouts"] = log
-    art.sources["rollouts"] = f"{roll_path} (sha256 {art.hashes['rollouts'][:12]})"
-    logged = meta.get("tube_sha256") or None
-    # schema_version 1 logs name the checkpoint file, later ones the tube's content
-    this = art.hashes.get("tube") if meta.get("schema_version") == "1" else None
-    if art.tube is not None and this is None:
-        this = art.tube.sha256
-    if this is not None and logged not in (None, this):
-        art.warnings.insert(
-            at,
-            f"the rollouts {roll_path} were made with another tube (tube_sha256 "
-            f"{str(logged)[:12]}, this tube {this[:12]})",
-        )
-    if art.spec is None and isinstance(meta.get("spec"), dict):
-        with contextlib.suppress(PinsttError):
-            art.spec = spec_from_dict(meta["spec"], str(roll_path))
 
 
 MAX_FIGURE_BOXES = 600  # boxes of the infeasibility figure kept in run.json
@@ -231,43 +207,23 @@ def reprove_infeasibility(art: Artifacts) -> None:
     )
 
 
-def recheck_certificate(art: Artifacts) -> None:
+def recheck_certificate(art: Artifacts, meanwhile: Any = None) -> None:
     """Replace a certificate that matches the tube by its proof run again (what the report
     says is that proof's, :mod:`pinstt_cli.proof.recheck`); one whose claim the proof does not
-    give again is flagged, never shown as this tube's."""
+    give again is flagged, never shown as this tube's. With ``meanwhile`` (a callable), the
+    proof runs on a forked process while this one calls it (:func:`.beside.beside`: the
+    same result, pickled back)."""
     cert, art.to_recheck = art.to_recheck, None
-    if cert is not None:
-        _checked(art, _recheck(cert, art.tube))
-
-
-def finish_beside(art: Artifacts, meanwhile: Callable[[], Any]) -> None:
-    """The rollout log read (``art.log_later``) and the certificate proved again on a forked
-    process while this one calls ``meanwhile`` (``pinstt report``: matplotlib imported and
-    warmed up): :func:`.beside.beside`, the same results pickled back; what the child does
-    not give is done here, where its error is raised. ``art`` is then as
-    :func:`load_artifacts` (without ``log_later``) and :func:`recheck_certificate` leave it."""
-    from .beside import beside
-
-    cert, art.to_recheck = art.to_recheck, None
-    path = None if art.log_later is None else art.log_later[0]
-    tube = art.tube
-    if path is None and cert is None:
-        meanwhile()
+    if cert is None:
+        if meanwhile is not None:
+            meanwhile()
         return
+    if meanwhile is not None:
+        from .beside import beside
 
-    def work() -> tuple[Any, Any]:
-        return (None if path is None else read_log(path),
-                None if cert is None else _recheck(cert, tube))  # fmt: skip
-
-    log, checked = beside(work, meanwhile)
-    if path is not None:
-        attach_log(art, path, log)
-    if checked is not None:
-        _checked(art, checked)
-
-
-def _checked(art: Artifacts, checked: tuple[bool, Any]) -> None:
-    ok, value = checked
+        ok, value = beside(lambda: _recheck(cert, art.tube), meanwhile)
+    else:
+        ok, value = _recheck(cert, art.tube)
     if ok:
         art.certificate = value
     else:
@@ -366,19 +322,17 @@ def generate_report(
     out = Path(out_dir) if out_dir is not None else (Path(run_dir) if run_dir else Path("."))
     # inputs first (quick), so bad input creates no output folder; then the output path,
     # before the figures (the slow part)
+    art = load_artifacts(run_dir, tube=tube, certificate=certificate, rollout=rollout, spec=spec)
+    check_outputs(out, (HTML, MARKDOWN), figures)
     workers = figure_workers() if workers is None else workers
-    # with a core free and figures to draw, matplotlib is imported while a forked process
-    # reads the rollout log and proves the certificate again (.beside); a manifest may mean
-    # nothing to draw (its figures reused), and then nothing to import
-    aside = figures and workers > 1 and not (out / FIGURES / MANIFEST).is_file()
-    art = load_artifacts(run_dir, tube=tube, certificate=certificate, rollout=rollout, spec=spec,
-                         log_later=aside)  # fmt: skip
-    if aside:
+    if figures and workers > 1 and not (out / FIGURES / MANIFEST).is_file():
+        # with a core free and figures to draw: matplotlib imported while a forked process
+        # proves the certificate again (.beside); a manifest may mean nothing to draw
         from ..outputs.figures.style import warm_up
 
-        finish_beside(art, warm_up)
-    check_outputs(out, (HTML, MARKDOWN), figures)
-    recheck_certificate(art)  # (none left to prove after finish_beside)
+        recheck_certificate(art, meanwhile=warm_up)
+    else:
+        recheck_certificate(art)
     reprove_infeasibility(art)
     key = figures_key(art, animate) if figures else None
     rep = build_report(

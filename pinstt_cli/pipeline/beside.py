@@ -1,10 +1,9 @@
 """One piece of work on a forked process while this one does another: :func:`beside`.
 
-``pinstt report`` reads the rollout log and proves a certificate again before it draws (a
-certificate file is a record anyone can edit), and drawing first imports matplotlib and fills
-its caches (``figures.style.warm_up``): neither needs the other, and each is a tenth to half a
-second of CPU, so with a core free the log and the proof are done on a forked process while
-this one imports. The
+``pinstt report`` proves a certificate again before it draws (a certificate file is a record
+anyone can edit), and drawing first imports matplotlib and fills its caches
+(``figures.style.warm_up``): neither needs the other, and each is a tenth to half a second
+of CPU, so with a core free the proof runs on a forked process while this one imports. The
 result comes back pickled through a pipe: the same object the work returns here. A child that
 gives none (it raised, or died) leaves the work to be done again here, where its error is
 raised as it would have been without the fork.
