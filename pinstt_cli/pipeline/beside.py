@@ -21,11 +21,16 @@ T = TypeVar("T")
 def beside(work: Callable[[], T], meanwhile: Callable[[], Any]) -> T:
     """``work()``'s result, computed on a forked process while ``meanwhile()`` runs here (see
     the module); ``work()`` run here when the child returns nothing."""
+    import gc
     import multiprocessing
 
     ctx = multiprocessing.get_context("fork")
     recv, send = ctx.Pipe(duplex=False)
     proc = ctx.Process(target=_child, args=(work, send), daemon=True)
+    # every object moved out of the collector's reach while both processes live: a
+    # collection then visits (and so copies, page by page) none of the shared heap, in the
+    # child nor here (the gc module's documented use of freeze() before fork)
+    gc.freeze()
     proc.start()
     send.close()
     done, value = False, None
@@ -41,6 +46,7 @@ def beside(work: Callable[[], T], meanwhile: Callable[[], Any]) -> T:
         if proc.is_alive():  # meanwhile() raised, or an interruption
             proc.terminate()
             proc.join()
+        gc.unfreeze()
     return value if done else work()
 
 
