@@ -329,7 +329,14 @@ def check_claim(row: dict[str, Any]) -> str:
 
         return _dense_check(load_tube(row["tube"]), spec)
     if row["status"] == "infeasible (proved)" and spec.task.workspace.union is not None:
-        return "" if not _flood(spec) else "the flood fill connects start and target"
+        if not _flood(spec):  # not even the lenient fill connects them: the claim holds
+            return ""
+        # the lenient fill (room r_d - 2h) connects them: a true way of centres refutes the
+        # claim only when the strict fill, exact room >= r_d + h / 2, connects them too
+        if _flood_exact(spec):
+            return "the flood fill with exact room >= r_d + h/2 connects start and target"
+        row["note"] = (row.get("note", "") + " (the lenient flood fill connects start and target, "
+                       "the exact one does not: the claim is not refuted)")  # fmt: skip
     return ""
 
 
@@ -412,6 +419,56 @@ def _flood(spec: Any, h: float = 0.01) -> bool:
 
     def at(p: Any) -> int:
         i = np.round((np.asarray(p, float) - x0) / h).astype(int)
+        return int(lab[i[0], i[1]])
+
+    a, b = at(spec.task.start.center), at(spec.task.target.center)
+    return bool(a and a == b)
+
+
+def _flood_exact(spec: Any, h: float = 0.005) -> bool:
+    """Is there a 4-connected chain of grid points from the start's centre to the target's
+    whose exact room (the distance to the nearest point of the bounding box outside every
+    member) is >= r_d + h / 2 at each? Room is 1-Lipschitz and a grid step is h, so every point
+    of the chain's segments then has room >= r_d: a true way of centres (the claim false). The
+    outside is tiled exactly by the cells between the members' own coordinates (each cell in
+    some member or in none), written here without pinstt's tiling (spec/union.py)."""
+    from scipy.ndimage import label
+
+    ws = spec.task.workspace
+    lo = np.array([m.box.lower for m in ws.union], float)
+    hi = np.array([m.box.upper for m in ws.union], float)
+    h_lo, h_hi = np.asarray(ws.box.lower, float), np.asarray(ws.box.upper, float)
+    xs = np.unique(
+        np.clip(np.concatenate([lo[:, 0], hi[:, 0], [h_lo[0], h_hi[0]]]), h_lo[0], h_hi[0])
+    )
+    ys = np.unique(
+        np.clip(np.concatenate([lo[:, 1], hi[:, 1], [h_lo[1], h_hi[1]]]), h_lo[1], h_hi[1])
+    )
+    cx, cy = (xs[:-1] + xs[1:]) / 2, (ys[:-1] + ys[1:]) / 2
+    mid = np.stack(np.meshgrid(cx, cy, indexing="ij"), -1).reshape(-1, 2)
+    held = np.any(np.all((mid[:, None] >= lo[None]) & (mid[:, None] <= hi[None]), axis=2), axis=1)
+    ix, iy = np.meshgrid(np.arange(len(cx)), np.arange(len(cy)), indexing="ij")
+    out = ~held  # the cells in no member: closed boxes of the outside
+    g_lo = np.stack([xs[ix.ravel()[out]], ys[iy.ravel()[out]]], 1)
+    g_hi = np.stack([xs[ix.ravel()[out] + 1], ys[iy.ravel()[out] + 1]], 1)
+    need = float(spec.task.min_radius) + h / 2
+    n = np.ceil((h_hi - h_lo) / h).astype(int) + 1
+    gx, gy = h_lo[0] + h * np.arange(n[0]), h_lo[1] + h * np.arange(n[1])
+    free = np.ones((n[0], n[1]), bool)  # room >= need: the hull's walls, then each cell
+    free &= ((gx - h_lo[0] >= need) & (h_hi[0] - gx >= need))[:, None]
+    free &= ((gy - h_lo[1] >= need) & (h_hi[1] - gy >= need))[None, :]
+    for a, b in zip(g_lo, g_hi, strict=True):  # the points nearer than need to the cell
+        i = slice(max(int(np.floor((a[0] - need - h_lo[0]) / h)), 0),
+                  max(int(np.ceil((b[0] + need - h_lo[0]) / h)) + 1, 0))  # fmt: skip
+        j = slice(max(int(np.floor((a[1] - need - h_lo[1]) / h)), 0),
+                  max(int(np.ceil((b[1] + need - h_lo[1]) / h)) + 1, 0))  # fmt: skip
+        dx = np.maximum(np.maximum(a[0] - gx[i], gx[i] - b[0]), 0.0)
+        dy = np.maximum(np.maximum(a[1] - gy[j], gy[j] - b[1]), 0.0)
+        free[i, j] &= dx[:, None] ** 2 + dy[None, :] ** 2 >= need**2
+    lab, _ = label(free)
+
+    def at(p: Any) -> int:
+        i = np.round((np.asarray(p, float) - h_lo) / h).astype(int)
         return int(lab[i[0], i[1]])
 
     a, b = at(spec.task.start.center), at(spec.task.target.center)

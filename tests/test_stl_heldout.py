@@ -12,13 +12,17 @@ spec, no training beyond a few dozen epochs:
   0.5 m/s (trainer.END_CAP_RATE), and a start with room asks tube.margin everywhere;
 * a free end's ball in a region whose centre a pillar covers is put at a clear point of the
   region, a margin from the pillar (it met the pillar at t_c: undecided), and a clear centre
-  is kept; so is a ``during`` visit's anchor.
+  is kept; so is a ``during`` visit's anchor;
+* a taut run turning back in a key keeps the visit margin at its τ;
+* the benchmark's exact flood fill (room >= r_d + h / 2, exact) tells a neck narrower than
+  2 r_d, where the lenient one (which keeps every true centre) cannot refute a claim.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from bench_helpers import load_benchmark
 
 from pinstt_cli.learn.base_curve import RADIUS_RATE_SHARE, base_curve, end_knots
 from pinstt_cli.learn.target_end import end_candidates, route_lengths
@@ -205,7 +209,6 @@ def test_a_taut_run_turning_back_in_a_key_keeps_the_margin_at_its_instant() -> N
     # its floor r_d + 1.5 margins gave a visit margin of 0.014-0.018 at each τ, so training
     # had to find what the base curve lacked (3-key variants: up to 570 epochs, 14.5 s of CPU)
     import yaml
-    from bench_helpers import load_benchmark
 
     from pinstt_cli.learn.visits import visit_base_curve
     from pinstt_cli.spec.visits import Region
@@ -219,3 +222,31 @@ def test_a_taut_run_turning_back_in_a_key_keeps_the_margin_at_its_instant() -> N
         val, _ = base.evaluate(np.array([base.visit_times[i] / t_c]))
         assert float(Region.of(v, None).margin(val[:, :2], val[:, 2])[0]) >= margin
         assert val[0, 2] - float(spec.task.min_radius) >= margin  # the radius constraint
+
+
+UNION_NECK = """
+task:
+  horizon: 10
+  workspace:
+    union:
+      - box: {lower: [0, 0], upper: [2, 1]}
+      - box: {lower: [1.9, 0.5], upper: [2.5, 0.5W]}
+      - box: {lower: [2.4, 0], upper: [4.4, 1]}
+  start: {center: [0.5, 0.5], radius: 0.1}
+  target: {center: [3.9, 0.5], radius: 0.1}
+  min_radius: 0.05
+tube: {lipschitz: {center: 1.0}}
+system: {plant: single_integrator}
+"""
+
+
+@pytest.mark.parametrize(("neck", "joined"), [(0.09, False), (0.12, True)])
+def test_the_benchmarks_exact_flood_fill_tells_a_neck_too_narrow_for_r_d(neck, joined) -> None:
+    # a neck 0.09 m wide (< 2 r_d = 0.1 m) between two rooms: the lenient fill (room
+    # >= r_d - 2h, which keeps every true centre) connects them, so it cannot refute a claim
+    # of infeasibility (held-out SteppingStones-21-30-joined: an opening of 0.085 m); the exact
+    # fill (room >= r_d + h / 2, exact distances) connects them only when the neck is wider
+    sb = load_benchmark("stlpy")
+    spec = load_spec_text(UNION_NECK.replace("0.5W", f"{0.5 + neck:.2f}"))
+    assert sb._flood(spec)
+    assert sb._flood_exact(spec) == joined
