@@ -83,6 +83,8 @@ ACTIVE_MIN_PAIRS = 20_000  # points x obstacles from which the obstacle term use
 ATTEMPT_SHARE = 0.2  # an attempt but the last runs at most this share of the epoch budget
 MIN_ATTEMPT_EPOCHS = 500  # and at least this many; budgets under 2x this never escalate
 EASY_EPOCHS = 50  # the first attempt, from the straight line, before any route search
+EASY_PAUSE = 30  # ... paused here to plan when its loss is still above EASY_PAUSE_LOSS x its
+EASY_PAUSE_LOSS = 0.04  # first (late meeters are below); resumed when no route is found
 UNDECIDED_EPOCHS = 150  # epochs from the straight line when no route was found nor a proof
 # (the paper specs meet every constraint in 5-30 epochs from the straight line) ...
 EASY_WORK = 6_000_000  # ... but at most this many (point x obstacle) pair-epochs, at least 5
@@ -459,7 +461,8 @@ def _attempts(
 def _first_round(rnd: _Round, route: bool) -> tuple[Any, ...]:
     """The first round: every agent's deadline test, a short attempt from the straight line
     (one robot without a grid map: the easy case stays free: EASY_EPOCHS at most, fewer on
-    large scenes (EASY_WORK), no search); then, if it did not meet every constraint, the plan (route
+    large scenes (EASY_WORK), paused at EASY_PAUSE for the plan when much loss is left, and
+    resumed unless a route goes first); then, if it did not meet every constraint, the plan (route
     candidates, or a proof of infeasibility) and the attempts of :func:`_attempts` from its
     candidates. Returns (team, met, evaluation, attempt records), the planning record
     (deterministic) and its timings."""
@@ -468,6 +471,7 @@ def _first_round(rnd: _Round, route: bool) -> tuple[Any, ...]:
         for sub in subs:
             deadline_check(sub)  # raises TaskInfeasible: no tube can arrive in time
     easy: list[dict[str, Any]] = []
+    planned = None  # the plan, when the easy attempt paused for it
     if (rnd.regime.easy and route and not spec.task.visits and spec.dim in SEARCH_DIMS
             and spec.tube.boundary == "exact" and spec.task.grid_map is None):  # fmt: skip
         # a grid map (task.map) plans first: its straight line crosses walls of cells that
@@ -477,7 +481,21 @@ def _first_round(rnd: _Round, route: bool) -> tuple[Any, ...]:
         tr = team.trainers[0]
         pairs = tr.times.size * max(1, spec.task.obstacle_count)  # a map's boxes included
         cap = min(EASY_EPOCHS, max(5, EASY_WORK // pairs), rnd.budget)
-        met, ev = iterate(team, state, cap, rnd.hist, rnd.report, team.step, "adam")
+        first = len(rnd.hist[1])  # the index of its first loss
+        met, ev = iterate(team, state, min(cap, EASY_PAUSE), rnd.hist, rnd.report, team.step,
+                          "adam")  # fmt: skip
+        if not met and state["epoch"] < cap:
+            # paused: with much of its loss left, plan (a proof of infeasibility raises here);
+            # when the straight line is still the first candidate (no route; an
+            # acceleration-limited robot's) or was not planned for, the same attempt resumes
+            # to cap, the same floats as one call (docs/train.md, "The first round"); else
+            # the routes are tried (most never meet: EASY_EPOCHS - EASY_PAUSE epochs saved)
+            if float(ev.total.item()) > EASY_PAUSE_LOSS * rnd.hist[1][first]:
+                planned = rnd.regime.plan(spec, subs, route, True)
+            if planned is None or all(b is None for b in planned[0][0]):
+                for h in rnd.hist:
+                    h.pop()  # the evaluation at the pause, made again at the resume
+                met, ev = iterate(team, state, cap, rnd.hist, rnd.report, team.step, "adam")
         easy.append({
             "attempt": 0, "hidden": list(tr.hidden), "activation": tr.activation,
             "seed": rnd.seed, "start_epoch": 0, "epochs": state["epoch"],
@@ -489,7 +507,9 @@ def _first_round(rnd: _Round, route: bool) -> tuple[Any, ...]:
             rec = {"method": "straight line", "feasibility": "feasible"}
             return team, met, ev, easy, rec, {}
         del team, tr  # its loss problem (a map's: (M, K, n) positions) is not needed any more
-    candidates, rec, times = rnd.regime.plan(spec, subs, route, bool(easy))
+    if planned is None:
+        planned = rnd.regime.plan(spec, subs, route, bool(easy))
+    candidates, rec, times = planned
     if rec.get("feasibility") == "undecided" and all(b is None for c in candidates for b in c):
         # no route and no proof: a short try from the straight line, not minutes of descent
         rnd.budget = min(rnd.budget, state["epoch"] + UNDECIDED_EPOCHS)
