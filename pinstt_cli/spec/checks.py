@@ -119,6 +119,8 @@ def semantic_problems(spec: Spec) -> list[tuple[tuple[Any, ...], str]]:
         if slack < 0:
             out.append((loc, f"ball is not inside the workspace (sticks out by {-slack:.4g} m)"))
         for j, ob in enumerate(task.obstacles):
+            if key != "start" and _door_gone_at_end(task, ob):
+                continue  # a door whose key may come before t_c: perhaps gone then (F2)
             clear = geometry.point_obstacle_distance(c, ob, t) - ball.radius
             if clear <= 0:
                 when = "t=0" if key == "start" else f"t={t:g} (the horizon)"
@@ -133,6 +135,17 @@ def semantic_problems(spec: Spec) -> list[tuple[tuple[Any, ...], str]]:
     out.extend(visit_problems(spec))
     out.extend(union_problems(spec))
     return out
+
+
+def _door_gone_at_end(task: Any, ob: Any) -> bool:
+    """True when a door (``until: K``) need not be present at t_c: it is present on [0, τ_K]
+    only (docs/spec.md), τ_K in K's window [a, b] (``within``) or a (``during``), so some
+    admissible τ_K < t_c takes it away before t_c exactly when a < t_c. (A name that is no
+    visit's is refused by the visit checks; the door then counts as present.)"""
+    if ob.until is None:
+        return False
+    keys = [v for i, v in enumerate(task.visit_list) if task.visit_name(i) == ob.until]
+    return len(keys) == 1 and keys[0].window[0] < float(task.horizon)
 
 
 def _map_name_problems(task: Any, names: list[str]) -> list[tuple[tuple[Any, ...], str]]:
