@@ -8,7 +8,8 @@ A visit's region R is a ball or a box. The tube's ball B(c, r) lies in R iff
 and since r >= r_d, the centre then lies in the region *eroded* by r_d: the ball of radius
 r_V - r_d, or the box [lower + r_d, upper - r_d] (:func:`eroded`). Checks (exit 2, with the
 reason): dimensions, a window inside [0, t_c], a region that holds a ball of radius r_d, the
-start ball inside the region of a window that includes t = 0 (the target's for t_c), and two
+start ball inside the region of a window that includes t = 0 (the end ball's for t_c, or for a
+``hold`` that ends at t_c whatever τ), no key inside its own doors (:func:`_covered_keys`), and two
 ``during`` visits whose windows overlap while their eroded regions are disjoint (no centre can
 be in both at once). Distances between eroded regions (:func:`region_gap`) also give the
 speed test of :func:`speed_conflicts` (the planner's proof of infeasibility).
@@ -281,9 +282,12 @@ def visit_problems(spec: Spec) -> list[tuple[tuple[Any, ...], str]]:
                         f"t_c = {t_c:g} (τ + hold <= t_c: end the window by "
                         f"{max(t_c - v.hold_s, 0.0):g}, or hold less){longer}"))  # fmt: skip
         if a <= 0.0 and (v.mode == "during" or a == b):
-            _inside(out, loc, reg, task.start, "the start ball S", "includes t = 0")
-        if b >= t_c and (v.mode == "during" or a == b) and not task.end_open:
-            _inside(out, loc, reg, task.target, "the target ball T", f"includes t_c = {t_c:g}")
+            _inside(out, loc, reg, task.start, "the start ball S", "window includes t = 0")
+        if b >= t_c and (v.mode == "during" or a == b):
+            _end_inside(out, loc, reg, task, f"window includes t_c = {t_c:g}")
+        elif v.hold is not None and add_lo(a, v.hold_s) >= t_c:  # every τ + hold = t_c
+            _end_inside(out, loc, reg, task, f"hold ends at t_c = {t_c:g} for every τ in "
+                        f"[{a:g}, {b:g}] (τ + {v.hold:g} >= t_c)")  # fmt: skip
         regions.append(er)
     for i, vi in enumerate(visits):
         for j in range(i + 1, len(visits)):
@@ -318,7 +322,74 @@ def until_problems(spec: Spec) -> list[tuple[tuple[Any, ...], str]]:
             out.append((loc, f"'{ob.until}' names {hits} visits: give them distinct names"))
         if ob.motion is not None:
             out.append((loc, "an obstacle with until is static (no motion)"))
+    out.extend(_covered_keys(spec))
     return out
+
+
+def _covered_keys(spec: Spec) -> list[tuple[tuple[Any, ...], str]]:
+    """A key whose every place is inside its own doors cannot be visited (F3): at τ_K the ball
+    Γ(τ_K) (radius >= r_d) is inside one member of K, so its centre is in that member's
+    erosion by r_d, and every door until K is present on [0, τ_K] (closed). When each member's
+    erosion (rounded outward: it contains the exact one) lies inside one door until K (closed
+    sets), the centre lies in a door and the ball meets it: no tube can do both."""
+    task = spec.task
+    r_d, n = float(task.min_radius), task.dim
+    out: list[tuple[tuple[Any, ...], str]] = []
+    names = [task.visit_name(i) for i in range(len(task.visit_list))]
+    for i, v in enumerate(task.visit_list):
+        doors = [(j, ob) for j, ob in enumerate(task.obstacles)
+                 if ob.until == names[i] and ob.motion is None and ob.dim == n]  # fmt: skip
+        if not doors or v.dim != n or names.count(names[i]) != 1:
+            continue
+        reg = Region.of(v)
+        cover = []
+        for m in reg.members or (reg,):
+            er = eroded(m, r_d)
+            j = next((j for j, ob in doors if er is not None and _inside_obstacle(er, ob)), None)
+            if er is None or j is None:
+                cover = []
+                break
+            cover.append(j)
+        if cover:
+            which = ", ".join(f"'{task.obstacle_name(j)}'" for j in dict.fromkeys(cover))
+            out.append((("task", "obstacles", cover[0], "until"),
+                        f"the visit '{names[i]}' cannot be made: every ball of radius >= "
+                        f"r_d = {r_d:g} inside its region has its centre inside the "
+                        f"obstacle {which} (until '{names[i]}'), which is present on [0, τ] "
+                        f"(closed), τ the visit's time"))  # fmt: skip
+    return out
+
+
+def _inside_obstacle(er: Region, ob: Any) -> bool:
+    """True when the (convex) region ``er``, a ball or a box, lies inside the closed obstacle
+    ``ob`` (static ball or box), proved: the region rounded outward, distances rounded up."""
+    if er.kind == "ball":  # its box, rounded outward, for a box obstacle
+        lo = [sub_lo(float(c), er.radius) for c in er.center]
+        hi = [add_hi(float(c), er.radius) for c in er.center]
+    else:
+        lo, hi = [float(x) for x in er.lower], [float(x) for x in er.upper]
+    if ob.box is not None:
+        box = zip(ob.box.lower, ob.box.upper, lo, hi, strict=True)
+        return all(float(a) <= x and y <= float(b) for a, b, x, y in box)
+    c, rad = [float(x) for x in ob.ball.center], float(ob.ball.radius)
+    if er.kind == "ball":
+        return add_hi(_distance_hi(er.center, c), er.radius) <= rad
+    far = [max(sub_hi(y, ci), sub_hi(ci, x)) for x, y, ci in zip(lo, hi, c, strict=True)]
+    return _norm_hi(far) <= rad  # the box's corner farthest from the ball's centre
+
+
+def _norm_hi(parts: Any) -> float:
+    """A float >= ||x|| for a vector x whose entries are <= the given non-negative floats."""
+    total = 0.0
+    for x in parts:
+        total = add_hi(total, _up(x * x) if x > 0.0 else 0.0)
+    return _up(math.sqrt(total)) if total > 0.0 else 0.0
+
+
+def _distance_hi(a: Any, b: Any) -> float:
+    """A float >= ||a - b||."""
+    return _norm_hi(max(sub_hi(float(x), float(y)), sub_hi(float(y), float(x)), 0.0)
+                    for x, y in zip(a, b, strict=True))  # fmt: skip
 
 
 def until_index(task: Any, j: int) -> int | None:
@@ -363,7 +434,25 @@ def _inside(out: list, loc: tuple, reg: Region, ball: Any, what: str, why: str) 
     if m < 0:
         at = "any_of" if reg.kind == "any" else reg.kind
         out.append(((*loc, at), f"{what} is not inside the region (margin {m:.4g} m), "
-                    f"but the window {why}"))  # fmt: skip
+                    f"but the {why}"))  # fmt: skip
+
+
+def _end_inside(out: list, loc: tuple, reg: Region, task: Any, why: str) -> None:
+    """Refuse when no end ball the spec allows is inside the region at t_c (Γ(t_c) is the end
+    ball exactly: visits need the exact ansatz): the target ball, or with ``target.any_of``
+    (not chosen yet) when every member is proved outside; a free end asks nothing."""
+    if not task.end_open:
+        _inside(out, loc, reg, task.target, "the target ball T", why)
+        return
+    members = () if task.target is None else task.target.any_of
+    if not members:
+        return
+    best = max(_upper_margin(reg, [float(x) for x in m.center], float(m.radius))
+               for m in members)  # fmt: skip
+    if best < 0:
+        at = "any_of" if reg.kind == "any" else reg.kind
+        out.append(((*loc, at), f"no member of the target's any_of is inside the region "
+                    f"(best margin {best:.4g} m), but the {why}"))  # fmt: skip
 
 
 def speed_conflicts(spec: Spec) -> str | None:
