@@ -63,9 +63,11 @@ def test_a_dwell_that_cannot_begin_by_the_windows_end_is_refused(end, refused) -
 
 
 def test_the_end_of_a_hold_is_a_condition_too() -> None:
-    # reached late enough (τ >= 12: 7.85 m at speed 1 needs 7.85 s from t = 0) the dwell's end
-    # τ + 8 >= 20 = t_c leaves no time to reach a target 5 m away: refused by the hold's end
-    text = LATE_DWELL.replace("within: [0, B]", "within: [12, 12]").replace(
+    # reached late enough (τ >= 11.9: 7.85 m at speed 1 needs 7.85 s from t = 0) the dwell's
+    # end τ + 8 >= 19.9 leaves no time to reach a target 5 m away: refused by the hold's end
+    # (not [12, 12]: a hold that ends at t_c for every τ, the target outside, is refused by
+    # validate: spec/visits.py)
+    text = LATE_DWELL.replace("within: [0, B]", "within: [11.9, 12]").replace(
         "target: {center: [9.3, 2], radius: 0.3}", "target: {center: [4.3, 2], radius: 0.3}"
     )
     reason = speed_conflicts(load_spec_text(text))
