@@ -24,7 +24,7 @@ import numpy as np
 from ..proof.collocation import collocation_times
 from ..spec import Spec
 from .rounds import REFINE_MARGIN_FACTOR
-from .trainer import ACTIVE_BUFFER, Trainer, workspace_extent
+from .trainer import ACTIVE_BUFFER, END_CAP_RATE, Trainer, workspace_extent
 
 ACTIVE_EVERY = 10  # epochs between recomputations of the active pairs
 PAIR_EPS = 1e-12  # inside the square root of the pair distance (its gradient at 0)
@@ -64,7 +64,43 @@ class Pairs:
         self.times, self.margins = times[order], margins[order]
         t = torch.as_tensor(self.times, dtype=self.dtype, device=self.device)
         self.margin_t = torch.as_tensor(self.margins, dtype=self.dtype, device=self.device)
+        cap = self._end_caps(self.times)
+        self.cap_t = None if cap is None else torch.as_tensor(cap, dtype=self.dtype,
+                                                               device=self.device)  # fmt: skip
         self.at = {k: self.trainers[k].ansatz_at(t) for k in self.members}
+
+    def _end_caps(self, t: np.ndarray) -> np.ndarray | None:
+        """The margin each pair may be asked at the pair times ``t``, (M, P), where the exact
+        ansatz pins both tubes of a pair nearer each other than ``tube.margin`` (issue F5: two
+        valid starts 0.001 m beyond the separation stalled training after 1474 epochs on a
+        tube verify certifies): at the pinned end only hold (0), else the pair's own end
+        margin plus END_CAP_RATE times the time from that end, as :meth:`.Trainer._end_caps`
+        for one robot's end balls. None when every pair has the margin at both ends (every
+        other fleet untouched). Training's targets only: the proof asks every pair at every
+        instant."""
+        tr = self.trainers
+        if not self.count or not all(x.exact for x in tr):
+            return None
+        if not hasattr(self, "_end_margin"):
+            pi, pj = self.pi.cpu().numpy(), self.pj.cpu().numpy()
+            ends = []
+            for which in ("start", "target"):
+                c = np.array([getattr(x.bc, f"c_{which}") for x in tr], float)
+                r = np.array([getattr(x.bc, f"r_{which}") for x in tr], float)
+                gap = np.linalg.norm(c[pi] - c[pj], axis=1) - r[pi] - r[pj] - self.sep
+                ends.append(np.maximum(gap, 0.0))
+            self._end_margin = tuple(ends)
+        m_s, m_t = self._end_margin
+        if not ((m_s < self.margin).any() or (m_t < self.margin).any()):
+            return None
+        horizon = float(self.spec.task.horizon)
+        cap = np.full((len(t), self.count), np.inf)
+        for m, at in ((m_s, 0.0), (m_t, horizon)):
+            near = m < self.margin
+            dt = np.abs(t - at)[:, None]
+            grown = np.where(dt == 0.0, 0.0, m[None] + END_CAP_RATE * dt)
+            cap = np.where(near[None], np.minimum(cap, grown), cap)
+        return cap
 
     def add_times(self, times: np.ndarray, margin: float) -> int:
         """Demand ``margin`` at ``times``; returns how many pair times were added or tightened
@@ -103,7 +139,10 @@ class Pairs:
         i, j = self.pi[idx], self.pj[idx]
         d = c[:, i] - c[:, j]
         dist = self.torch.sqrt((d * d).sum(-1) + PAIR_EPS)
-        return self.margin_t[:, None] + self.sep + r[:, i] + r[:, j] - dist
+        margin = self.margin_t[:, None]
+        if self.cap_t is not None:  # pairs pinned near each other at an end (_end_caps)
+            margin = self.torch.minimum(margin, self.cap_t[:, idx])
+        return margin + self.sep + r[:, i] + r[:, j] - dist
 
     def terms(self, states: list[Any]) -> dict[str, Any]:
         """The pair term's per-point violations {"separation": (M, P_active)} from every
