@@ -73,7 +73,9 @@ def _refused(text: str, reason: str) -> None:
         load_spec_text(text)
 
 
-@pytest.mark.parametrize("window", ["within: [0, 15]", "within: [0, 20]", "during: [3, 5]"])
+@pytest.mark.parametrize(
+    "window", ["within: [0, 15]", "within: [0, 20]", "within: [19.999, 20]", "during: [3, 5]"]
+)
 def test_a_door_over_the_target_that_a_key_may_take_away_is_valid(window):
     load_spec_text(_with(DOOR, "within: [0, 15]", window))
 
