@@ -343,7 +343,7 @@ def family_table(rows: list[dict]) -> None:
           "|---|---|---|---|---|---|---|---|---|")  # fmt: skip
     for fam in dict.fromkeys(r["family"] for r in rows):
         sub = [r for r in rows if r["family"] == fam]
-        kinds = {k: sum(r["kind"] == k for r in sub) for k in ("feasible", "sealed")}
+        kinds = {k: sum(r["kind"] == k for r in sub) for k in ("feasible", "sealed", "unwitnessed")}
         n = ", ".join(f"{v} {k}" for k, v in kinds.items() if v)
         c = [sum(r["status"] == k for r in sub)
              for k in ("certified", "infeasible (proved)", "undecided", "failed")]  # fmt: skip
@@ -360,6 +360,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", default="", help="the variants whose name holds one of these")
     ap.add_argument("--list", action="store_true", help="print the variants, train none")
     ap.add_argument("--keep", type=Path, default=None, help="write the specs and tubes here")
+    ap.add_argument("--unwitnessed", action="store_true",
+                    help="also train the variants with no witness that are not sealed")  # fmt: skip
     args = ap.parse_args(argv)
     fams = FAMILIES if args.family == "all" else tuple(args.family.split(","))
     rows, skipped = [], []
@@ -367,7 +369,8 @@ def main(argv: list[str] | None = None) -> int:
         folder = args.keep or Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
         for fam in fams:
-            r, s = ss.run_entries(entries(fam, args.seeds), folder, args.only, args.list, fam)
+            r, s = ss.run_entries(entries(fam, args.seeds), folder, args.only, args.list, fam,
+                                  args.unwitnessed)  # fmt: skip
             rows += r
             skipped += s
     if args.list:

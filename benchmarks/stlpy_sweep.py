@@ -273,15 +273,19 @@ def check_witness(spec: dict, w: Any, folder: Path) -> str:
 
 
 def run_entries(entries: list, folder: Path, only: str = "", list_only: bool = False,
-                family: str = "") -> tuple[list[dict], list[str]]:  # fmt: skip
+                family: str = "", unwitnessed: bool = False,
+                ) -> tuple[list[dict], list[str]]:  # fmt: skip
     """Build, witness-check and train each (maker, T, sealed) entry; rows and skipped names.
-    Each row has the claim's check ('' when it holds) and the entry's ``family``."""
+    Each row has the claim's check ('' when it holds) and the entry's ``family``.
+    ``unwitnessed``: also train the entries with no witness and not sealed (kind
+    'unwitnessed': only a certificate the dense check refutes or a union claim the exact
+    flood fill refutes counts as false there)."""
     rows, skipped = [], []
     for make, T, sealed in entries:
         spec, w, note = variant(make, T, sealed)
         if only and not any(x in spec["name"] for x in only.split(",")):
             continue
-        if sealed is None and w is None:
+        if sealed is None and w is None and not unwitnessed:
             skipped.append(spec["name"])
             print(f"{spec['name']}: {note}", flush=True)
             continue
@@ -296,13 +300,13 @@ def run_entries(entries: list, folder: Path, only: str = "", list_only: bool = F
         if list_only:
             continue
         row = sb.run_one(spec, folder)
-        row["kind"] = "sealed" if sealed else "feasible"
+        row["kind"] = "sealed" if sealed else "feasible" if w is not None else "unwitnessed"
         row["note"] = note
         row["family"] = family
         row["check"] = sb.check_claim(row)
         if sealed and row["status"] == "certified":
             row["check"] = f"certified a sealed variant ({sealed}) {row['check']}"
-        if not sealed and row["status"] == "infeasible (proved)":
+        if not sealed and w is not None and row["status"] == "infeasible (proved)":
             row["check"] = "infeasible claimed on a variant with a witness"
         print(f"  -> {row['status']} {row['seconds']:.1f} s wall, {row['cpu']:.1f} s CPU "
               f"{row['reason'][:160]} {row['check']}", flush=True)  # fmt: skip
@@ -319,8 +323,10 @@ def summary(rows: list[dict], skipped: list[str]) -> int:
         print(f"| {r['name']} | {r['kind']} | {r['status']} | {r['seconds']:.2f} | "
               f"{r['cpu']:.2f} | {text} |")  # fmt: skip
     kinds = ("certified", "infeasible (proved)", "undecided", "failed")
-    for kind in ("feasible", "sealed"):
+    for kind in ("feasible", "sealed", "unwitnessed"):
         sub = [r for r in rows if r["kind"] == kind]
+        if kind == "unwitnessed" and not sub:
+            continue
         counts = {k: sum(r["status"] == k for r in sub) for k in kinds}
         print(f"{kind} ({len(sub)}): {counts}")
     false = sum(bool(r["check"]) for r in rows)
