@@ -67,14 +67,24 @@ def _project(point: np.ndarray, regs: list[Region], iters: int = 50) -> np.ndarr
     return x
 
 
-def blocked_members(spec: Spec, points: list[list[np.ndarray]], r_d: float) -> list[list[bool]]:
+def blocked_members(spec: Spec, points: list[list[np.ndarray]], r_d: float,
+                    regions: list[list[Region]] | None = None) -> list[list[bool]]:  # fmt: skip
     """Per visit's row of member anchor points: whether a member is *blocked* — its point
     (the centre of its eroded region, or the clear point of it that
     :mod:`.visit_points` moves it to) lies within r_d of a lasting obstacle (static, no
     ``until``; a map's boxes included) — while another member of the same row is clear.
     A blocked member is chosen only after the clear ones (its legs would find no way in:
     RandomMultitarget seed 15, 4 groups). A row of one member, or whose members are all
-    blocked, is not marked, so a mission with no such choice is untouched."""
+    blocked, is not marked, so a mission with no such choice is untouched.
+
+    With ``regions`` (each point's member region), a member is also blocked when its point
+    lies near a lasting obstacle (within r_d + 3 margins, one more than a moved anchor is
+    asked) and less than r_d + margin deep in its region (``r_d`` is the caller's: the
+    smallest ball training asks, min_radius + margin): a strip between the obstacle and the
+    region's edge, where that ball holds the margin on neither side (review F4, held-out
+    RandomMultitarget seed 65: a 0.18 m strip chosen over its twin's 0.27 m, 5000 epochs,
+    not converged; seed 69 the same)."""
+    margin = float(spec.tube.margin)
     obs = Obstacles.from_task(spec.task)
     keep = lasting_indices(spec, obs)
     out = []
@@ -87,6 +97,9 @@ def blocked_members(spec: Spec, points: list[list[np.ndarray]], r_d: float) -> l
                 sd = obs.signed_distance(x, np.zeros(len(finite)))[:, keep].min(axis=1)
                 for k, d in zip(finite, sd, strict=True):
                     near[k] = bool(d < r_d)
+                    if regions is not None and not near[k] and d < r_d + 3 * margin:
+                        deep = float(regions[len(out)][k].margin(row[k][None], np.zeros(1))[0])
+                        near[k] = deep < r_d + margin  # F4's strip (docstring)
         out.append(near if not all(near) and any(near) else [False] * len(row))
     return out
 
@@ -195,13 +208,14 @@ def choose_taus(
         best: tuple[float, float, int] | None = None
         cands = np.linspace(a, b, TAU_CANDIDATES) if b > a else np.array([a])
         members = range(len(v.any_of) if v.any_of is not None else 1)
-        points = []
+        points, regs = [], []
         for k in members:
             reg = Region.of(v, k if v.any_of is not None else None)
             er = None if (i, k) in excluded else eroded(reg, r_d + margin)
             points.append(np.full(len(cs), np.inf) if er is None
                           else clear.point(reg, er, _project(reg.center, [er])))  # fmt: skip
-        near = blocked_members(spec, [points], r_d + margin)[0]
+            regs.append(reg)
+        near = blocked_members(spec, [points], r_d + margin, [regs])[0]
         for k in members:
             if (i, k) in excluded:
                 continue
@@ -264,18 +278,21 @@ def tour(
     t_c, r_d = float(task.horizon), float(task.min_radius) + float(spec.tube.margin)
     cs, ct = np.asarray(task.start.center, float), np.asarray(task.target.center, float)
     pts: list[list[np.ndarray]] = []
+    regions: list[list[Region]] = []
     clear = ClearPoints(spec, r_d, float(spec.tube.margin))  # as choose_taus' anchors
     for i in within:
         v = task.visit_list[i]
-        row = []
+        row, regs = [], []
         for k in range(len(v.any_of) if v.any_of is not None else 1):
             reg = Region.of(v, k if v.any_of is not None else None)
             er = None if (i, k) in excluded else eroded(reg, r_d)
             row.append(np.full(len(cs), np.inf) if er is None
                        else clear.point(reg, er, _project(reg.center, [er])))  # fmt: skip
+            regs.append(reg)
         pts.append(row)
+        regions.append(regs)
     m = len(within)
-    pen = blocked_members(spec, pts, r_d)  # a blocked member only after the clear ones
+    pen = blocked_members(spec, pts, r_d, regions)  # a blocked member after the clear ones
     # best[(mask, j, k)] = ((blocked, length), previous state): visited `mask`, last visit j
     # at member k; compared blocked members first, then length
     best: dict[tuple[int, int, int], tuple[tuple[int, float], Any]] = {}
