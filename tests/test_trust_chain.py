@@ -247,6 +247,82 @@ def test_run_compares_the_folders_tube_with_the_spec_file_it_was_given(
     assert "checkpoint was trained for spec" in said(res)
 
 
+def _planted(spec_file: Path, tube_pt: Path, out: Path) -> Path:
+    """``spec_file`` with an obstacle planted where the tube is at t = 1 s, written to ``out``."""
+    import numpy as np
+    import yaml
+
+    c, _ = load_tube(tube_pt).evaluate(np.array([1.0]))
+    raw = yaml.safe_load(spec_file.read_text())
+    raw["task"]["obstacles"] = [
+        {"name": "planted", "ball": {"center": c[0].tolist(), "radius": 0.2}}
+    ]
+    out.write_text(yaml.safe_dump(raw, sort_keys=False))
+    return out
+
+
+def _report_of_a_copy(src: Path, tmp: Path) -> Path:
+    """A copy of the run folder whose run.json names a copy of its spec file."""
+    run = tmp / "run"
+    shutil.copytree(src, run)
+    data = json.loads((run / "run.json").read_text())
+    shutil.copy(data["spec_path"], tmp / "spec.yaml")
+    data["spec_path"] = str(tmp / "spec.yaml")
+    (run / "run.json").write_text(json.dumps(data))
+    return run
+
+
+def test_report_says_when_the_runs_spec_file_was_edited_since(
+    run_dir: tuple[Path, Path], tmp_path: Path
+) -> None:
+    """The run's spec file edited in place after the run (an obstacle on the tube's path): the
+    report warns and never names the edited file as the spec it shows and certifies."""
+    run = _report_of_a_copy(run_dir[1], tmp_path)
+    res = invoke("report", run, "--no-figures")
+    assert res.exit_code == 0 and "warning" not in said(res), res.output
+    assert "changed since this run" not in (run / "report.md").read_text()
+    spec = _planted(tmp_path / "spec.yaml", run / "tube.pt", tmp_path / "spec.yaml")
+    res = invoke("report", run, "--no-figures")
+    assert res.exit_code == 0, res.output
+    assert f"the spec file {spec} now holds another spec" in said(res)
+    assert f"`pinstt run {spec}` again" in said(res)
+    md = (run / "report.md").read_text()
+    assert f"spec {spec} (changed since this run: not the spec shown)" in md
+    assert "WARNING: artifacts do not belong together" in md
+    bad = invoke("verify", run / "tube.pt", "--spec", spec, "-o", tmp_path / "c.json")
+    assert bad.exit_code == 2  # the edited file is not the tube's spec: the report's is
+
+
+def test_report_never_counts_rollouts_of_another_tube_or_spec(
+    run_dir: tuple[Path, Path], tmp_path: Path
+) -> None:
+    """tube.pt replaced by the same weights under a spec with an obstacle on its path: the
+    log's rollouts are of another tube, so no "rollouts satisfy the task" for the task shown;
+    without a tube, a log of another spec than --spec's likewise."""
+    from pinstt_cli.pipeline import load_artifacts
+    from pinstt_cli.spec import load_spec
+
+    src = run_dir[1]
+    own = load_artifacts(src)
+    assert own.warnings == [] and own.rollouts is not None
+    run = _report_of_a_copy(src, tmp_path)
+    planted = _planted(tmp_path / "spec.yaml", run / "tube.pt", tmp_path / "planted.yaml")
+    save_tube(load_tube(run / "tube.pt").with_spec(load_spec(planted)), run / "tube.pt")
+    art = load_artifacts(run)
+    assert art.rollouts is None and any(m.endswith("(stale)") for m in art.missing)
+    res = invoke("report", run, "--no-figures")
+    assert res.exit_code == 0, res.output
+    assert "were made with another tube" in said(res) and "rollouts satisfy" not in said(res)
+    md = (run / "report.md").read_text()
+    headline = next(line for line in md.splitlines() if line.startswith("**"))
+    assert "satisfy" not in headline and "not certified for this tube" in headline
+    assert "not counted as satisfying this task" in md
+    for spec, stale in ((tmp_path / "spec.yaml", False), (planted, True)):
+        art = load_artifacts(rollout=src / "rollout.mcap", spec=spec)
+        assert (art.rollouts is None) is stale, art.warnings
+        assert any("were made for another spec" in w for w in art.warnings) is stale
+
+
 # ----------------------------------------------------------------------------------------
 # internal errors: exit 70, one line, the traceback in the temporary folder
 def _deliberate_failure(*_args: Any, **_kwargs: Any) -> Any:

@@ -60,6 +60,9 @@ def load_artifacts(
     An explicit path that does not exist is an InputError; a file of the run folder that does
     not exist is recorded as missing. A corrupt artifact raises ArtifactError (exit 2).
     Needs a spec: the tube's embedded one, else ``spec``, else the run.json's spec_path.
+    A log of another tube (or, without a tube, of another spec) is stale: a warning, listed
+    as missing, its rollouts not used; a spec file run.json names that now holds another spec
+    is warned of, and named so in the run's record (docs/report.md).
     """
     from ..learn.checkpoint import load_tube
     from ..proof.certificate import certificate_mismatch, load_certificate
@@ -131,16 +134,15 @@ def load_artifacts(
         art.rollouts, meta = read_rollouts(roll_path)
         art.hashes["rollouts"] = file_sha256(roll_path)
         art.sources["rollouts"] = f"{roll_path} (sha256 {art.hashes['rollouts'][:12]})"
-        logged = meta.get("tube_sha256") or None
-        # schema_version 1 logs name the checkpoint file, later ones the tube's content
-        this = tube_file_sha if meta.get("schema_version") == "1" else None
-        if art.tube is not None and this is None:
-            this = art.tube.sha256
-        if this is not None and logged not in (None, this):
+        stale = _stale_rollouts(meta, art, tube_file_sha)
+        if stale is not None:  # another tube's or spec's: not this task's evidence
             art.warnings.append(
-                f"the rollouts {roll_path} were made with another tube (tube_sha256 "
-                f"{str(logged)[:12]}, this tube {this[:12]})"
+                f"the rollouts {roll_path} {stale}: stale, not shown and not counted as "
+                "satisfying this task; simulate this tube again (`pinstt run SPEC` skips no "
+                "stage whose inputs changed)"
             )
+            art.missing.append(f"rollouts: {roll_path} {stale} (stale)")
+            art.rollouts = None
         if art.spec is None and isinstance(meta.get("spec"), dict):
             with contextlib.suppress(PinsttError):
                 art.spec = spec_from_dict(meta["spec"], str(roll_path))
@@ -151,12 +153,65 @@ def load_artifacts(
             f"{spec_sha256(art.spec)[:12]}): not used"
         )
         art.run = None
+    if art.run is not None:
+        _check_spec_file(art)
     if art.spec is None:
         raise InputError(
             "no spec to report on: give a tube (it carries its spec) or --spec SPEC"
             + (f" ({'; '.join(art.missing)})" if art.missing else "")
         )
     return art
+
+
+def _stale_rollouts(meta: dict[str, Any], art: Artifacts, tube_file_sha: str | None) -> str | None:
+    """Why a log's rollouts are not of the tube and spec shown (None: they are): the tube
+    hash it recorded is not this tube's, or (no tube) its spec hash is not this spec's."""
+    logged = meta.get("tube_sha256") or None
+    # schema_version 1 logs name the checkpoint file, later ones the tube's content
+    this = tube_file_sha if meta.get("schema_version") == "1" else None
+    if art.tube is not None and this is None:
+        this = art.tube.sha256
+    if this is not None and logged not in (None, this):
+        return (
+            f"were made with another tube (tube_sha256 {str(logged)[:12]}, this tube {this[:12]})"
+        )
+    logged_spec = meta.get("spec_sha256") or None  # a tube's hash covers its spec
+    if (
+        art.tube is None
+        and art.spec is not None
+        and logged_spec not in (None, spec_sha256(art.spec))
+    ):
+        return (
+            f"were made for another spec (spec_sha256 {str(logged_spec)[:12]}, this spec "
+            f"{spec_sha256(art.spec)[:12]})"
+        )
+    return None
+
+
+def _check_spec_file(art: Artifacts) -> None:
+    """run.json names its spec file; one that now holds another spec (edited since the run, or
+    another file at that path) is said so, and the report names it as such: what the report
+    shows and proves is the run's spec (the tube's own), not the file as it is now."""
+    run = art.run or {}
+    p = Path(run.get("spec_path", ""))
+    if not run.get("spec_path") or not p.is_file():
+        return
+    try:
+        now: str | None = spec_sha256(load_spec(p))
+    except (PinsttError, OSError):
+        now = None
+    run_sha = str(run.get("spec_sha256"))
+    if now == run_sha:
+        return
+    what = (
+        "can no longer be read as a spec" if now is None else f"now holds another spec ({now[:12]})"
+    )
+    art.warnings.append(
+        f"the spec file {p} {what}, not the run's (sha256 {run_sha[:12]}; edited since the run?): "
+        "this report is of the run's spec, shown below, not of the file as it is now; run "
+        f"`pinstt run {p}` again for the file (it skips no stage whose inputs changed)"
+    )
+    art.run = {**run, "spec_path": f"{p} (changed since this run: not the spec shown)"}
 
 
 MAX_FIGURE_BOXES = 600  # boxes of the infeasibility figure kept in run.json
