@@ -47,9 +47,19 @@ def _first_end(spec: object) -> object:
     return cand
 
 
+def _inside_slab(cand: object) -> bool:
+    (x, y), slab = cand.task.target.center, cand.task.obstacles[0].box
+    return slab.lower[0] < x < slab.upper[0] and slab.lower[1] < y < slab.upper[1]
+
+
 def test_an_end_ball_inside_an_obstacle_is_refused_before_training() -> None:
-    cand = _first_end(_spec(6.4))
-    assert np.allclose(cand.task.target.center, (4.5, 6.5))  # the region's centre, in the slab
+    """The slab from y = 6 covers the whole of region v: no clear point of v (learn/
+    visit_points) takes the end ball out of it, so the candidate is refused. (From y = 6.4
+    the slab covers v's eroded centre only, and the end ball goes to a clear point below it.)"""
+    moved = _first_end(_spec(6.4))
+    assert not _inside_slab(moved) and chosen_end_blocked(moved) is None
+    cand = _first_end(_spec(6.0))
+    assert _inside_slab(cand)  # in region v, and in the slab
     with pytest.raises(TaskInfeasible) as err:
         deadline_check(cand)
     assert "meets obstacle 'slab' at t_c" in err.value.reason
@@ -59,10 +69,16 @@ def test_an_end_ball_inside_an_obstacle_is_refused_before_training() -> None:
 
 @pytest.mark.parametrize(("dy", "blocked"), [(-1e-3, True), (1e-3, False)])
 def test_the_exact_boundarys_test_is_sd_below_the_end_radius(dy, blocked) -> None:
-    """The slab's lower face at c_y + r_T + dy: the end ball B(c_T, r_T) meets it iff dy < 0."""
-    cand = _first_end(_spec(6.4))
+    """The slab's lower face at c_y + r_T + dy: the end ball B(c_T, r_T) meets it iff dy < 0.
+    The candidate of a slab clear of v (its ball at v's centre), with the slab then moved:
+    a candidate made from the moved slab would keep its ball a margin from it."""
+    cand = _first_end(_spec(7.5))
     c, r_t = cand.task.target.center, float(cand.task.target.radius)
-    cand = _first_end(_spec(c[1] + r_t + dy))
+    assert np.allclose(c, (4.5, 6.5))
+    slab = cand.task.obstacles[0]
+    box = slab.box.model_copy(update={"lower": (slab.box.lower[0], c[1] + r_t + dy)})
+    obstacles = (slab.model_copy(update={"box": box}), *cand.task.obstacles[1:])
+    cand = cand.model_copy(update={"task": cand.task.model_copy(update={"obstacles": obstacles})})
     assert (chosen_end_blocked(cand) is not None) == blocked
 
 
@@ -81,7 +97,7 @@ def test_a_blocked_candidate_is_passed_over_and_a_free_end_is_never_infeasible(
 ) -> None:
     """train_open_end with a stub in place of training: the blocked candidate costs its
     deadline test only, the next one is trained; when every one is blocked, undecided."""
-    spec = _spec(6.4)
+    spec = _spec(6.0)
     trained = []
 
     def run(cand, **kw):
