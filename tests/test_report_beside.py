@@ -4,8 +4,12 @@ an error of the proof raised here as without the fork."""
 
 from __future__ import annotations
 
+import errno
+import gc
 import json
+import multiprocessing.context
 import os
+import time
 from pathlib import Path
 
 import pytest
@@ -13,6 +17,7 @@ from verify_helpers import make_spec, straight_tube
 
 from pinstt_cli.learn.checkpoint import save_tube
 from pinstt_cli.pipeline import artifacts
+from pinstt_cli.pipeline import beside as beside_module
 from pinstt_cli.pipeline.beside import beside
 from pinstt_cli.proof.certificate import payload_sha256
 from pinstt_cli.proof.verification import verify
@@ -39,6 +44,52 @@ def test_beside_gives_the_childs_result_and_redoes_a_failure_here() -> None:
 
     with pytest.raises(ValueError, match="the proof's own error"):
         beside(fails, lambda: None)
+
+
+def test_a_silent_child_is_ended_and_the_work_done_here(monkeypatch) -> None:
+    """A child that hangs (a stand-in that sleeps far past the limit, made tiny here) is ended
+    and the work done here: before, the report waited for it for ever. Counted in work: the
+    work runs once here, the child is not left running, the collector is thawed."""
+    monkeypatch.setattr(beside_module, "LIMIT_S", 0.05)
+    parent = os.getpid()
+    here: list[int] = []
+    children: list[object] = []
+    real_start = multiprocessing.context.ForkProcess.start
+
+    def start(proc) -> None:
+        children.append(proc)
+        real_start(proc)
+
+    monkeypatch.setattr(multiprocessing.context.ForkProcess, "start", start)
+
+    def hangs_there() -> str:
+        if os.getpid() != parent:
+            time.sleep(600)  # ended by the parent long before
+        here.append(1)
+        return "done here"
+
+    assert beside(hangs_there, lambda: None) == "done here"
+    assert here == [1] and len(children) == 1 and not children[0].is_alive()
+    assert children[0].exitcode is not None and children[0].exitcode < 0  # terminated
+    assert gc.get_freeze_count() == 0
+
+
+def test_a_fork_that_fails_leaves_both_to_be_done_here(monkeypatch) -> None:
+    """proc.start() raising OSError (fork's EAGAIN or ENOMEM): the collector thawed again,
+    meanwhile() and the work both done here, no error; before, the OSError was raised with
+    every object still frozen out of the collector."""
+
+    def no_fork(proc) -> None:
+        raise OSError(errno.EAGAIN, "Resource temporarily unavailable")
+
+    monkeypatch.setattr(multiprocessing.context.ForkProcess, "start", no_fork)
+    parent = os.getpid()
+    seen: list[str] = []
+    assert beside(lambda: (os.getpid() == parent, 7), lambda: seen.append("meanwhile")) == (
+        True,
+        7,
+    )
+    assert seen == ["meanwhile"] and gc.get_freeze_count() == 0
 
 
 ROCK = {"name": "rock", "ball": {"center": [5.0, 0.0], "radius": 0.6}}

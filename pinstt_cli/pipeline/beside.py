@@ -5,8 +5,10 @@ anyone can edit), and drawing first imports matplotlib and fills its caches
 (``figures.style.warm_up``): neither needs the other, and each is a tenth to half a second
 of CPU, so with a core free the proof runs on a forked process while this one imports. The
 result comes back pickled through a pipe: the same object the work returns here. A child that
-gives none (it raised, or died) leaves the work to be done again here, where its error is
-raised as it would have been without the fork.
+gives none (it raised, or died), none within :data:`LIMIT_S` (it hangs: it is ended), or a
+fork that fails (``OSError``: no process or memory to spare) leaves the work to be done here,
+where its error is raised as it would have been without the fork. The work is deterministic
+(a proof), so done here it gives the same result.
 """
 
 from __future__ import annotations
@@ -17,10 +19,13 @@ from typing import Any, TypeVar
 
 T = TypeVar("T")
 
+LIMIT_S = 60.0  # a child silent this long is ended and the work done here (a proof: 0.1-1 s)
+
 
 def beside(work: Callable[[], T], meanwhile: Callable[[], Any]) -> T:
     """``work()``'s result, computed on a forked process while ``meanwhile()`` runs here (see
-    the module); ``work()`` run here when the child returns nothing."""
+    the module); ``work()`` run here when the child returns nothing, nothing within
+    :data:`LIMIT_S`, or cannot be started."""
     import gc
     import multiprocessing
 
@@ -31,19 +36,27 @@ def beside(work: Callable[[], T], meanwhile: Callable[[], Any]) -> T:
     # collection then visits (and so copies, page by page) none of the shared heap, in the
     # child nor here (the gc module's documented use of freeze() before fork)
     gc.freeze()
-    proc.start()
+    try:
+        proc.start()
+    except OSError:  # no fork to spare (EAGAIN, ENOMEM): both done here, one after the other
+        gc.unfreeze()
+        recv.close()
+        send.close()
+        meanwhile()
+        return work()
     send.close()
     done, value = False, None
     try:
         meanwhile()
         try:
-            done, value = recv.recv()
+            if recv.poll(LIMIT_S):
+                done, value = recv.recv()
         except (EOFError, OSError):  # the child died before it answered
             done = False
-        proc.join()
+        proc.join(LIMIT_S if done else 0)  # a silent child is ended below
     finally:
         recv.close()
-        if proc.is_alive():  # meanwhile() raised, or an interruption
+        if proc.is_alive():  # silent past the limit, meanwhile() raised, or an interruption
             proc.terminate()
             proc.join()
         gc.unfreeze()
