@@ -128,13 +128,84 @@ def test_templates_with_a_heading_and_a_failed_robot() -> None:
 
 
 def test_a_template_refuses_what_json_refuses() -> None:
-    import math
-
     import pytest
 
-    from pinstt_cli.outputs.scene_text import Template, _stand_in
+    from pinstt_cli.outputs.scene_text import Template
 
-    tpl = Template(f'{{"a":{_stand_in(0)!r},"b":[{_stand_in(1)!r},{_stand_in(0)!r}]}}', 2)
-    assert tpl.fill([0.1, -2.5e-300]) == '{"a":0.1,"b":[-2.5e-300,0.1]}'
+    def tail_of(v: list) -> str:
+        return json.dumps({"a": v[0], "b": [v[1], v[0]]}, separators=(",", ":"))
+
+    tpl = Template(tail_of, 2)
+    assert tpl.exact and tpl.fill([0.1, -2.5e-300]) == '{"a":0.1,"b":[-2.5e-300,0.1]}'
     with pytest.raises(ValueError):
         tpl.fill([math.nan, 1.0])
+
+
+def test_names_that_hold_a_stand_in() -> None:
+    """Review F3: a moving obstacle's name or an agent's id prefix (any string is a valid
+    name) that holds a stand-in's text is not taken as a number's slot: the template is not
+    used and the entity is encoded with json, the builders' bytes (the reviewer's names)."""
+    from pinstt_cli.outputs.scene_text import Template, _stand_in
+
+    s0, s2, t1 = repr(_stand_in(0)), repr(_stand_in(2)), repr(_stand_in(0, 1))
+    names = ["cart", s0, "x" + s2, 'q"\\\u00e9', t1 + s0]
+    data = copy.deepcopy(BASE)
+    data["task"]["obstacles"] = list(data["task"].get("obstacles", [])) + [
+        {"name": name, "ball": {"center": [0.5 + 1.2 * k, 4.2], "radius": 0.2},
+         "motion": {"oscillate": {"axis": 0, "amplitude": 0.3, "period": 1.0}}}
+        for k, name in enumerate(names)
+    ]  # fmt: skip
+    spec = spec_from_dict(data)
+    ro = simulate(straight_tube(spec), rollouts=2, record_every=10)
+    obs = geometry.Obstacles.from_task(spec.task)
+    last = _check([ro], [spec], [""], [SCENE_PALETTE], obs)
+    assert {"obstacle/" + n for n in names} <= {e["id"] for e in json.loads(last)["entities"]}
+    for prefix in (f"agent/{s0}/", f"agent/x{t1}/", f"{s2}{t1}/"):  # the tube's, robots', trail's
+        _check([ro], [spec], [prefix], [SCENE_PALETTE], obs)
+    # a name holding a mark: the two families cut its text apart, so no template
+    assert not Template(lambda v: json.dumps([s0, v[0]]), 1).exact
+    assert not Template(lambda v: json.dumps([t1, v[0]]), 1).exact
+    assert Template(lambda v: json.dumps(["cart", v[0], v[0]]), 1).exact  # one value twice
+
+
+# review F4: the bytes before the scene templates (bdd36c0's obstacle_entities), written out:
+# a ball of radius 0.25 oscillating along x (2.5 + 0.5 sin(2 pi t), at t = 0.25: x = 3) and a
+# box [3.5, 4] x [3.5, 4.5] sliding at -0.5 m/s in y (at t = 0.25: centre (3.75, 3.875)), in 2-D
+# (the box's z: 0.1 min_radius)
+_HEAD = '{"timestamp":{"sec":1,"nsec":250000007},"frame_id":"world","id":"obstacle/'
+_REST = '"lifetime":{"sec":0,"nsec":0},"frame_locked":false,"metadata":[],"arrows":[],'
+_POSE = '"orientation":{"x":0.0,"y":0.0,"z":0.0,"w":1.0}}'
+_RED = '"color":{"r":0.9,"g":0.15,"b":0.1,"a":0.8}}]'
+_TAIL = '"cylinders":[],"lines":[],"triangles":[],"texts":[],"models":[]}'
+PINNED = [
+    _HEAD + 'cart",' + _REST + '"cubes":[],"spheres":[{"pose":{"position":{"x":3.0,"y":0.6,'
+    '"z":0.0},' + _POSE + ',"size":{"x":0.5,"y":0.5,"z":0.5},' + _RED + "," + _TAIL,
+    _HEAD + 'door",' + _REST + '"cubes":[{"pose":{"position":{"x":3.75,"y":3.875,"z":0.0},'
+    + _POSE + ',"size":{"x":0.5,"y":1.0,"z":0.010000000000000002},' + _RED + ',"spheres":[],'
+    + _TAIL,
+]  # fmt: skip
+
+
+def test_moving_obstacles_bytes_pinned() -> None:
+    """The moving box's and ball's entities, from obstacle_entities and in SceneText's
+    message, are the bytes written above (key order included: json.loads would ignore it)."""
+    from pinstt_cli.outputs.foxglove_scene import obstacle_entities
+    from pinstt_cli.outputs.scene_text import dumps
+
+    data = copy.deepcopy(BASE)
+    data["task"]["obstacles"] = [
+        {"name": "cart", "ball": {"center": [2.5, 0.6], "radius": 0.25},
+         "motion": {"oscillate": {"axis": 0, "amplitude": 0.5, "period": 1.0}}},
+        {"name": "door", "box": {"lower": [3.5, 3.5], "upper": [4.0, 4.5]},
+         "motion": {"linear": {"velocity": [0.0, -0.5]}}},
+    ]  # fmt: skip
+    spec = spec_from_dict(data)
+    obs = geometry.Obstacles.from_task(spec.task)
+    ns = 1_250_000_007
+    assert (
+        dumps(obstacle_entities(ns, 0.25, spec.task, obs, [0, 1])) == "[" + ",".join(PINNED) + "]"
+    )
+    ro = simulate(straight_tube(spec), rollouts=1, record_every=50)
+    scenes = SceneText([(ro, spec, "", SCENE_PALETTE)], obs, [0], 0.1, [0.25])
+    text = scenes.message(ns, 0, 0, ["[]"], [], [])
+    assert PINNED[0] + "," + PINNED[1] in text

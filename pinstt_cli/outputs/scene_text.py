@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -55,37 +56,66 @@ def _stamp_text(ns: int) -> str:
     return f'{{"timestamp":{{"sec":{stamp["sec"]},"nsec":{stamp["nsec"]}}}'
 
 
-def _stand_in(k: int) -> float:
-    """The k-th number stand-in of a template: a float whose text (repr) is unlike any number
-    an entity holds of its own (its sizes and colours)."""
-    return float(f"7.{k:03d}5319642087e+301")
+_FAMILIES = ("7.{k:03d}5319642087e+301", "6.{k:03d}8427193051e+301")  # as repr writes them
+
+
+def _stand_in(k: int, family: int = 0) -> float:
+    """The k-th number stand-in of a template (of two families, whose texts are of one length):
+    a float whose text (repr) is unlike any number an entity holds of its own (its sizes and
+    colours)."""
+    return float(_FAMILIES[family].format(k=k))
+
+
+def _split(text: str, marks: dict[str, int]) -> tuple[list[str], list[int]]:
+    """``text`` cut at every occurrence of a mark: the pieces between and each mark's slot."""
+    pieces: list[str] = []
+    slots: list[int] = []
+    rest = text
+    while True:
+        at = [(rest.find(m), m) for m in marks if m in rest]
+        if not at:
+            break
+        pos, mark = min(at)
+        pieces.append(rest[:pos])
+        slots.append(marks[mark])
+        rest = rest[pos + len(mark) :]
+    pieces.append(rest)
+    return pieces, slots
 
 
 class Template:
-    """An entity's JSON text after its timestamp with its numbers left out: made once from
-    the entity its layout function builds around stand-ins (:func:`_stand_in`), filled with
-    each scene's numbers as ``json`` writes them (``float.__repr__``; a number that is not
-    finite raises ValueError, as ``json.dumps(..., allow_nan=False)`` does)."""
+    """An entity's JSON text after its timestamp with its numbers left out, made once from
+    ``tail_of`` (the text after the timestamp of the entity its layout function builds around
+    given values) and filled with each scene's numbers as ``json`` writes them
+    (``float.__repr__``; a number that is not finite raises ValueError, as
+    ``json.dumps(..., allow_nan=False)`` does).
 
-    def __init__(self, tail: str, count: int) -> None:
-        marks = {repr(_stand_in(k)): k for k in range(count)}
-        self.pieces: list[str] = []
-        self.slots: list[int] = []
-        rest = tail
-        while True:
-            at = [(rest.find(m), m) for m in marks if m in rest]
-            if not at:
-                break
-            pos, mark = min(at)
-            self.pieces.append(rest[:pos])
-            self.slots.append(marks[mark])
-            rest = rest[pos + len(mark) :]
-        self.pieces.append(rest)
+    The entity is built around two families of stand-ins (:func:`_stand_in`); the template is
+    used only when both cut its text into the same pieces at the same slots, and every one of
+    the ``count`` values has a slot: the marks are then exactly where the values go. A name
+    or id prefix that holds a stand-in's text (any string is a valid name) would cut one text
+    where the other is not cut; then every scene's entity is encoded with json from
+    ``tail_of`` (the same bytes, slower)."""
+
+    def __init__(self, tail_of: Callable[[list[Any]], str], count: int) -> None:
+        self.tail_of = tail_of
+        cuts = []
+        for family in range(len(_FAMILIES)):
+            stand = [_stand_in(k, family) for k in range(count)]
+            cuts.append(_split(tail_of(stand), {repr(v): k for k, v in enumerate(stand)}))
+        (pieces, slots), other = cuts[0], cuts[1:]
+        self.exact = all(c == cuts[0] for c in other) and set(slots) == set(range(count))
+        self.pieces, self.slots = pieces, slots
 
     def fill(self, nums: list[float]) -> str:
         if not all(map(math.isfinite, nums)):
             raise ValueError(f"Out of range float values are not JSON compliant: {nums!r}")
-        texts = [repr(float(v)) for v in nums]
+        if not self.exact:
+            return self.tail_of(nums)
+        return self.splice([repr(float(v)) for v in nums])
+
+    def splice(self, texts: list[str]) -> str:
+        """The text with each slot's value's JSON text put in (a template that is exact)."""
         out = [self.pieces[0]]
         for slot, piece in zip(self.slots, self.pieces[1:], strict=True):
             out.append(texts[slot])
@@ -148,20 +178,19 @@ class SceneText:
                 self._plan.append(plan)
         return self._plan
 
-    def _template(self, key: tuple, ent: dict, count: int, ns: int) -> Template:
-        """The template of ``key`` (made from ``ent``, built around ``count`` stand-ins)."""
+    def _template(self, key: tuple, build: Callable[[list[Any]], dict], count: int,
+                  ns: int) -> Template:  # fmt: skip
+        """The template of ``key``: ``build`` makes its entity around ``count`` values."""
         if key not in self._templates:
-            self._templates[key] = Template(self._tail(ent, ns), count)
+            self._templates[key] = Template(lambda vals: self._tail(build(vals), ns), count)
         return self._templates[key]
 
     def _tube(self, ns: int, a: int, ro: Any, i: int, prefix: str, pal: Any) -> str:
         nums = tube_numbers(ro, i)
-        key = ("tube", a)
-        if key not in self._templates:
-            stand = [_stand_in(k) for k in range(len(nums))]
-            self._template(key, {**tube_layout(ns, stand, pal), "id": prefix + "tube"},
-                           len(nums), ns)  # fmt: skip
-        return self._templates[key].fill(nums)
+        tpl = self._template(("tube", a),
+                             lambda v: {**tube_layout(ns, v, pal), "id": prefix + "tube"},
+                             len(nums), ns)  # fmt: skip
+        return tpl.fill(nums)
 
     def _robots(self, ns: int, a: int, ro: Any, task: Any, i: int, prefix: str, pal: Any,
                 first: bool) -> list[str]:  # fmt: skip
@@ -171,29 +200,31 @@ class SceneText:
             nums, failed = robot_numbers(ro, task, i, row)
             key = ("robot", a, row, failed)
             if key not in self._templates:
-                stand = [_stand_in(k) for k in range(len(nums))]
-                ent = robot_layout(ns, f"robot/{int(ro.rollout_ids[row])}", stand, scale,
-                                   RED if failed else pal.robot)  # fmt: skip
-                (ent,) = agent_entities([ent], prefix, first)
-                self._template(key, ent, len(nums), ns)
+                eid, colour = f"robot/{int(ro.rollout_ids[row])}", RED if failed else pal.robot
+
+                def build(v: list[Any], eid: str = eid, colour: dict = colour) -> dict:
+                    ent = robot_layout(ns, eid, v, scale, colour)
+                    return agent_entities([ent], prefix, first)[0]
+
+                self._template(key, build, len(nums), ns)
             out.append(self._templates[key].fill(nums))
         return out
 
     def _trail(self, ns: int, a: int, ro: Any, prefix: str, pal: Any, first: bool) -> Template:
-        key = ("trail", a)
-        if key not in self._templates:
-            (trail,) = agent_entities([trail_entity(ns, ro, 0, _stand_in(0), self.scale,
-                                                    pal.trail)], prefix, first)  # fmt: skip
-            self._template(key, trail, 1, ns)
-        return self._templates[key]
+        """The trail's template: its one value is the list of points."""
+        return self._template(
+            ("trail", a),
+            lambda v: agent_entities([trail_entity(ns, ro, 0, v[0], self.scale, pal.trail)],
+                                     prefix, first)[0],
+            1, ns,
+        )  # fmt: skip
 
     def _obstacle(self, ns: int, task: Any, j: int, pos: Any) -> str:
         nums = obstacle_numbers(pos, j)
-        key = ("obstacle", j)
-        if key not in self._templates:
-            stand = [_stand_in(k) for k in range(len(nums))]
-            self._template(key, obstacle_layout(ns, task, self.obs, j, stand), len(nums), ns)
-        return self._templates[key].fill(nums)
+        tpl = self._template(
+            ("obstacle", j), lambda v: obstacle_layout(ns, task, self.obs, j, v), len(nums), ns
+        )
+        return tpl.fill(nums)
 
     def _positions(self, q: int) -> Any:
         """The obstacles at the q-th scene's time: every scene's at once (each obstacle's
@@ -222,6 +253,9 @@ class SceneText:
                     parts.append(head + step)
             parts.extend(head + r for r in self._robots(ns, a, ro, task, i, prefix, pal, first))
             trail = self._trail(ns, a, ro, prefix, pal, first)  # the points: spliced text
-            parts.append(head + trail.pieces[0] + trails[a] + trail.pieces[1])
+            if trail.exact:
+                parts.append(head + trail.splice([trails[a]]))
+            else:  # a prefix holding a stand-in's text: the points decoded and encoded again
+                parts.append(head + trail.tail_of([json.loads(trails[a])]))
         parts.extend(dumps(e) for e in visit_ents)
         return '{"deletions":' + dumps(deletions) + ',"entities":[' + ",".join(parts) + "]}"
