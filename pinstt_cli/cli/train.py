@@ -87,7 +87,10 @@ def train(
 ) -> None:
     """Train the tube of SPEC (a PINN on time collocation points) and write its checkpoint.
 
-    Exit 0 when every constraint holds with the margin at every collocation point, 1 when the
+    Exit 0 when every constraint holds with the margin at every collocation point (at t = 0
+    and t_c, where the tube is pinned to the start and target balls, the constraint itself;
+    next to an end ball, or a fleet pair's end, nearer a constraint than the margin, only its
+    own margin + 0.5 m/s times the time from that end: docs/train.md), 1 when the
     epoch budget ran out (the checkpoint is still written, marked not converged; a short
     diagnosis says what blocked, where, and what to change in the spec) or the task is proved
     infeasible (nothing written), 2 for bad input, 70 internal error.

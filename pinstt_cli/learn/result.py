@@ -27,7 +27,10 @@ class TrainResult:
     """The outcome of :func:`train`. ``tube.metadata["training"]`` holds ``to_dict()``."""
 
     tube: Tube
-    converged: bool  # every constraint met with the margin at every collocation point
+    # every constraint met with the margin at every collocation point (at t = 0 and t_c the
+    # constraint itself; next to an end ball or a fleet pair's end nearer a constraint than the
+    # margin, its own margin + END_CAP_RATE (0.5 m/s) times the time from that end: docs/train.md)
+    converged: bool
     epochs: int  # optimizer steps run, all rounds together
     wall_time_s: float  # the whole train() call (verifier included)
     optimization_time_s: float  # optimizer steps only
