@@ -320,24 +320,38 @@ def _children_cpu() -> float:
 
 
 def check_claim(row: dict[str, Any]) -> str:
-    """An independent check of a claim: '' when it holds, else what is false."""
+    """An independent check of a claim: '' when it holds or is not refuted, else what is
+    false. ``row["unconfirmed"]`` says why when the claim is neither confirmed nor refuted
+    ('' otherwise): an "infeasible (proved)" whose union the lenient flood fill connects and
+    the exact one does not, or one outside a union workspace (no check here; a sweep's sealed
+    variant is confirmed by its construction)."""
     from pinstt_cli.spec import load_spec
 
+    row["unconfirmed"] = ""
     spec = load_spec(row["spec"])
     if row["status"] == "certified":
         from pinstt_cli.learn.checkpoint import load_tube
 
         return _dense_check(load_tube(row["tube"]), spec)
-    if row["status"] == "infeasible (proved)" and spec.task.workspace.union is not None:
-        if not _flood(spec):  # not even the lenient fill connects them: the claim holds
-            return ""
-        # the lenient fill (room r_d - 2h) connects them: a true way of centres refutes the
-        # claim only when the strict fill, exact room >= r_d + h / 2, connects them too
-        if _flood_exact(spec):
-            return "the flood fill with exact room >= r_d + h/2 connects start and target"
-        row["note"] = (row.get("note", "") + " (the lenient flood fill connects start and target, "
-                       "the exact one does not: the claim is not refuted)")  # fmt: skip
+    if row["status"] != "infeasible (proved)":
+        return ""
+    if spec.task.workspace.union is None:
+        row["unconfirmed"] = "no independent check of an infeasibility outside a union"
+        return ""
+    if not _flood(spec):  # not even the lenient fill connects them: the claim holds
+        return ""
+    # the lenient fill (room r_d - 2h) connects them: a true way of centres refutes the
+    # claim only when the strict fill, exact room >= r_d + h / 2, connects them too
+    if _flood_exact(spec):
+        return "the flood fill with exact room >= r_d + h/2 connects start and target"
+    row["unconfirmed"] = ("the lenient flood fill connects start and target, the exact one "
+                          "does not: neither confirmed nor refuted")  # fmt: skip
     return ""
+
+
+def unconfirmed(rows: list[dict[str, Any]]) -> list[str]:
+    """The names of the rows whose claim no check confirms or refutes (:func:`check_claim`)."""
+    return [r["name"] for r in rows if not r.get("check") and r.get("unconfirmed")]
 
 
 def _dense_check(tube: Any, spec: Any, k: int = 20001) -> str:
@@ -482,6 +496,8 @@ def _print(rows: list[dict[str, Any]], title: str) -> None:
         note = r["reason"] if r["status"] != "certified" else ""
         if r.get("check"):
             note = f"FALSE CLAIM: {r['check']}"
+        elif r.get("unconfirmed"):
+            note = f"{note} (UNCONFIRMED: {r['unconfirmed']})"
         v0 = _v0_text(r.get("v0")) if r["status"] == "certified" else ""
         print(f"| {r['name']} | {r['status']} | {r['seconds']:.2f} | {r['cpu']:.2f} | {v0} "
               f"| {note} |")  # fmt: skip
@@ -537,6 +553,7 @@ def main(argv: list[str] | None = None) -> int:
         if rows:
             _print(rows, "stlpy scenarios")
         false = sum(bool(r["check"]) for r in rows)
+        open_claims = unconfirmed(rows)
         if args.held_out:
             variants = [s for s in held_out(args.held_out)
                         if not args.skip or args.skip not in s["name"]]  # fmt: skip
@@ -548,7 +565,10 @@ def main(argv: list[str] | None = None) -> int:
             kinds = ("certified", "infeasible (proved)", "undecided", "failed")
             counts = {k: sum(r["status"] == k for r in more) for k in kinds}
             false += sum(bool(r["check"]) for r in more)
+            open_claims += unconfirmed(more)
             print(f"held-out: {counts}")
+        print(f"unconfirmed claims (neither confirmed nor refuted): {len(open_claims)} "
+              f"{', '.join(open_claims)}")  # fmt: skip
         print(f"false claims: {false}")
     return 0 if false == 0 else 1
 

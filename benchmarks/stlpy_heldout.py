@@ -4,8 +4,9 @@ A sibling of ``benchmarks/stlpy_sweep.py``: the same two kinds of variant (*feas
 witness that ``benchmarks/stlpy_witness.py`` builds without pinstt and the dense check accepts,
 the horizon stretched when stlpy's is too short for it; *sealed*: infeasible by construction,
 for the reason the row states), the same claim checks (a false claim is a certificate the
-dense check refutes or on a sealed variant, or an "infeasible" on a variant with a witness),
-other variants:
+dense check refutes or on a sealed variant, or an "infeasible" on a variant with a witness;
+an unconfirmed one, counted in a column of its own, an "infeasible" that no check confirms or
+refutes), other variants:
 
 * ``multitarget``: RandomMultitarget seeds 21-40, 2-6 groups of 2 (2 + seed mod 5), a free end
   at even seeds, a target ball (seeded, clear of the obstacle) at odd ones;
@@ -339,8 +340,8 @@ def entries(family: str, seeds: str = "") -> list[tuple[Any, float, str | None]]
 
 def family_table(rows: list[dict]) -> None:
     print("\n| family | variants | certified | infeasible (proved) | undecided | failed | "
-          "false claims | wall s median (worst) | CPU s median (worst) |\n"
-          "|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+          "false claims | unconfirmed | wall s median (worst) | CPU s median (worst) |\n"
+          "|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
     for fam in dict.fromkeys(r["family"] for r in rows):
         sub = [r for r in rows if r["family"] == fam]
         kinds = {k: sum(r["kind"] == k for r in sub) for k in ("feasible", "sealed", "unwitnessed")}
@@ -348,7 +349,8 @@ def family_table(rows: list[dict]) -> None:
         c = [sum(r["status"] == k for r in sub)
              for k in ("certified", "infeasible (proved)", "undecided", "failed")]  # fmt: skip
         w, u = [r["seconds"] for r in sub], [r["cpu"] for r in sub]
-        print(f"| {fam} | {n} | {' | '.join(map(str, c))} | {sum(bool(r['check']) for r in sub)} "
+        false, open_claims = sum(bool(r["check"]) for r in sub), len(sb.unconfirmed(sub))
+        print(f"| {fam} | {n} | {' | '.join(map(str, c))} | {false} | {open_claims} "
               f"| {statistics.median(w):.2f} ({max(w):.2f}) | {statistics.median(u):.2f} "
               f"({max(u):.2f}) |")  # fmt: skip
 

@@ -18,7 +18,9 @@ regions moved, DoorPuzzle with three key/door pairs (stretched; keys moved; one 
 union workspaces with thin overlaps, ``any_of`` targets and visits with one member walled in.
 Every claim is counted: certified / infeasible (proved) / undecided / failed, and a **false
 claim** is a certificate on a sealed variant or one the dense check refutes, or an
-"infeasible" on a variant with a witness.
+"infeasible" on a variant with a witness; an **unconfirmed** one is an "infeasible" on a
+variant neither sealed nor witnessed that no check confirms or refutes (``stlpy.check_claim``),
+counted apart, never among the claims that hold.
 
 Run: ``.venv/bin/python benchmarks/stlpy_sweep.py`` (``--only TEXT``, ``--list`` to print the
 variants and their witnesses without training, ``--accel 0``).
@@ -308,8 +310,11 @@ def run_entries(entries: list, folder: Path, only: str = "", list_only: bool = F
             row["check"] = f"certified a sealed variant ({sealed}) {row['check']}"
         if not sealed and w is not None and row["status"] == "infeasible (proved)":
             row["check"] = "infeasible claimed on a variant with a witness"
+        if sealed or row["check"]:  # confirmed by the construction, or refuted
+            row["unconfirmed"] = ""
         print(f"  -> {row['status']} {row['seconds']:.1f} s wall, {row['cpu']:.1f} s CPU "
-              f"{row['reason'][:160]} {row['check']}", flush=True)  # fmt: skip
+              f"{row['reason'][:160]} {row['check'] or row['unconfirmed']}",
+              flush=True)  # fmt: skip
         rows.append(row)
     return rows, skipped
 
@@ -320,6 +325,8 @@ def summary(rows: list[dict], skipped: list[str]) -> int:
           "|---|---|---|---|---|---|")  # fmt: skip
     for r in rows:
         text = f"FALSE CLAIM: {r['check']}" if r["check"] else (r["reason"][:120] or r["note"])
+        if not r["check"] and r.get("unconfirmed"):
+            text += f" (UNCONFIRMED: {r['unconfirmed']})"
         print(f"| {r['name']} | {r['kind']} | {r['status']} | {r['seconds']:.2f} | "
               f"{r['cpu']:.2f} | {text} |")  # fmt: skip
     kinds = ("certified", "infeasible (proved)", "undecided", "failed")
@@ -337,6 +344,9 @@ def summary(rows: list[dict], skipped: list[str]) -> int:
               f"{max(cpus):.2f} s CPU; load average "
               f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}")  # fmt: skip
     print(f"not run (no witness, not sealed): {len(skipped)} {', '.join(skipped)}")
+    open_claims = sb.unconfirmed(rows)
+    print(f"unconfirmed claims (neither confirmed nor refuted): {len(open_claims)} "
+          f"{', '.join(open_claims)}")  # fmt: skip
     print(f"false claims: {false}")
     return false
 

@@ -241,12 +241,23 @@ system: {plant: single_integrator}
 
 
 @pytest.mark.parametrize(("neck", "joined"), [(0.09, False), (0.12, True)])
-def test_the_benchmarks_exact_flood_fill_tells_a_neck_too_narrow_for_r_d(neck, joined) -> None:
+def test_the_benchmarks_exact_flood_fill_tells_a_neck_too_narrow_for_r_d(
+    neck, joined, tmp_path
+) -> None:
     # a neck 0.09 m wide (< 2 r_d = 0.1 m) between two rooms: the lenient fill (room
     # >= r_d - 2h, which keeps every true centre) connects them, so it cannot refute a claim
     # of infeasibility (held-out SteppingStones-21-30-joined: an opening of 0.085 m); the exact
     # fill (room >= r_d + h / 2, exact distances) connects them only when the neck is wider
     sb = load_benchmark("stlpy")
-    spec = load_spec_text(UNION_NECK.replace("0.5W", f"{0.5 + neck:.2f}"))
+    text = UNION_NECK.replace("0.5W", f"{0.5 + neck:.2f}")
+    spec = load_spec_text(text)
     assert sb._flood(spec)
     assert sb._flood_exact(spec) == joined
+    # a claim of infeasibility there (review F6): refuted by the exact fill, or neither
+    # confirmed nor refuted: counted as unconfirmed, never among the claims that hold
+    path = tmp_path / "neck.yaml"
+    path.write_text(text, encoding="utf-8")
+    row = {"name": "neck", "spec": str(path), "status": "infeasible (proved)"}
+    row["check"] = sb.check_claim(row)
+    assert bool(row["check"]) == joined and bool(row["unconfirmed"]) == (not joined)
+    assert sb.unconfirmed([row]) == ([] if joined else ["neck"])
