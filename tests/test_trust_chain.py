@@ -321,6 +321,51 @@ def test_report_never_counts_rollouts_of_another_tube_or_spec(
         art = load_artifacts(rollout=src / "rollout.mcap", spec=spec)
         assert (art.rollouts is None) is stale, art.warnings
         assert any("were made for another spec" in w for w in art.warnings) is stale
+    # the log rewritten without its tube hash (review F1: it was taken as this tube's, and
+    # the headline said "1/1 rollouts satisfy the task"); without its spec hash, tube-less
+    _without(src / "rollout.mcap", run / "rollout.mcap", "tube_sha256")
+    art = load_artifacts(run)
+    assert art.rollouts is None and any(m.endswith("(stale)") for m in art.missing)
+    res = invoke("report", run, "--no-figures")
+    assert "record no tube hash" in said(res) and "rollouts satisfy" not in said(res)
+    md = (run / "report.md").read_text()
+    headline = next(line for line in md.splitlines() if line.startswith("**"))
+    assert "satisfy" not in headline
+    stripped = _without(src / "rollout.mcap", tmp_path / "nospec.mcap", "spec_sha256")
+    for spec in (tmp_path / "spec.yaml", planted):
+        art = load_artifacts(rollout=stripped, spec=spec)
+        assert art.rollouts is None and any("record no spec hash" in w for w in art.warnings)
+    # with its own tube, the tube hash (which covers the spec) ties it: still counted
+    assert load_artifacts(src, rollout=stripped).warnings == []
+
+
+def _without(log: Path, out: Path, *keys: str) -> Path:
+    """A copy of the MCAP ``log`` whose metadata lacks ``keys`` (what another writer, or a
+    hand edit, could leave)."""
+    from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
+    from mcap.stream_reader import StreamReader
+    from mcap.writer import Writer
+
+    schemas: dict[int, int] = {}
+    channels: dict[int, int] = {}
+    with open(log, "rb") as f, open(out, "wb") as g:
+        w = Writer(g)
+        for r in StreamReader(f).records:
+            if isinstance(r, Header):
+                w.start(r.profile, r.library)
+            elif isinstance(r, Schema) and r.id not in schemas:
+                schemas[r.id] = w.register_schema(r.name, r.encoding, r.data)
+            elif isinstance(r, Channel) and r.id not in channels:
+                sid = schemas.get(r.schema_id, 0)
+                channels[r.id] = w.register_channel(r.topic, r.message_encoding, sid, r.metadata)
+            elif isinstance(r, Message):
+                w.add_message(channels[r.channel_id], r.log_time, r.data, r.publish_time)
+            elif isinstance(r, Attachment):
+                w.add_attachment(r.create_time, r.log_time, r.name, r.media_type, r.data)
+            elif isinstance(r, Metadata):
+                w.add_metadata(r.name, {k: v for k, v in r.metadata.items() if k not in keys})
+        w.finish()
+    return out
 
 
 # ----------------------------------------------------------------------------------------

@@ -165,22 +165,35 @@ def load_artifacts(
 
 def _stale_rollouts(meta: dict[str, Any], art: Artifacts, tube_file_sha: str | None) -> str | None:
     """Why a log's rollouts are not of the tube and spec shown (None: they are): the tube
-    hash it recorded is not this tube's, or (no tube) its spec hash is not this spec's."""
+    hash it recorded is not this tube's, or (no tube) its spec hash is not this spec's. A hash
+    its schema always records but this log lacks (removed, or another writer's) ties it to
+    nothing: stale too. Every version records spec_sha256; tube_sha256 was optional in
+    schema_version 1 (the checkpoint file's sha256, when given): such a log without it is
+    checked by its spec hash against the tube's spec instead."""
+    old = meta.get("schema_version") == "1"
     logged = meta.get("tube_sha256") or None
     # schema_version 1 logs name the checkpoint file, later ones the tube's content
-    this = tube_file_sha if meta.get("schema_version") == "1" else None
+    this = tube_file_sha if old else None
     if art.tube is not None and this is None:
         this = art.tube.sha256
+    if this is not None and logged is None and not old:
+        return (
+            f"record no tube hash (tube_sha256), which their log's schema_version "
+            f"{meta.get('schema_version')} always records: not tied to this tube {this[:12]}"
+        )
     if this is not None and logged not in (None, this):
         return (
             f"were made with another tube (tube_sha256 {str(logged)[:12]}, this tube {this[:12]})"
         )
     logged_spec = meta.get("spec_sha256") or None  # a tube's hash covers its spec
-    if (
-        art.tube is None
-        and art.spec is not None
-        and logged_spec not in (None, spec_sha256(art.spec))
-    ):
+    if art.spec is None or (art.tube is not None and logged is not None):
+        return None
+    if logged_spec is None:
+        return (
+            "record no spec hash (spec_sha256), which every log's schema records: not tied "
+            f"to this spec {spec_sha256(art.spec)[:12]}"
+        )
+    if logged_spec != spec_sha256(art.spec):
         return (
             f"were made for another spec (spec_sha256 {str(logged_spec)[:12]}, this spec "
             f"{spec_sha256(art.spec)[:12]})"
