@@ -49,7 +49,7 @@ def fleet_run(tmp_path_factory) -> Path:
 
 def test_pinstt_run_on_a_fleet(fleet_run: Path) -> None:
     rec = json.loads((fleet_run / "run.json").read_text())
-    assert rec["schema_version"] == 4 and rec["agents"] == ["east", "west"]
+    assert rec["schema_version"] == 5 and rec["agents"] == ["east", "west"]
     assert [s["status"] for s in rec["stages"]] == ["ok"] * 4
     sim = next(s for s in rec["stages"] if s["name"] == "simulate")["summary"]
     assert sim["agents"] == ["east", "west"] and sim["min_distance"] > 0.2

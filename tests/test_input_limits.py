@@ -242,10 +242,11 @@ def test_run_json_version_1_still_reads(tmp_path: Path) -> None:
         "stages": [],
     }
     assert RunRecord.from_dict(rec).status == "ok"
-    assert RUN_SCHEMA_VERSION == 4
+    assert RUN_SCHEMA_VERSION == 5
     assert RunRecord.from_dict({**rec, "schema_version": 2}).status == "ok"
-    with pytest.raises(Exception, match="unknown schema_version 5"):
-        RunRecord.from_dict({**rec, "schema_version": 5})
+    assert RunRecord.from_dict({**rec, "schema_version": 4}).spec_file is None
+    with pytest.raises(Exception, match="unknown schema_version 6"):
+        RunRecord.from_dict({**rec, "schema_version": 6})
 
 
 # ----------------------------------------------------------------------------------------

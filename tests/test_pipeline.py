@@ -113,7 +113,8 @@ def test_the_certificate_training_proved_is_the_one_verify_writes(
 def test_run_json_records_inputs_outputs_status_and_time(first: tuple) -> None:
     spec_path, out, _lines, record = first
     data = json.loads((out / "run.json").read_text())
-    assert data["schema_version"] == 4 and data["status"] == "ok" and data["exit_code"] == 0
+    assert data["schema_version"] == 5 and data["status"] == "ok" and data["exit_code"] == 0
+    assert data["spec_file"] == str(Path(spec_path).resolve())  # as typed: spec_path
     assert [s["name"] for s in data["stages"]] == list(STAGES)
     sha = spec_sha256(load_spec(spec_path))
     assert data["spec_sha256"] == sha

@@ -267,7 +267,7 @@ def _report_of_a_copy(src: Path, tmp: Path) -> Path:
     shutil.copytree(src, run)
     data = json.loads((run / "run.json").read_text())
     shutil.copy(data["spec_path"], tmp / "spec.yaml")
-    data["spec_path"] = str(tmp / "spec.yaml")
+    data["spec_path"] = data["spec_file"] = str(tmp / "spec.yaml")
     (run / "run.json").write_text(json.dumps(data))
     return run
 
@@ -291,6 +291,43 @@ def test_report_says_when_the_runs_spec_file_was_edited_since(
     assert "WARNING: artifacts do not belong together" in md
     bad = invoke("verify", run / "tube.pt", "--spec", spec, "-o", tmp_path / "c.json")
     assert bad.exit_code == 2  # the edited file is not the tube's spec: the report's is
+
+
+def test_report_checks_the_spec_file_the_run_resolved_not_one_found_from_here(
+    run_dir: tuple[Path, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """run.json keeps spec_path as typed (``spec.yaml``) and, since schema 5, spec_file as
+    resolved then: reported from another folder holding an unrelated spec.yaml, no tamper
+    warning (review F5: there was one); the real file edited, reported from there, a warning
+    (there was none). An older run.json (no spec_file) with a relative path is checked only
+    when the file found from here is the run's spec; otherwise a note says it could not be."""
+    from pinstt_cli.pipeline import load_artifacts
+
+    run = _report_of_a_copy(run_dir[1], tmp_path)
+    data = json.loads((run / "run.json").read_text())
+    assert data["schema_version"] == 5 and Path(data["spec_file"]).is_absolute()
+    data["spec_path"] = "spec.yaml"
+    (run / "run.json").write_text(json.dumps(data))
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    _planted(tmp_path / "spec.yaml", run / "tube.pt", elsewhere / "spec.yaml")  # unrelated
+    monkeypatch.chdir(elsewhere)
+    art = load_artifacts(run)
+    assert art.warnings == [] and art.run is not None and art.run["spec_path"] == "spec.yaml"
+    old = {k: v for k, v in data.items() if k != "spec_file"}
+    (run / "run.json").write_text(json.dumps({**old, "schema_version": 4}))
+    art = load_artifacts(run)  # the older record: that spec.yaml proves nothing
+    assert art.warnings == [] and any("could not be checked" in m for m in art.missing)
+    assert art.run is not None and "not checked" in art.run["spec_path"]
+    shutil.copy(tmp_path / "spec.yaml", elsewhere / "spec.yaml")  # the run's spec found here
+    art = load_artifacts(run)
+    assert art.warnings == [] and art.missing == [] and art.run["spec_path"] == "spec.yaml"
+    (run / "run.json").write_text(json.dumps(data))
+    _planted(tmp_path / "spec.yaml", run / "tube.pt", tmp_path / "spec.yaml")  # edited
+    (elsewhere / "spec.yaml").unlink()
+    art = load_artifacts(run)
+    assert any(f"the spec file {tmp_path / 'spec.yaml'} now holds" in w for w in art.warnings)
+    assert art.run is not None and art.run["spec_path"].startswith("spec.yaml (changed since")
 
 
 def test_report_never_counts_rollouts_of_another_tube_or_spec(

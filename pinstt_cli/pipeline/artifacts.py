@@ -106,7 +106,7 @@ def load_artifacts(
     else:
         art.spec = given_spec
     if art.spec is None and art.run is not None:
-        p = Path(art.run["spec_path"])
+        p = Path(art.run.get("spec_file") or art.run["spec_path"])
         with contextlib.suppress(PinsttError, OSError):
             s = load_spec(p)
             if spec_sha256(s) == art.run["spec_sha256"]:
@@ -204,10 +204,16 @@ def _stale_rollouts(meta: dict[str, Any], art: Artifacts, tube_file_sha: str | N
 def _check_spec_file(art: Artifacts) -> None:
     """run.json names its spec file; one that now holds another spec (edited since the run, or
     another file at that path) is said so, and the report names it as such: what the report
-    shows and proves is the run's spec (the tube's own), not the file as it is now."""
+    shows and proves is the run's spec (the tube's own), not the file as it is now.
+
+    The file checked is ``spec_file`` (the path resolved when the run ran, run.json schema 5);
+    an older run.json has only ``spec_path`` as typed: a relative one names a file of a folder
+    the record does not say, so another spec found from here proves no edit. It is said to
+    be unchecked (a note, among what is missing), not warned of."""
     run = art.run or {}
-    p = Path(run.get("spec_path", ""))
-    if not run.get("spec_path") or not p.is_file():
+    typed = str(run.get("spec_path") or "")
+    p = Path(run.get("spec_file") or typed)
+    if not typed or not p.is_file():
         return
     try:
         now: str | None = spec_sha256(load_spec(p))
@@ -215,6 +221,13 @@ def _check_spec_file(art: Artifacts) -> None:
         now = None
     run_sha = str(run.get("spec_sha256"))
     if now == run_sha:
+        return
+    if not run.get("spec_file") and not p.is_absolute():
+        art.missing.append(
+            f"spec file: {typed} could not be checked (a relative path from another folder: "
+            "this run.json does not record which)"
+        )
+        art.run = {**run, "spec_path": f"{typed} (not checked: not necessarily the spec shown)"}
         return
     what = (
         "can no longer be read as a spec" if now is None else f"now holds another spec ({now[:12]})"
@@ -224,7 +237,7 @@ def _check_spec_file(art: Artifacts) -> None:
         "this report is of the run's spec, shown below, not of the file as it is now; run "
         f"`pinstt run {p}` again for the file (it skips no stage whose inputs changed)"
     )
-    art.run = {**run, "spec_path": f"{p} (changed since this run: not the spec shown)"}
+    art.run = {**run, "spec_path": f"{typed} (changed since this run: not the spec shown)"}
 
 
 MAX_FIGURE_BOXES = 600  # boxes of the infeasibility figure kept in run.json

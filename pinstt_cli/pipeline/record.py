@@ -17,9 +17,10 @@ from .._version import __version__
 from ..errors import ArtifactError
 from ..learn.checkpoint import file_sha256
 
-RUN_SCHEMA_VERSION = 4  # 4: agents (a fleet's names, null for one robot); 3: the simulate
-RUN_READS = (1, 2, 3, 4)  # summary holds visits; 2: saturation and speed_check; older files
-# read as they were (no agents before 4, no visits before 3, no limits in 1)
+RUN_SCHEMA_VERSION = 5  # 5: spec_file (the spec's absolute path); 4: agents (a fleet's names,
+RUN_READS = (1, 2, 3, 4, 5)  # null for one robot); 3: the simulate summary holds visits; 2:
+# saturation and speed_check; older files read as they were (no spec_file before 5, no agents
+# before 4, no visits before 3, no limits in 1)
 STAGES = ("train", "verify", "simulate", "report")
 TUBE, CERTIFICATE, ROLLOUT = "tube.pt", "certificate.json", "rollout.mcap"
 HTML, MARKDOWN, RUN_JSON, FIGURES = "report.html", "report.md", "run.json", "figures"
@@ -100,6 +101,9 @@ class RunRecord:
     pinstt_version: str = __version__
     schema_version: int = RUN_SCHEMA_VERSION
     agents: tuple[str, ...] | None = None  # a fleet's agents (task.agents), None: one robot
+    # spec_path resolved when the run ran (spec_path is as typed, relative to a folder the
+    # record does not name); None: an older run.json
+    spec_file: str | None = None
 
     @property
     def ok(self) -> bool:
@@ -120,6 +124,7 @@ class RunRecord:
             "schema_version": self.schema_version,
             "pinstt_version": self.pinstt_version,
             "spec_path": self.spec_path,
+            "spec_file": self.spec_file,
             "spec_name": self.spec_name,
             "spec_sha256": self.spec_sha256,
             "agents": None if self.agents is None else list(self.agents),
@@ -163,6 +168,7 @@ class RunRecord:
                 stages=tuple(StageRecord.from_dict(s) for s in d["stages"]),
                 pinstt_version=str(d.get("pinstt_version", "?")),
                 agents=None if d.get("agents") is None else tuple(str(a) for a in d["agents"]),
+                spec_file=None if d.get("spec_file") is None else str(d["spec_file"]),
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise ArtifactError(f"run.json: malformed ({type(exc).__name__}: {exc})") from None

@@ -182,6 +182,7 @@ def run_pipeline(
             status = "infeasible"  # proved: no tube exists (docs/errors.md)
         record = RunRecord(
             spec_path=str(spec_path),
+            spec_file=str(spec_path.resolve()),
             spec_name=spec.name,
             spec_sha256=run.sha,
             out_dir=str(out),
