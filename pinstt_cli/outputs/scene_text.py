@@ -187,9 +187,10 @@ class SceneText:
 
     def _tube(self, ns: int, a: int, ro: Any, i: int, prefix: str, pal: Any) -> str:
         nums = tube_numbers(ro, i)
-        tpl = self._template(("tube", a),
-                             lambda v: {**tube_layout(ns, v, pal), "id": prefix + "tube"},
-                             len(nums), ns)  # fmt: skip
+        tpl = self._templates.get(("tube", a)) or self._template(
+            ("tube", a), lambda v: {**tube_layout(ns, v, pal), "id": prefix + "tube"},
+            len(nums), ns,
+        )  # fmt: skip
         return tpl.fill(nums)
 
     def _robots(self, ns: int, a: int, ro: Any, task: Any, i: int, prefix: str, pal: Any,
@@ -212,7 +213,7 @@ class SceneText:
 
     def _trail(self, ns: int, a: int, ro: Any, prefix: str, pal: Any, first: bool) -> Template:
         """The trail's template: its one value is the list of points."""
-        return self._template(
+        return self._templates.get(("trail", a)) or self._template(
             ("trail", a),
             lambda v: agent_entities([trail_entity(ns, ro, 0, v[0], self.scale, pal.trail)],
                                      prefix, first)[0],
@@ -221,7 +222,7 @@ class SceneText:
 
     def _obstacle(self, ns: int, task: Any, j: int, pos: Any) -> str:
         nums = obstacle_numbers(pos, j)
-        tpl = self._template(
+        tpl = self._templates.get(("obstacle", j)) or self._template(
             ("obstacle", j), lambda v: obstacle_layout(ns, task, self.obs, j, v), len(nums), ns
         )
         return tpl.fill(nums)
