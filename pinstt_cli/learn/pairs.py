@@ -24,7 +24,7 @@ import numpy as np
 from ..proof.collocation import collocation_times
 from ..spec import Spec
 from .rounds import REFINE_MARGIN_FACTOR
-from .trainer import ACTIVE_BUFFER, END_CAP_RATE, Trainer, workspace_extent
+from .trainer import ACTIVE_BUFFER, Trainer, end_caps, workspace_extent
 
 ACTIVE_EVERY = 10  # epochs between recomputations of the active pairs
 PAIR_EPS = 1e-12  # inside the square root of the pair distance (its gradient at 0)
@@ -93,14 +93,8 @@ class Pairs:
         m_s, m_t = self._end_margin
         if not ((m_s < self.margin).any() or (m_t < self.margin).any()):
             return None
-        horizon = float(self.spec.task.horizon)
-        cap = np.full((len(t), self.count), np.inf)
-        for m, at in ((m_s, 0.0), (m_t, horizon)):
-            near = m < self.margin
-            dt = np.abs(t - at)[:, None]
-            grown = np.where(dt == 0.0, 0.0, m[None] + END_CAP_RATE * dt)
-            cap = np.where(near[None], np.minimum(cap, grown), cap)
-        return cap
+        ends = ((m_s, 0.0), (m_t, float(self.spec.task.horizon)))
+        return end_caps(t, ends, self.margin, hold=True)
 
     def add_times(self, times: np.ndarray, margin: float) -> int:
         """Demand ``margin`` at ``times``; returns how many pair times were added or tightened

@@ -38,6 +38,25 @@ ACTIVE_BUFFER = 0.05  # active-set buffer, as a fraction of the workspace extent
 END_CAP_RATE = 0.5  # m/s: the margin asked near an end ball short of it grows at most so fast
 
 
+def end_caps(t: np.ndarray, ends: Any, margin: float, hold: bool) -> np.ndarray:
+    """The margin training may ask at times ``t`` next to pinned ends short of ``margin``:
+    ``ends`` is ((m, at), ...), each ``m`` an end's own margin (a float, or an array: one per
+    pair of a fleet) at the end time ``at`` (0 or t_c). Where m < margin: m + END_CAP_RATE
+    |t - at|, and with ``hold`` 0 at ``at`` itself (only hold: the exact ansatz pins it; one
+    robot's pinned times are held by the trainer's own rule); +inf elsewhere. Shape
+    t.shape + m.shape. One robot's end balls (:meth:`Trainer._end_caps`) and a fleet's
+    pairs (:meth:`.pairs.Pairs._end_caps`) both; training's targets only."""
+    shape = np.shape(ends[0][0])
+    cap = np.full(np.shape(t) + shape, np.inf)
+    for m, at in ends:
+        dt = np.abs(t - at).reshape(np.shape(t) + (1,) * len(shape))
+        grown = m + END_CAP_RATE * dt
+        if hold:
+            grown = np.where(dt == 0.0, 0.0, grown)
+        cap = np.where(m < margin, np.minimum(cap, grown), cap)
+    return cap
+
+
 def workspace_extent(spec: Spec) -> float:
     """The workspace's largest width (box) or its diameter (ball), in metres."""
     ws = spec.task.workspace
@@ -238,13 +257,8 @@ class Trainer:
                 ends.append(max(m, 0.0))
             self._end_margin = tuple(ends)
         m_s, m_t = self._end_margin
-        margin = float(self.spec.tube.margin)
-        cap = np.full(t.shape, np.inf)
-        if m_s < margin:
-            cap = np.minimum(cap, m_s + END_CAP_RATE * t)
-        if m_t < margin:
-            cap = np.minimum(cap, m_t + END_CAP_RATE * (self.bc.horizon - t))
-        return cap
+        ends = ((np.float64(m_s), 0.0), (np.float64(m_t), float(self.bc.horizon)))
+        return end_caps(t, ends, float(self.spec.tube.margin), hold=False)
 
     def ansatz_at(self, t: Any) -> dict[str, Any]:
         """The time-only parts of the exact ansatz at times ``t`` (a tensor): what
