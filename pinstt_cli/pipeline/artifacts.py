@@ -188,15 +188,16 @@ def _stale_rollouts(meta: dict[str, Any], art: Artifacts, tube_file_sha: str | N
     logged_spec = meta.get("spec_sha256") or None  # a tube's hash covers its spec
     if art.spec is None or (art.tube is not None and logged is not None):
         return None
+    mine = spec_sha256(art.spec)
     if logged_spec is None:
         return (
             "record no spec hash (spec_sha256), which every log's schema records: not tied "
-            f"to this spec {spec_sha256(art.spec)[:12]}"
+            f"to this spec {mine[:12]}"
         )
-    if logged_spec != spec_sha256(art.spec):
+    if logged_spec != mine:
         return (
             f"were made for another spec (spec_sha256 {str(logged_spec)[:12]}, this spec "
-            f"{spec_sha256(art.spec)[:12]})"
+            f"{mine[:12]})"
         )
     return None
 
