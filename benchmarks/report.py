@@ -174,7 +174,7 @@ def profile(folder: Path, out: Path) -> list[tuple[str, float]]:
     rows: list[tuple[str, float]] = []
     orig = assemble.Inputs.fig
 
-    def fig(self, key, title, caption, draw, gif=None):  # noqa: ANN001
+    def fig(self, key, title, caption, draw, gif=None, cost=1.0, gif_cost=3.5):  # noqa: ANN001, ARG001
         if not self.figures:
             return []
         t0 = time.perf_counter()

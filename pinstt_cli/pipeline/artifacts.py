@@ -14,6 +14,7 @@ from ..atomic import atomic_write_bytes, atomic_write_text, folder_syncs_deferre
 from ..errors import ArtifactError, InputError, PinsttError
 from ..learn.checkpoint import file_sha256
 from ..spec import Spec, load_spec, spec_from_dict, spec_sha256
+from .drawer import Drawer
 from .figure_reuse import MANIFEST, figures_key, reusable_figures, write_manifest
 from .record import (
     CERTIFICATE,
@@ -399,39 +400,53 @@ def generate_report(
     """``pinstt report``: load what exists, build the report, write it. -> (Report, files).
 
     ``workers``: processes drawing the figures (default :func:`figure_workers`)."""
-    from ..outputs.report import build_report
 
     out = Path(out_dir) if out_dir is not None else (Path(run_dir) if run_dir else Path("."))
-    # inputs first (quick), so bad input creates no output folder; then the output path,
-    # before the figures (the slow part)
-    art = load_artifacts(run_dir, tube=tube, certificate=certificate, rollout=rollout, spec=spec)
-    check_outputs(out, (HTML, MARKDOWN), figures)
     workers = figure_workers() if workers is None else workers
-    if figures and workers > 1 and not (out / FIGURES / MANIFEST).is_file():
-        # with a core free and figures to draw: matplotlib imported while a forked process
-        # proves the certificate again (.beside); a manifest may mean nothing to draw
-        from ..outputs.figures.style import warm_up
+    # with a core free and figures to draw (a manifest may mean nothing to draw): a forked
+    # process imports matplotlib while this one loads and proves, then builds the report
+    # (.drawer); a fork that fails: matplotlib imported while a forked process proves the
+    # certificate again (.beside)
+    drawing = figures and workers > 1 and not (out / FIGURES / MANIFEST).is_file()
+    drawer = Drawer.start() if drawing else None
+    try:
+        # inputs first (quick), so bad input creates no output folder; then the output path,
+        # before the figures (the slow part)
+        art = load_artifacts(
+            run_dir, tube=tube, certificate=certificate, rollout=rollout, spec=spec
+        )
+        check_outputs(out, (HTML, MARKDOWN), figures)
+        if drawing and drawer is None:
+            from ..outputs.figures.style import warm_up
 
-        recheck_certificate(art, meanwhile=warm_up)
-    else:
-        recheck_certificate(art)
-    reprove_infeasibility(art)
-    key = figures_key(art, animate) if figures else None
-    rep = build_report(
-        art.spec,
-        tube=art.tube,
-        certificate=art.certificate,
-        certificate_problem=art.certificate_problem,
-        rollouts=art.rollouts,
-        run=art.run,
-        missing=art.missing,
-        warnings=art.warnings,
-        sources=art.sources,
-        animate=animate,
-        figures=figures,
-        reuse=reusable_figures(out / FIGURES, key) if key is not None else None,
-        workers=workers,
-    )
+            recheck_certificate(art, meanwhile=warm_up)
+        else:
+            recheck_certificate(art)
+        reprove_infeasibility(art)
+        key = figures_key(art, animate) if figures else None
+        inputs = {
+            "spec": art.spec,
+            "tube": art.tube,
+            "certificate": art.certificate,
+            "certificate_problem": art.certificate_problem,
+            "rollouts": art.rollouts,
+            "run": art.run,
+            "missing": art.missing,
+            "warnings": art.warnings,
+            "sources": art.sources,
+            "animate": animate,
+            "figures": figures,
+            "reuse": reusable_figures(out / FIGURES, key) if key is not None else None,
+            "workers": workers,
+        }
+        rep = drawer.build(**inputs) if drawer is not None else None
+    finally:
+        if drawer is not None:
+            drawer.close()
+    if rep is None:  # no drawer, or it gave no report: built here (its error raised here)
+        from ..outputs.report import build_report
+
+        rep = build_report(**inputs)
     return rep, write_report(rep, out, key)
 
 

@@ -1,0 +1,119 @@
+"""The report built by a process forked before the artifacts are loaded: :class:`Drawer`.
+
+A fresh ``pinstt report`` process must import matplotlib and fill its first-draw caches
+(:func:`~pinstt_cli.outputs.figures.style.warm_up`, about half a second) before it draws, and
+must load the artifacts and prove the certificate again before it knows what to draw. Neither
+needs the other. With a core free, :meth:`Drawer.start` forks a process at the start of
+:func:`~.artifacts.generate_report` that warms up while this one loads and proves; this one
+then sends it :func:`~pinstt_cli.outputs.report.build_report`'s arguments (pickled), the
+drawer builds the report there (its figures on it and on one process it forks, which inherits
+the warm caches: :func:`~pinstt_cli.outputs.report.render.render_jobs`) and sends the
+:class:`~pinstt_cli.outputs.report.model.Report` back. This process never imports matplotlib.
+
+The same bytes as built here: the same pure function of the same arguments. A drawer that
+gives no report (it raised, died, or an argument does not pickle) leaves the build to this
+process, where its error is raised as it would have been without the drawer; a fork that
+fails (``OSError``: no process or memory to spare) gives no drawer. Nothing bounds the build's
+time there any more than here: a drawer that ends without answering is seen at once (its
+sentinel), and one left running when this process stops waiting (an error, a Ctrl-C) is ended.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+
+class Drawer:
+    """A forked process that warms matplotlib up, then builds one report (see the module)."""
+
+    def __init__(self, proc: Any, send: Any, recv: Any) -> None:
+        self._proc, self._send, self._recv = proc, send, recv
+
+    @classmethod
+    def start(cls) -> Drawer | None:
+        """The drawer, forked now; None when the fork fails."""
+        import gc
+        import multiprocessing
+
+        ctx = multiprocessing.get_context("fork")
+        args_recv, args_send = ctx.Pipe(duplex=False)
+        rep_recv, rep_send = ctx.Pipe(duplex=False)
+        # not a daemon: a daemonic process may not fork, and the drawer forks one worker
+        proc = ctx.Process(target=_draw, args=(args_recv, rep_send), daemon=False)
+        # the objects of both processes moved out of the collector's reach while both live
+        # (the gc module's documented use of freeze() before fork): no copied pages
+        gc.freeze()
+        try:
+            proc.start()
+        except OSError:  # no fork to spare (EAGAIN, ENOMEM): built here
+            gc.unfreeze()
+            for end in (args_recv, args_send, rep_recv, rep_send):
+                end.close()
+            return None
+        args_recv.close()
+        rep_send.close()
+        return cls(proc, args_send, rep_recv)
+
+    def build(self, **kwargs: Any) -> Any:
+        """``build_report(**kwargs)`` built by the drawer, or None (then build it here)."""
+        from multiprocessing.connection import wait
+
+        try:
+            self._send.send(kwargs)
+        except Exception:  # noqa: BLE001 - an argument that does not pickle, a dead drawer
+            return None
+        finally:
+            self._send.close()
+        try:
+            wait([self._recv, self._proc.sentinel])
+            if not self._recv.poll():  # ended without an answer
+                return None
+            done, rep = self._recv.recv()
+        except (EOFError, OSError):  # died while answering
+            return None
+        return rep if done else None
+
+    def close(self) -> None:
+        """End the drawer (at once if it still runs) and thaw the collector."""
+        import gc
+
+        self._send.close()
+        self._recv.close()
+        if self._proc.is_alive():  # not asked (an error here), or an interruption
+            self._proc.terminate()
+        self._proc.join()
+        gc.unfreeze()
+
+
+def _draw(recv: Any, send: Any) -> None:
+    """The drawer: warm up, read the arguments, send ``(True, Report)``, or ``(False, None)``
+    when it raised (this process then builds it and raises the error). No arguments (the
+    parent closed its end: bad input, an error): it ends. A Ctrl-C reaches this process too
+    (the terminal's process group): it ends quietly, the parent reports it."""
+    try:
+        try:
+            from ..outputs.figures.style import warm_up
+
+            warm_up()
+        except Exception:  # noqa: BLE001 - the build below fails too: done there
+            pass
+        try:
+            kwargs = recv.recv()
+        except (EOFError, OSError):
+            return
+        try:
+            from ..outputs.report import build_report
+
+            result: tuple[bool, Any] = (True, build_report(**kwargs))
+        except Exception:  # noqa: BLE001 - built again by the parent, which raises it
+            result = (False, None)
+        try:
+            send.send(result)
+        except Exception:  # noqa: BLE001 - a report that does not pickle: built there
+            send.send((False, None))
+    except KeyboardInterrupt:
+        os._exit(130)  # no traceback from multiprocessing's bootstrap
+    finally:
+        recv.close()
+        send.close()

@@ -1,0 +1,158 @@
+"""The report built by a process forked before the artifacts are loaded (issue 31,
+``pipeline.drawer``): the same report as built here; a drawer that raises, dies, is
+interrupted or cannot be forked leaves the build here (its error raised here); bad input ends
+it. Figures as digests (figure_helpers.stand_in_png): what is checked is who builds, not
+pixels (test_figure_reuse checks two processes' real PNG bytes)."""
+
+from __future__ import annotations
+
+import errno
+import gc
+import multiprocessing
+import multiprocessing.context
+import os
+from pathlib import Path
+
+import pytest
+from figure_helpers import stand_in_png
+from test_figure_reuse import TRAINING
+from test_report import make_spec, straight_tube
+
+from pinstt_cli.errors import InputError
+from pinstt_cli.learn.checkpoint import save_tube
+from pinstt_cli.outputs import report as report_module
+from pinstt_cli.pipeline import artifacts, drawer, generate_report
+
+
+@pytest.fixture
+def run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    stand_in_png(monkeypatch)
+    folder = tmp_path / "run"
+    folder.mkdir()
+    save_tube(straight_tube(make_spec(moving=False), training=dict(TRAINING)), folder / "tube.pt")
+    return folder
+
+
+@pytest.fixture
+def answers(monkeypatch: pytest.MonkeyPatch) -> list[bool]:
+    """One entry per Drawer.build: whether the drawer gave the report."""
+    seen: list[bool] = []
+    real = drawer.Drawer.build
+
+    def build(self, **kwargs):  # noqa: ANN001, ANN202
+        rep = real(self, **kwargs)
+        seen.append(rep is not None)
+        return rep
+
+    monkeypatch.setattr(drawer.Drawer, "build", build)
+    return seen
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {p.relative_to(folder).as_posix(): p.read_bytes()
+            for p in sorted(folder.rglob("*")) if p.is_file()}  # fmt: skip
+
+
+def _clean() -> None:
+    """No drawer left running, the collector thawed."""
+    assert multiprocessing.active_children() == []
+    assert gc.get_freeze_count() == 0
+
+
+def test_the_drawer_builds_the_report_built_here(run: Path, tmp_path: Path, answers) -> None:
+    there, _ = generate_report(run, out_dir=tmp_path / "there", animate=False, workers=2)
+    assert answers == [True]
+    _clean()
+    here, _ = generate_report(run, out_dir=tmp_path / "here", animate=False, workers=1)
+    assert answers == [True]  # one process: no drawer
+    assert there == here and len(here.figures) >= 3
+    assert _files(tmp_path / "there") == _files(tmp_path / "here")
+
+
+def test_a_drawer_that_raises_or_dies_leaves_the_build_here(
+    run: Path, tmp_path: Path, answers, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    parent = os.getpid()
+    real = report_module.build_report
+    here, _ = generate_report(run, out_dir=tmp_path / "ref", animate=False, workers=1)
+    for how in ("raises", "dies"):
+
+        def build_report(*args, how=how, **kwargs):  # noqa: ANN001, ANN002, ANN003, ANN202
+            if os.getpid() != parent:
+                if how == "dies":
+                    os._exit(3)
+                raise RuntimeError("the drawer's failure")
+            return real(*args, **kwargs)
+
+        monkeypatch.setattr(report_module, "build_report", build_report)
+        rep, _ = generate_report(run, out_dir=tmp_path / how, animate=False, workers=2)
+        assert rep == here
+        _clean()
+    assert answers == [False, False]
+
+    def fails(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+        raise ValueError("the build's own error")
+
+    monkeypatch.setattr(report_module, "build_report", fails)
+    with pytest.raises(ValueError, match="the build's own error"):  # raised here, as without
+        generate_report(run, out_dir=tmp_path / "fails", animate=False, workers=2)
+    assert answers == [False, False, False]
+    _clean()
+
+
+def test_bad_input_ends_the_drawer(tmp_path: Path, answers) -> None:
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(InputError, match="no spec to report on"):
+        generate_report(empty, out_dir=tmp_path / "out", workers=2)
+    assert answers == [] and not (tmp_path / "out").exists()
+    _clean()
+
+
+def test_a_fork_that_fails_proves_beside_the_import(
+    run: Path, tmp_path: Path, answers, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """No drawer (fork's EAGAIN): the report built here, the certificate's proof beside
+    matplotlib's import as before the drawer (pipeline.beside), the collector thawed."""
+    real_start = multiprocessing.context.ForkProcess.start
+
+    def start(proc) -> None:  # noqa: ANN001
+        if proc._target is drawer._draw:
+            raise OSError(errno.EAGAIN, "Resource temporarily unavailable")
+        real_start(proc)
+
+    monkeypatch.setattr(multiprocessing.context.ForkProcess, "start", start)
+    beside: list[object] = []
+    real_recheck = artifacts.recheck_certificate
+
+    def recheck(art, meanwhile=None):  # noqa: ANN001, ANN202
+        beside.append(meanwhile)
+        return real_recheck(art, meanwhile)
+
+    monkeypatch.setattr(artifacts, "recheck_certificate", recheck)
+    rep, _ = generate_report(run, out_dir=tmp_path / "out", animate=False, workers=2)
+    assert answers == [] and len(beside) == 1 and beside[0] is not None
+    assert len(rep.figures) >= 3
+    _clean()
+
+
+def test_a_ctrl_c_in_the_drawer_ends_it_quietly(
+    run: Path, tmp_path: Path, answers, monkeypatch: pytest.MonkeyPatch, capfd
+) -> None:
+    """A Ctrl-C reaches the drawer too (the terminal's process group): it ends without
+    multiprocessing's traceback; this process goes on (here: builds the report itself)."""
+    from pinstt_cli.outputs.figures import style
+
+    parent = os.getpid()
+    real = style.warm_up
+
+    def warm_up() -> None:
+        if os.getpid() != parent:
+            raise KeyboardInterrupt
+        real()
+
+    monkeypatch.setattr(style, "warm_up", warm_up)
+    rep, _ = generate_report(run, out_dir=tmp_path / "out", animate=False, workers=2)
+    assert answers == [False] and len(rep.figures) >= 3
+    assert "Traceback" not in capfd.readouterr().err
+    _clean()
