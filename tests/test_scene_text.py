@@ -39,12 +39,12 @@ def _check(ros, subs, prefixes, palettes, obs) -> str:
     idx = list(range(0, len(ros[0].t), 7))
     times = [float(ros[0].t[i]) for i in idx]
     scenes = SceneText(list(zip(ros, subs, prefixes, palettes, strict=True)), obs, [0, 1], 0.1,
-                       times)  # fmt: skip
+                       times, idx)  # fmt: skip
     for q, i in enumerate(idx):
         t, ns = times[q], 10**9 + int(round(times[q] * 1e9))
         pts = [[vec3(r.x[0, k, :2]) for k in range(0, i + 1, 5)] for r in ros]
         text = [json.dumps(p, separators=(",", ":")) for p in pts]
-        got = scenes.message(ns, q, i, text, [], [])
+        got = scenes.message(ns, q, text, [], [])
         assert got == _old_scene(ns, t, i, ros, subs, prefixes, palettes, obs, pts)
     return got
 
@@ -206,6 +206,6 @@ def test_moving_obstacles_bytes_pinned() -> None:
         dumps(obstacle_entities(ns, 0.25, spec.task, obs, [0, 1])) == "[" + ",".join(PINNED) + "]"
     )
     ro = simulate(straight_tube(spec), rollouts=1, record_every=50)
-    scenes = SceneText([(ro, spec, "", SCENE_PALETTE)], obs, [0], 0.1, [0.25])
-    text = scenes.message(ns, 0, 0, ["[]"], [], [])
+    scenes = SceneText([(ro, spec, "", SCENE_PALETTE)], obs, [0], 0.1, [0.25], [0])
+    text = scenes.message(ns, 0, ["[]"], [], [])
     assert PINNED[0] + "," + PINNED[1] in text

@@ -82,7 +82,6 @@ from .foxglove_scene import (
     grid_schema,
     map_grid,
     scene_update_schema,
-    vec3,
 )
 from .mcap_read import (
     MAP_TOPIC,
@@ -95,7 +94,7 @@ from .mcap_read import (
     RolloutLog,
     read_rollouts,
 )
-from .scene_text import SceneText
+from .scene_text import SceneText, texts, xyz_columns
 from .visit_scene import visit_branches, visit_parts, visit_schedule, visit_taus
 
 DEFAULT_LOG_RATE = 50.0  # Hz of logged states for pinstt run (pinstt simulate --log-rate)
@@ -218,7 +217,6 @@ def write_rollouts(
     ros = rollouts.agent_rollouts  # A >= 1 agents: one robot's is (rollouts,)
     subs = agent_specs(spec)
     first = ros[0]
-    n = first.n
     times = [float(v) for v in first.t]
     scene_idx = _scene_indices(first.t, scene_rate)
     scene_rows = list(range(min(scene_rollouts, rollouts.count)))
@@ -247,44 +245,50 @@ def write_rollouts(
     with atomic_open(path, "wb") as fh:
         w, c_state, c_scene, c_sum, seq = start_log(fh, spec, meta, log_start_ns)
         scale = max(float(spec.task.min_radius), 1e-3)
-        scene_set = set(scene_idx)
-        trails: list[list[str]] = [[] for _ in ros]
         obstacles = geometry.Obstacles.from_task(spec.task)
         schedule = visit_schedule([times[k] for k in scene_idx], spec.task)
+        branches = visit_branches(tube)
         period = 1.0 / scene_rate if scene_rate > 0 else 0.0
         scene_no = {k: q for q, k in enumerate(scene_idx)}
         scenes = SceneText(
             [(r, sub, ag.prefix, ag.palette) for r, sub, ag in zip(ros, subs, fleet.agents,
                                                                    strict=True)],
-            obstacles, scene_rows, scale, [times[k] for k in scene_idx],
+            obstacles, scene_rows, scale, [times[k] for k in scene_idx], scene_idx,
         )  # fmt: skip
+        # rollout 0's trail point at every scene, serialized once each and spliced in (a
+        # 250-point trail re-encoded in every scene message would dominate the writing time)
+        trails = [_trail_points(r, scene_idx, lasts[a][0]) for a, r in enumerate(ros)]
         finite = all(bool(np.isfinite(r.x).all() and np.isfinite(r.u).all()) for r in ros)
         vec = str if finite else (lambda row: f"[{_fmt_list(row)}]")  # str(list) is JSON
-        for i, t in enumerate(times):
-            states = state_set is None or i in state_set
-            if not (states or i in scene_set):  # a sample neither logged nor drawn
-                continue
-            ns = int(log_start_ns) + _ns(t)
-            if states:
-                for a, r in enumerate(ros):
-                    seq = _write_states(
-                        w, c_state, ns, seq, r, i, lasts[a], ids, vec, fleet.agents[a].field
-                    )
-            if i not in scene_set:
-                continue
-            points = []
-            for a, r in enumerate(ros):
-                # the trail's points are serialized once each and spliced in (a 250-point
-                # trail re-encoded in every scene message would dominate the writing time)
-                x0 = r.x[0, min(i, lasts[a][0]), :n].tolist()
-                trails[a].append(json.dumps(vec3(x0), separators=(",", ":")))
-                points.append("[" + ",".join(trails[a][-TRAIL_POINTS:]) + "]")
-            visit_ents, deletions = visit_parts(
-                ns, t, scene_no[i], spec.task, schedule, period, taus, visit_branches(tube)
-            )
-            text = scenes.message(ns, scene_no[i], i, points, visit_ents, deletions)
-            w.add_message(c_scene, ns, text.encode(), ns, seq)
-            seq += 1
+        # the samples logged or drawn, in time order; the states made a block at a time
+        shown = range(len(times)) if state_set is None else sorted(state_set | set(scene_idx))
+        per_block = max(1, STATE_BLOCK // max(1, len(ros) * rollouts.count))
+        for b0 in range(0, len(shown), per_block):
+            block = shown[b0 : b0 + per_block]
+            logged = [i for i in block if state_set is None or i in state_set]
+            texts = [_state_texts(r, logged, lasts[a], ids, vec, fleet.agents[a].field)
+                     for a, r in enumerate(ros)]  # fmt: skip
+            at = {i: j for j, i in enumerate(logged)}
+            for i in block:
+                t = times[i]
+                ns = int(log_start_ns) + _ns(t)
+                if i in at:
+                    for agent in texts:
+                        for msg in agent[at[i]]:
+                            w.add_message(c_state, ns, msg, ns, seq)
+                            seq += 1
+                q = scene_no.get(i)
+                if q is None:
+                    continue
+                start = max(0, q + 1 - TRAIL_POINTS)
+                points = ["[" + ",".join(p[start : q + 1]) + "]" for p in trails]
+                visit_ents, deletions = (
+                    visit_parts(ns, t, q, spec.task, schedule, period, taus, branches)
+                    if schedule else ([], [])
+                )  # fmt: skip
+                text = scenes.message(ns, q, points, visit_ents, deletions)
+                w.add_message(c_scene, ns, text.encode(), ns, seq)
+                seq += 1
         summary = {
             "schema_version": SCHEMA_VERSION,
             "summary": rollouts.summary(),
@@ -433,38 +437,54 @@ def start_log(fh: Any, spec: Any, meta: dict[str, str], log_start_ns: int) -> tu
     return w, c_state, c_scene, c_sum, seq
 
 
-def _write_states(
-    w: Any,
-    channel: int,
-    ns: int,
-    seq: int,
-    ro: Any,
-    i: int,
-    last: list[int],
-    ids: list[int],
-    vec: Any,
-    agent: str = "",
-) -> int:
-    """The state messages of recorded sample ``i`` (one per rollout still running; ``agent``:
-    the field that names the agent, a JSON fragment, "" for one robot's); the next sequence
-    number. Only this sample's rows become Python lists."""
-    t = float(ro.t[i])
-    xs, us = ro.x[:, i].tolist(), ro.u[:, i].tolist()
-    e1s, cls = ro.e1[:, i].tolist(), ro.clearance[:, i].tolist()
-    cpart = f'"center":{vec(ro.center[i].tolist())},"radius":{_fmt(float(ro.radius[i]))}'
-    tpart = f'{{"t":{_fmt(t)},{agent}"rollout":'
+STATE_BLOCK = 512  # state messages made at once (bounded memory: a block, not the log)
+
+
+def _texts(values: Any) -> list[str]:
+    """The JSON text of each of ``values`` (a float array) as :func:`_fmt` writes it: repr,
+    "null" for a value that is not finite; one pass over the list's text
+    (:func:`~.scene_text.texts`)."""
+    vals = values.tolist()
+    out = texts(vals)
+    if not all(map(math.isfinite, vals)):
+        out = [s if math.isfinite(v) else "null" for s, v in zip(out, vals, strict=True)]
+    return out
+
+
+def _state_texts(
+    ro: Any, logged: list[int], last: list[int], ids: list[int], vec: Any, agent: str = ""
+) -> list[list[bytes]]:
+    """Per recorded sample of ``logged``, its state messages (one per rollout still running;
+    ``agent``: the field that names the agent, a JSON fragment, "" for one robot's)."""
+    if not logged:
+        return []
+    idx = np.asarray(logged, dtype=np.intp)
     n = ro.n
-    for row in range(ro.count):
-        if i > last[row]:
-            continue
-        x = xs[row]
-        msg = (
-            f'{tpart}{ids[row]},"x":{vec(x)},"y":{vec(x[:n])},"u":{vec(us[row])},'
-            f'{cpart},"e1":{_fmt(e1s[row])},"clearance":{_fmt(cls[row])}}}'
-        )
-        w.add_message(channel, ns, msg.encode(), ns, seq)
-        seq += 1
-    return seq
+    xs, us = ro.x[:, idx].tolist(), ro.u[:, idx].tolist()
+    size = idx.size  # e1 and clearance of rollout row r at the j-th sample: [r * size + j]
+    e1s, cls = _texts(ro.e1[:, idx].reshape(-1)), _texts(ro.clearance[:, idx].reshape(-1))
+    ts, radii = _texts(ro.t[idx]), _texts(ro.radius[idx])
+    centers = [vec(c) for c in ro.center[idx].tolist()]
+    out = []
+    for j, i in enumerate(logged):
+        tpart = f'{{"t":{ts[j]},{agent}"rollout":'
+        cpart = f',"center":{centers[j]},"radius":{radii[j]},"e1":'
+        out.append([
+            f'{tpart}{ids[row]},"x":{vec(x)},"y":{vec(x[:n])},"u":{vec(us[row][j])}'
+            f'{cpart}{e1s[row * size + j]},"clearance":{cls[row * size + j]}}}'.encode()
+            for row in range(ro.count) if i <= last[row] for x in (xs[row][j],)
+        ])  # fmt: skip
+    return out
+
+
+def _trail_points(ro: Any, scene_idx: list[int], last: int) -> list[str]:
+    """Rollout row 0's position at each scene (where it stopped after ``last``) as the trail's
+    JSON points, ``json.dumps(vec3(x), separators=(",", ":"))`` (NaN, Infinity as json writes
+    them: the trail's template refuses them)."""
+    at = np.minimum(np.asarray(scene_idx, dtype=np.intp), last)
+    cols = [texts(c) if all(map(math.isfinite, c)) else [json.dumps(v) for v in c]
+            for c in xyz_columns(ro.x[0, at, : ro.n])]  # fmt: skip
+    return [f'{{"x":{x},"y":{y},"z":{z}}}' for x, y, z in zip(*cols, strict=True)]
 
 
 def _dump(obj: Any) -> bytes:

@@ -17,23 +17,22 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
+from itertools import chain
 from typing import Any
 
 import numpy as np
 
 from .foxglove_scene import (
+    HEADING_PLANTS,
     RED,
     _stamp,
     fixed_entities,
     obstacle_entities,
     obstacle_layout,
-    obstacle_numbers,
     robot_layout,
-    robot_numbers,
     still_obstacles,
     trail_entity,
     tube_layout,
-    tube_numbers,
 )
 
 _SHARED = ("workspace",)  # with the obstacles: drawn once, from the first agent
@@ -48,6 +47,12 @@ def dumps(obj: Any) -> str:
     """The log's compact JSON (no NaN): ``json.dumps(obj, separators=(",", ":"),
     allow_nan=False)`` without building an encoder per call."""
     return _ENCODER.encode(obj)
+
+
+def texts(values: list[float]) -> list[str]:
+    """Each float's ``repr`` (json's text of a finite float), in one pass: the text of the
+    list cut at its separators (a float's repr holds no ", "; ``values``: Python floats)."""
+    return str(values)[1:-1].split(", ") if values else []
 
 
 def _stamp_text(ns: int) -> str:
@@ -106,6 +111,19 @@ class Template:
         (pieces, slots), other = cuts[0], cuts[1:]
         self.exact = all(c == cuts[0] for c in other) and set(slots) == set(range(count))
         self.pieces, self.slots = pieces, slots
+        self._format: str | None = None  # the pieces joined by %s (fill_all)
+
+    def fill_all(self, cols: list[list[float]]) -> list[str]:
+        """:meth:`fill` of each scene's numbers (``cols[k][q]``: value k at scene q; floats),
+        all at once: every value's text by one ``repr`` of its column (:func:`texts`) and each
+        scene's text by one ``%`` of the template. A template that is not exact, or a value
+        that is not finite, is filled scene by scene (the same text, or the same error)."""
+        if not self.exact or not all(map(math.isfinite, chain.from_iterable(cols))):
+            return [self.fill(list(nums)) for nums in zip(*cols, strict=True)]
+        if self._format is None:
+            self._format = "%s".join(p.replace("%", "%%") for p in self.pieces)
+        fmt, by_slot = self._format, [texts(cols[s]) for s in self.slots]
+        return [fmt % vals for vals in zip(*by_slot, strict=True)]
 
     def fill(self, nums: list[float]) -> str:
         if not all(map(math.isfinite, nums)):
@@ -136,22 +154,39 @@ def agent_entities(ents: list[dict], prefix: str, first: bool) -> list[dict]:
     return out
 
 
+BLOCK_SCENES = 64  # scenes whose moving entities' texts are made at once (bounded memory)
+
+
+def xyz_columns(a: Any) -> list[list[float]]:
+    """The x, y, z columns of points ``a`` (S, n) as :func:`~.foxglove_scene.vec3` gives them
+    (the first three coordinates, 0.0 for those a lower dimension lacks): Python floats."""
+    cols = [a[:, d].tolist() for d in range(min(3, a.shape[1]))]
+    return cols + [[0.0] * a.shape[0]] * (3 - len(cols))
+
+
 class SceneText:
     """One log's scene messages as text. ``agents``: per agent (rollouts, one-robot spec,
     id prefix, palette); ``obs``: the task's obstacles (geometry.Obstacles); ``rows``: the
-    rollout rows drawn as robots; ``scale``: the trail's thickness unit."""
+    rollout rows drawn as robots; ``scale``: the trail's thickness unit; ``times`` and
+    ``samples``: the q-th scene is at time ``times[q]``, recorded sample ``samples[q]``.
+
+    The moving entities (tube, obstacles, robots) are filled in for :data:`BLOCK_SCENES`
+    scenes at once: their numbers taken from the arrays as whole columns (the numbers
+    :func:`~.foxglove_scene.tube_numbers`, ``robot_numbers`` and ``obstacle_numbers`` give,
+    elementwise the same) and written by :meth:`Template.fill_all`."""
 
     def __init__(self, agents: list[tuple[Any, Any, str, Any]], obs: Any, rows: list[int],
-                 scale: float, times: Any) -> None:  # fmt: skip
-        """``times``: the scenes' times (the q-th scene is at ``times[q]``)."""
+                 scale: float, times: Any, samples: Any) -> None:  # fmt: skip
         self.agents, self.obs, self.rows, self.scale = agents, obs, rows, scale
         self.still = still_obstacles(obs)
         self.times = np.asarray(times, dtype=float)
+        self.samples = np.asarray(samples, dtype=np.intp)
         self._pos: Any = None  # the obstacles at every scene time, (Q, K, n), when some move
         # per agent, in scene order: a still entity's text after its timestamp (str), or
         # what is drawn anew each time: "tube", or a moving obstacle's index (int)
         self._plan: list[list[str | int]] | None = None
         self._templates: dict[tuple, Template] = {}  # the moving entities' (tube, robot, trail)
+        self._block: tuple[int, list[list[list[str]]]] = (-1, [])  # (first scene, texts)
 
     def _tail(self, ent: dict, ns: int) -> str:
         text, head = dumps(ent), _stamp_text(ns)
@@ -185,30 +220,45 @@ class SceneText:
             self._templates[key] = Template(lambda vals: self._tail(build(vals), ns), count)
         return self._templates[key]
 
-    def _tube(self, ns: int, a: int, ro: Any, i: int, prefix: str, pal: Any) -> str:
-        nums = tube_numbers(ro, i)
+    def _tubes(self, ns: int, a: int, ro: Any, idx: Any, prefix: str, pal: Any) -> list[str]:
+        """The tube's texts at recorded samples ``idx``: centre x, y, z and diameter."""
+        cols = [*xyz_columns(ro.center[idx]), (2.0 * ro.radius[idx]).tolist()]
         tpl = self._templates.get(("tube", a)) or self._template(
-            ("tube", a), lambda v: {**tube_layout(ns, v, pal), "id": prefix + "tube"},
-            len(nums), ns,
-        )  # fmt: skip
-        return tpl.fill(nums)
+            ("tube", a), lambda v: {**tube_layout(ns, v, pal), "id": prefix + "tube"}, 4, ns
+        )
+        return tpl.fill_all(cols)
 
-    def _robots(self, ns: int, a: int, ro: Any, task: Any, i: int, prefix: str, pal: Any,
-                first: bool) -> list[str]:  # fmt: skip
+    def _robots(self, ns: int, a: int, ro: Any, task: Any, idx: Any, prefix: str, pal: Any,
+                first: bool) -> list[list[str]]:  # fmt: skip
+        """Per scene of ``idx`` (recorded samples), the robots' texts: per row its position
+        (where it stopped after its last sample) and, with a heading, the heading
+        quaternion's z and w; red after a violation stopped it."""
         scale = max(float(task.min_radius), 1e-3)
-        out = []
+        out: list[list[str]] = [[] for _ in idx]
         for row in self.rows:
-            nums, failed = robot_numbers(ro, task, i, row)
-            key = ("robot", a, row, failed)
-            if key not in self._templates:
-                eid, colour = f"robot/{int(ro.rollout_ids[row])}", RED if failed else pal.robot
+            last = int(ro.last[row])
+            at = np.minimum(idx, last)
+            cols = xyz_columns(ro.x[row, at, : ro.n])
+            if ro.plant in HEADING_PLANTS:
+                th = ro.x[row, at, 2].tolist()
+                cols += [[math.sin(v / 2) for v in th], [math.cos(v / 2) for v in th]]
+            failed = (idx > last) & (not ro.satisfied[row])
+            for red in (False, True):
+                which = np.flatnonzero(failed == red).tolist()
+                if not which:
+                    continue
+                key = ("robot", a, row, red)
+                if key not in self._templates:
+                    eid, colour = f"robot/{int(ro.rollout_ids[row])}", RED if red else pal.robot
 
-                def build(v: list[Any], eid: str = eid, colour: dict = colour) -> dict:
-                    ent = robot_layout(ns, eid, v, scale, colour)
-                    return agent_entities([ent], prefix, first)[0]
+                    def build(v: list[Any], eid: str = eid, colour: dict = colour) -> dict:
+                        ent = robot_layout(ns, eid, v, scale, colour)
+                        return agent_entities([ent], prefix, first)[0]
 
-                self._template(key, build, len(nums), ns)
-            out.append(self._templates[key].fill(nums))
+                    self._template(key, build, len(cols), ns)
+                filled = self._templates[key].fill_all([[c[q] for q in which] for c in cols])
+                for q, text in zip(which, filled, strict=True):
+                    out[q].append(text)
         return out
 
     def _trail(self, ns: int, a: int, ro: Any, prefix: str, pal: Any, first: bool) -> Template:
@@ -220,43 +270,57 @@ class SceneText:
             1, ns,
         )  # fmt: skip
 
-    def _obstacle(self, ns: int, task: Any, j: int, pos: Any) -> str:
-        nums = obstacle_numbers(pos, j)
+    def _obstacles(self, ns: int, task: Any, j: int, qs: slice) -> list[str]:
+        """Obstacle ``j``'s texts at the scenes ``qs``: its centre x, y, z."""
+        if self._pos is None:  # every scene's positions at once (each obstacle's offset is
+            self._pos = self.obs.position(self.times)  # elementwise in t: the same numbers)
         tpl = self._templates.get(("obstacle", j)) or self._template(
-            ("obstacle", j), lambda v: obstacle_layout(ns, task, self.obs, j, v), len(nums), ns
+            ("obstacle", j), lambda v: obstacle_layout(ns, task, self.obs, j, v), 3, ns
         )
-        return tpl.fill(nums)
+        return tpl.fill_all(xyz_columns(self._pos[qs, j]))
 
-    def _positions(self, q: int) -> Any:
-        """The obstacles at the q-th scene's time: every scene's at once (each obstacle's
-        offset is elementwise in t, so the same numbers as one time at a time)."""
-        if self._pos is None:
-            self._pos = self.obs.position(self.times)
-        return self._pos[q]
+    def _texts(self, ns: int, q: int) -> list[list[str]]:
+        """Per agent, the q-th scene's entity texts after their timestamps, in scene order
+        (those of its block of scenes made at once)."""
+        q0, done = self._block
+        if not q0 <= q < q0 + len(done):
+            q0 = q - q % BLOCK_SCENES
+            qs = slice(q0, min(q0 + BLOCK_SCENES, self.samples.size))
+            idx, count = self.samples[qs], qs.stop - q0
+            done = [[] for _ in range(count)]
+            for a, plan in enumerate(self._plans(ns, float(self.times[q]))):
+                ro, sub, prefix, pal = self.agents[a]
+                task, first = sub.task, a == 0
+                cols = []  # per entity in scene order: its texts at every scene of the block
+                for step in plan:
+                    if isinstance(step, int):  # a moving obstacle: shared, never prefixed
+                        cols.append(self._obstacles(ns, task, step, qs))
+                    elif step == "tube":
+                        cols.append(self._tubes(ns, a, ro, idx, prefix, pal))
+                    else:
+                        cols.append([step] * count)
+                robots = self._robots(ns, a, ro, task, idx, prefix, pal, first)
+                for k in range(count):
+                    done[k].append([c[k] for c in cols] + robots[k])
+            self._block = (q0, done)
+        return done[q - q0]
 
-    def message(self, ns: int, q: int, i: int, trails: list[str],
-                visit_ents: list[dict], deletions: list[dict]) -> str:  # fmt: skip
-        """The q-th scene, at recorded sample i (log time ns); ``trails``: per agent, the
-        JSON text of rollout 0's trail points."""
-        t = float(self.times[q])
-        head = _stamp_text(ns)
+    def message(self, ns: int, q: int, trails: list[str], visit_ents: list[dict],
+                deletions: list[dict]) -> str:  # fmt: skip
+        """The q-th scene (log time ns); ``trails``: per agent, the JSON text of rollout 0's
+        trail points."""
         parts: list[str] = []
-        for a, plan in enumerate(self._plans(ns, t)):
-            ro, sub, prefix, pal = self.agents[a]
-            task, first = sub.task, a == 0
-            pos = self._positions(q) if any(isinstance(j, int) for j in plan) else None
-            for step in plan:
-                if isinstance(step, int):  # a moving obstacle: shared, never prefixed
-                    parts.append(head + self._obstacle(ns, task, step, pos))
-                elif step == "tube":
-                    parts.append(head + self._tube(ns, a, ro, i, prefix, pal))
-                else:
-                    parts.append(head + step)
-            parts.extend(head + r for r in self._robots(ns, a, ro, task, i, prefix, pal, first))
-            trail = self._trail(ns, a, ro, prefix, pal, first)  # the points: spliced text
+        for a, ents in enumerate(self._texts(ns, q)):
+            ro, _sub, prefix, pal = self.agents[a]
+            parts.extend(ents)
+            trail = self._trail(ns, a, ro, prefix, pal, a == 0)  # the points: spliced text
             if trail.exact:
-                parts.append(head + trail.splice([trails[a]]))
+                parts.append(trail.splice([trails[a]]))
             else:  # a prefix holding a stand-in's text: the points decoded and encoded again
-                parts.append(head + trail.tail_of([json.loads(trails[a])]))
-        parts.extend(dumps(e) for e in visit_ents)
-        return '{"deletions":' + dumps(deletions) + ',"entities":[' + ",".join(parts) + "]}"
+                parts.append(trail.tail_of([json.loads(trails[a])]))
+        head = _stamp_text(ns)
+        ents = head + ("," + head).join(parts)  # each entity's text after its timestamp
+        if visit_ents:
+            ents += "," + ",".join(dumps(e) for e in visit_ents)
+        dels = dumps(deletions) if deletions else "[]"
+        return '{"deletions":' + dels + ',"entities":[' + ents + "]}"
