@@ -1,7 +1,7 @@
 """Where a warm batch worker's time goes, per spec: CPU seconds by stage and part.
 
 Usage: python benchmarks/batch_cost.py [--specs 30] [--of M --every K] [--dir DIR]
-[--profile FILE] [--per-spec [--top N]]
+[--profile FILE] [--per-spec [--top N]] [--gc]
 
 Generates the specs of benchmarks/batch.py (its first N: hard-task families and example
 variants, one rollout at 5 ms), warms this process up as a batch worker does, then runs them
@@ -13,7 +13,9 @@ loop (CPU clock) for ``python -m pstats FILE``. ``--of M --every K`` generates M
 ``batch.py --big M``) and runs every K-th, up to ``--specs`` of them (a sample of the big set);
 ``--dir DIR`` keeps the run folders and their records in ``DIR/runs/index.jsonl`` (compare two
 with ``benchmarks/batch_compare.py``); ``--per-spec`` prints each family's CPU per spec by stage
-(median, max), a histogram and the ``--top`` costliest specs (8 by default).
+(median, max), a histogram and the ``--top`` costliest specs (8 by default); ``--gc`` counts
+the garbage collector's collections of each generation over the loop and their CPU time
+(``gc.callbacks``).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from __future__ import annotations
 import argparse
 import cProfile
 import functools
+import gc
 import hashlib
 import importlib
 import json
@@ -73,6 +76,19 @@ def instrument(acc: dict[str, float]) -> None:
     os.fsync = lambda fd: (acc.__setitem__("fsyncs", acc.get("fsyncs", 0) + 1), real(fd))[1]
 
 
+def count_gc(acc: dict[int, list[float]]) -> None:
+    """Add each collection's CPU seconds to ``acc[generation]`` (``gc.callbacks``)."""
+    start: list[float] = []
+
+    def callback(phase: str, info: dict[str, int]) -> None:
+        if phase == "start":
+            start[:] = [time.process_time()]
+        elif start:
+            acc.setdefault(info["generation"], []).append(time.process_time() - start[0])
+
+    gc.callbacks.append(callback)
+
+
 def family(key: str) -> str:
     """A generated spec's family: its name without the seed or variant number."""
     return key.rsplit("-", 1)[0]
@@ -112,6 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--every", type=int, default=1, help="run every K-th generated spec")
     ap.add_argument("--per-spec", action="store_true", help="CPU per spec by family and stage")
     ap.add_argument("--top", type=int, default=8, help="--per-spec: list this many costliest")
+    ap.add_argument("--gc", action="store_true", help="count the collections of each generation")
     args = ap.parse_args(argv)
     tmp = args.dir or Path(tempfile.mkdtemp(prefix="pinstt-batch-cost-"))
     shutil.rmtree(tmp / "runs", ignore_errors=True)
@@ -125,6 +142,9 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [Job(spec_path=str(p), out_dir=str(tmp / "runs" / p.stem), key=p.stem,
                 options={"figures": False}) for p in specs]  # fmt: skip
     prof = cProfile.Profile(time.process_time) if args.profile else None
+    collections: dict[int, list[float]] = {}
+    if args.gc:
+        count_gc(collections)
     c0, t0 = time.process_time(), time.perf_counter()
     if prof is not None:
         prof.enable()
@@ -146,6 +166,11 @@ def main(argv: list[str] | None = None) -> int:
         if label != "fsyncs":
             print(f"| {label} | {v:.2f} | {1000 * v / n:.0f} |")
     print(f"| fsyncs (count) | {acc.get('fsyncs', 0)} | {acc.get('fsyncs', 0) / n:.1f} per spec |")
+    for gen, secs in sorted(collections.items()):
+        print(f"| gc generation {gen}: {len(secs)} collections | {sum(secs):.2f} | "
+              f"{1000 * sum(secs) / n:.1f} |")  # fmt: skip
+    if args.gc:
+        print(f"gc: {gc.get_freeze_count()} objects frozen (gc.freeze) at the end")
     if args.per_spec:
         per_spec_table(per, args.top)
     outcome = sorted((Path(r["out_dir"]).name, r["status"], r.get("tube_sha256")) for r in recs)

@@ -8,6 +8,7 @@ plain dict out.
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
@@ -196,6 +197,25 @@ def warm_up() -> None:
     import torch
 
     torch.set_num_threads(int(os.environ.get("OMP_NUM_THREADS", "1")))
+    keep_frozen()
+
+
+def keep_frozen() -> None:
+    """What the warm worker holds moved out of the garbage collector's reach, once, and again
+    after a job whose report forked (see below); nothing when it is frozen already.
+
+    A warm worker keeps torch, numpy, scipy and pinstt's modules (a few hundred thousand
+    objects) for its whole life, and each full (generation 2) collection visited them all
+    again, about 0.1 s of CPU each (docs/scaling.md, "Small costs"). ``gc.freeze()`` is the gc
+    module's documented way for a long-lived process to leave what it made at start-up out of
+    later collections; the objects live as before (reference counting frees what a job drops,
+    frozen or not) and every result is the same. One collection first, so no garbage is
+    frozen. A fork during a job's report (``pipeline.beside``, ``outputs.report.render``)
+    freezes the heap and then unfreezes all of it, the warm-up's objects too: the loop calls
+    this after each job, so they are frozen again (the count is then 0)."""
+    if gc.get_freeze_count() == 0:
+        gc.collect()
+        gc.freeze()
 
 
 def _terminate(_signum: int, _frame: Any) -> None:
@@ -216,5 +236,6 @@ def worker_main(conn: Any) -> None:
             if msg is None:
                 return
             conn.send(("done", run_job(job_from_dict(msg))))
+            keep_frozen()
     except (KeyboardInterrupt, EOFError, BrokenPipeError):
         return
