@@ -3,6 +3,20 @@
 Plain data only (PyYAML's safe loader), one document, bounded size, no duplicate keys, no alias
 bombs or recursive aliases; every problem is a :class:`~pinstt_cli.errors.SpecError` naming
 the file and the line. Used by :func:`pinstt_cli.spec.load_spec`.
+
+Two loaders, one answer. PyYAML's pure-Python scanner and composer took most of a warm batch
+worker's ``load_spec`` (2-7 ms a spec); libyaml's (``yaml.cyaml.CParser``, C, shipped with
+PyYAML's wheels) composes the same nodes, their marks holding the same lines, about five times
+faster, and the same resolvers (pinstt's YAML 1.2 float rule too) and safe constructor build
+the data from them. The two scanners differ on some texts (libyaml accepts tabs after an
+indicator, a complex key ``?`` in a flow sequence, ``|8#``, nesting to depth 1000; it reads
+an empty ``!`` tag as '' where PyYAML reads null), so the C path is taken only for texts of
+printable ASCII and line feeds without ``?``, ``!`` or a ``#`` glued to what precedes it,
+nested at most 64 deep; what it refuses in any way (a syntax error, a duplicate key, an alias
+bomb, not a mapping) is read again by the pure-Python loader, which gives the message,
+exactly as before. tests/test_yaml_reader.py checks that both give the same data and lines or
+the same refusal over every YAML file of the repository, the benchmark's generated specs and
+texts hypothesis makes.
 """
 
 from __future__ import annotations
@@ -70,12 +84,81 @@ class _Loader(yaml.SafeLoader):
     string PyYAML's YAML 1.1 rules would make of it.
     """
 
+    def construct_object(self, node: yaml.Node, deep: bool = False) -> Any:
+        """A value its explicit tag cannot make (``!!float xyz``, ``!!timestamp 2001-99-99``)
+        is a refusal at its line, not a ValueError out of PyYAML's constructor."""
+        try:
+            return super().construct_object(node, deep=deep)
+        except (ValueError, OverflowError) as exc:
+            tag = str(node.tag).replace("tag:yaml.org,2002:", "!!")
+            raise yaml.constructor.ConstructorError(
+                None, None, f"{tag} cannot be made of {node.value!r} ({exc})", node.start_mark
+            ) from None
+
 
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
     list("-+0123456789"),
 )
+
+
+# where libyaml's C scanner and PyYAML's differ (found by tests/test_yaml_reader.py's
+# comparison): anything but printable ASCII and line feeds (tabs, carriage returns, a BOM,
+# NEL ...), '?' (libyaml takes a complex key in places PyYAML refuses) and a '#' right after
+# something ('|8#' opens a block scalar for libyaml only)
+_NOT_PLAIN = re.compile(r"[^\n\x20-\x7e]|[?!]|[^ \n]#")
+_C_MAX_DEPTH = 64  # far below where the pure-Python composer's recursion gives up (~490)
+
+
+def _c_loader(text: str) -> yaml.SafeLoader | None:
+    """libyaml's parser and composer (C) with the resolvers and constructor of
+    :class:`_Loader`, or None where the C path is not taken (no libyaml, or a text whose
+    characters are not all printable ASCII and line feeds: tabs, carriage returns, a BOM,
+    NEL and other characters are where libyaml and PyYAML's scanner differ, so such texts
+    are read by PyYAML's as before)."""
+    if _CLoader is None or _NOT_PLAIN.search(text) is not None:
+        return None
+    return _CLoader(text)
+
+
+if getattr(yaml, "__with_libyaml__", False):
+
+    class _CLoader(yaml.cyaml.CParser, yaml.constructor.SafeConstructor, yaml.resolver.Resolver):
+        """:class:`_Loader` with libyaml's scanner, parser and composer: the same implicit
+        resolvers (the YAML 1.2 float rule included) and the same safe constructor, the
+        nodes' marks holding the same lines."""
+
+        yaml_implicit_resolvers = _Loader.yaml_implicit_resolvers
+        yaml_path_resolvers = _Loader.yaml_path_resolvers
+        yaml_constructors = _Loader.yaml_constructors
+        yaml_multi_constructors = _Loader.yaml_multi_constructors
+
+        def __init__(self, stream: str) -> None:
+            yaml.cyaml.CParser.__init__(self, stream)
+            yaml.constructor.SafeConstructor.__init__(self)
+            yaml.resolver.Resolver.__init__(self)
+
+else:  # pragma: no cover - PyYAML built without libyaml
+    _CLoader = None
+
+
+def _depth(node: yaml.Node) -> int:
+    """How deeply ``node``'s collections nest (aliases followed once each)."""
+    deepest, seen = 0, set()
+    stack = [(node, 1)]
+    while stack:
+        cur, d = stack.pop()
+        if id(cur) in seen or d > _C_MAX_DEPTH + 1:
+            deepest = max(deepest, d)
+            continue
+        seen.add(id(cur))
+        deepest = max(deepest, d)
+        if isinstance(cur, yaml.MappingNode):
+            stack.extend((n, d + 1) for kv in cur.value for n in kv)
+        elif isinstance(cur, yaml.SequenceNode):
+            stack.extend((n, d + 1) for n in cur.value)
+    return deepest
 
 
 def _problem(source: str, node: yaml.Node | None, field: str, message: str) -> SpecError:
@@ -229,7 +312,33 @@ def _yaml_problem(exc: yaml.MarkedYAMLError, text: str) -> tuple[int | None, str
 
 
 def parse_yaml(text: str, source: str) -> tuple[Any, dict[tuple[Any, ...], int]]:
-    """Parse one YAML document safely; return (data, line map)."""
+    """Parse one YAML document safely; return (data, line map).
+
+    libyaml's C parser composes the document when it can (:func:`_c_loader`), about ten times
+    faster than PyYAML's pure-Python scanner; whatever it refuses or cannot read (any error,
+    a duplicate key, an alias bomb, collections nested deeper than :data:`_C_MAX_DEPTH`) is
+    read again by the pure-Python loader, so every message is exactly what it was, and what
+    the C path accepts is what the pure-Python one accepts, with the same data and lines
+    (tests/test_yaml_reader.py)."""
+    loader = _c_loader(text)
+    if loader is not None:
+        try:
+            node = loader.get_single_node()
+            if node is not None and _depth(node) <= _C_MAX_DEPTH:
+                _check_size(node, source)
+                lines = _line_map(node, source, loader)
+                data = loader.construct_document(node)
+                if isinstance(data, dict):
+                    return data, lines
+        except Exception:  # noqa: BLE001, S110 - read again below, where it is reported
+            pass
+        finally:
+            loader.dispose()
+    return parse_yaml_python(text, source)
+
+
+def parse_yaml_python(text: str, source: str) -> tuple[Any, dict[tuple[Any, ...], int]]:
+    """:func:`parse_yaml` with PyYAML's pure-Python loader alone (every message's source)."""
     try:
         loader = _Loader(text)
         try:
