@@ -156,3 +156,70 @@ def test_a_ctrl_c_in_the_drawer_ends_it_quietly(
     assert answers == [False] and len(rep.figures) >= 3
     assert "Traceback" not in capfd.readouterr().err
     _clean()
+
+
+@pytest.mark.parametrize(
+    ("argv", "env", "draws"),
+    [
+        (["/venv/bin/pinstt", "report", "runs/x"], {}, True),
+        (["/src/pinstt_cli/__main__.py", "report", "runs/x", "-o", "out"], {}, True),
+        (["/venv/bin/pinstt", "report", "runs/x", "--no-animation"], {}, True),
+        (["/venv/bin/pinstt", "report", "runs/x", "--no-figures"], {}, False),
+        (["/venv/bin/pinstt", "report", "--help"], {}, False),
+        (["/venv/bin/pinstt", "report", "-h"], {}, False),
+        (["/venv/bin/pinstt", "run", "spec.yaml"], {}, False),
+        (["/venv/bin/pinstt"], {}, False),
+        (["/venv/bin/pytest", "report"], {}, False),  # another program
+        (["/venv/bin/pinstt", "report", "runs/x"], {"_PINSTT_COMPLETE": "complete_bash"}, False),
+    ],
+)
+def test_which_command_lines_fork_the_drawer_early(argv, env, draws, monkeypatch) -> None:
+    from pinstt_cli.cli import early
+
+    for k, v in env.items():
+        monkeypatch.setenv(k, v)
+    assert early.draws(argv) is draws
+
+
+def test_the_early_drawer_builds_the_report(
+    run: Path, tmp_path: Path, answers, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Forked as the command line starts (cli.early), with the workers decided then (a
+    count taken later would count the drawer: here, one process): generate_report takes it,
+    the same report as built here."""
+    from pinstt_cli.cli import early
+
+    monkeypatch.setattr(artifacts, "figure_workers", lambda: 2)
+    early.start_report_drawer(["pinstt", "report", str(run)])
+    assert len(drawer._EARLY) == 1
+    monkeypatch.setattr(artifacts, "figure_workers", lambda: 1)
+    there, _ = generate_report(run, out_dir=tmp_path / "there", animate=False)
+    assert answers == [True] and drawer.take_early() is None
+    _clean()
+    here, _ = generate_report(run, out_dir=tmp_path / "here", animate=False)
+    assert answers == [True] and there == here
+    assert _files(tmp_path / "there") == _files(tmp_path / "here")
+
+
+@pytest.mark.parametrize(("arg", "says"), [("--bogus", "No such option"), (None, "not a folder")])
+def test_an_early_drawer_not_used_is_ended(tmp_path: Path, arg, says) -> None:
+    """Bad input: exit 2 with the reason, no traceback, and the process ends. An option the
+    command line refuses (the drawer never taken: multiprocessing's exit handler would wait
+    for a child it did not end, so the drawer is ended before) or a folder that is none (taken,
+    then ended by generate_report)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.argv = ['pinstt', 'report', sys.argv[1]]\n"
+        "from pinstt_cli.pipeline import artifacts, drawer\n"
+        "artifacts.figure_workers = lambda: 2\n"
+        "from pinstt_cli.cli import main\n"
+        "assert len(drawer._EARLY) == 1\n"
+        "main()\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code, arg or str(tmp_path / "nothing")],
+                         capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert res.returncode == 2, res.stderr
+    assert says in res.stdout + res.stderr
+    assert "Traceback" not in res.stderr

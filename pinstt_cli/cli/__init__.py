@@ -7,14 +7,19 @@ and prints. Heavy imports (torch, matplotlib, mcap) happen inside the commands, 
 
 from __future__ import annotations
 
-import importlib
-import sys
+from .early import start_report_drawer
 
-import typer
+# `pinstt report` that draws: its drawer forked before the imports below (cli.early)
+start_report_drawer()
 
-from .._version import __version__
-from ..errors import EXIT_INTERRUPTED
-from .help_format import install as _install_help_format
+import importlib  # noqa: E402
+import sys  # noqa: E402
+
+import typer  # noqa: E402
+
+from .._version import __version__  # noqa: E402
+from ..errors import EXIT_INTERRUPTED  # noqa: E402
+from .help_format import install as _install_help_format  # noqa: E402
 
 _install_help_format()
 

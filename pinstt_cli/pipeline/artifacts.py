@@ -14,7 +14,7 @@ from ..atomic import atomic_write_bytes, atomic_write_text, folder_syncs_deferre
 from ..errors import ArtifactError, InputError, PinsttError
 from ..learn.checkpoint import file_sha256
 from ..spec import Spec, load_spec, spec_from_dict, spec_sha256
-from .drawer import Drawer
+from .drawer import Drawer, take_early
 from .figure_reuse import MANIFEST, figures_key, reusable_figures, write_manifest
 from .record import (
     CERTIFICATE,
@@ -402,13 +402,22 @@ def generate_report(
     ``workers``: processes drawing the figures (default :func:`figure_workers`)."""
 
     out = Path(out_dir) if out_dir is not None else (Path(run_dir) if run_dir else Path("."))
+    # the drawer the command line forked (.drawer.start_early): it decided the workers (a
+    # count of runnable tasks now would count the drawer)
+    drawer = take_early()
+    if drawer is not None and workers is None:
+        workers = drawer.workers
     workers = figure_workers() if workers is None else workers
     # with a core free and figures to draw (a manifest may mean nothing to draw): a forked
     # process imports matplotlib while this one loads and proves, then builds the report
     # (.drawer); a fork that fails: matplotlib imported while a forked process proves the
     # certificate again (.beside)
     drawing = figures and workers > 1 and not (out / FIGURES / MANIFEST).is_file()
-    drawer = Drawer.start() if drawing else None
+    if drawer is not None and not (figures and workers > 1):
+        drawer.close()
+        drawer = None
+    if drawer is None and drawing:
+        drawer = Drawer.start(workers)
     try:
         # inputs first (quick), so bad input creates no output folder; then the output path,
         # before the figures (the slow part)
@@ -416,7 +425,7 @@ def generate_report(
             run_dir, tube=tube, certificate=certificate, rollout=rollout, spec=spec
         )
         check_outputs(out, (HTML, MARKDOWN), figures)
-        if drawing and drawer is None:
+        if drawer is None and drawing:
             from ..outputs.figures.style import warm_up
 
             recheck_certificate(art, meanwhile=warm_up)
@@ -439,6 +448,8 @@ def generate_report(
             "reuse": reusable_figures(out / FIGURES, key) if key is not None else None,
             "workers": workers,
         }
+        if drawer is not None:  # the writers' templates compiled here first: it still warms up
+            prepare_writers()
         rep = drawer.build(**inputs) if drawer is not None else None
     finally:
         if drawer is not None:
@@ -448,6 +459,13 @@ def generate_report(
 
         rep = build_report(**inputs)
     return rep, write_report(rep, out, key)
+
+
+def prepare_writers() -> None:
+    """The report's templates compiled (:func:`pinstt_cli.outputs.report.writers.prepare`)."""
+    from ..outputs.report.writers import prepare
+
+    prepare()
 
 
 def figure_workers() -> int:

@@ -16,6 +16,11 @@ process, where its error is raised as it would have been without the drawer; a f
 fails (``OSError``: no process or memory to spare) gives no drawer. Nothing bounds the build's
 time there any more than here: a drawer that ends without answering is seen at once (its
 sentinel), and one left running when this process stops waiting (an error, a Ctrl-C) is ended.
+
+``pinstt report`` forks its drawer earlier still, as the command line's package is imported
+(:func:`start_early`, from :mod:`pinstt_cli.cli`): matplotlib's import then overlaps the
+command line's own imports (typer, rich, the commands) too; :func:`take_early` hands it to
+:func:`~.artifacts.generate_report`, and one never taken is ended at exit.
 """
 
 from __future__ import annotations
@@ -25,13 +30,15 @@ from typing import Any
 
 
 class Drawer:
-    """A forked process that warms matplotlib up, then builds one report (see the module)."""
+    """A forked process that warms matplotlib up, then builds one report (see the module).
+    ``workers``: the processes its figures are drawn on, decided when it was started."""
 
-    def __init__(self, proc: Any, send: Any, recv: Any) -> None:
+    def __init__(self, proc: Any, send: Any, recv: Any, workers: int) -> None:
         self._proc, self._send, self._recv = proc, send, recv
+        self.workers = workers
 
     @classmethod
-    def start(cls) -> Drawer | None:
+    def start(cls, workers: int = 2) -> Drawer | None:
         """The drawer, forked now; None when the fork fails."""
         import gc
         import multiprocessing
@@ -53,7 +60,7 @@ class Drawer:
             return None
         args_recv.close()
         rep_send.close()
-        return cls(proc, args_send, rep_recv)
+        return cls(proc, args_send, rep_recv, workers)
 
     def build(self, **kwargs: Any) -> Any:
         """``build_report(**kwargs)`` built by the drawer, or None (then build it here)."""
@@ -84,6 +91,33 @@ class Drawer:
             self._proc.terminate()
         self._proc.join()
         gc.unfreeze()
+
+
+_EARLY: list[Drawer] = []  # the drawer start_early forked, until taken
+
+
+def start_early(workers: int) -> None:
+    """Fork the drawer of the report this process will build now (:func:`take_early` gives
+    it), its figures to be drawn on ``workers`` processes; one never taken is ended at exit
+    (before multiprocessing's own exit handler, which would wait for it)."""
+    import atexit
+
+    if _EARLY:
+        return
+    drawer = Drawer.start(workers)
+    if drawer is not None:
+        _EARLY.append(drawer)
+        atexit.register(_end_early)
+
+
+def take_early() -> Drawer | None:
+    """The drawer :func:`start_early` forked (once; None if none)."""
+    return _EARLY.pop() if _EARLY else None
+
+
+def _end_early() -> None:
+    while _EARLY:
+        _EARLY.pop().close()
 
 
 def _draw(recv: Any, send: Any) -> None:

@@ -21,6 +21,15 @@ def markdown(report: Any, figure_dir: str = "figures") -> str:
     return _environment().get_template("report.md.j2").render(r=report, figure_dir=figure_dir)
 
 
+def prepare() -> None:
+    """Compile both templates now (jinja2 imported, each template made into code once a
+    process, about 0.05 s of CPU): ``pinstt report`` does it while its figures are drawn
+    elsewhere (:mod:`pinstt_cli.pipeline.drawer`), not after."""
+    env = _environment()
+    for name in ("report.html.j2", "report.md.j2"):
+        env.get_template(name)
+
+
 @cache
 def _environment() -> Any:
     import jinja2
