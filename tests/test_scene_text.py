@@ -43,7 +43,7 @@ def _check(ros, subs, prefixes, palettes, obs) -> str:
     for q, i in enumerate(idx):
         t, ns = times[q], 10**9 + int(round(times[q] * 1e9))
         pts = [[vec3(r.x[0, k, :2]) for k in range(0, i + 1, 5)] for r in ros]
-        text = [json.dumps(p, separators=(",", ":")) for p in pts]
+        text = [[json.dumps(v, separators=(",", ":")) for v in p] for p in pts]
         got = scenes.message(ns, q, text, [], [])
         assert got == _old_scene(ns, t, i, ros, subs, prefixes, palettes, obs, pts)
     return got
@@ -207,5 +207,5 @@ def test_moving_obstacles_bytes_pinned() -> None:
     )
     ro = simulate(straight_tube(spec), rollouts=1, record_every=50)
     scenes = SceneText([(ro, spec, "", SCENE_PALETTE)], obs, [0], 0.1, [0.25], [0])
-    text = scenes.message(ns, 0, ["[]"], [], [])
+    text = scenes.message(ns, 0, [[]], [], [])
     assert PINNED[0] + "," + PINNED[1] in text

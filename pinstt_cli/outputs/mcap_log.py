@@ -65,6 +65,7 @@ fail a CRC (chunks, data section, summary: every byte is covered), or lack the p
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from pathlib import Path
@@ -281,7 +282,7 @@ def write_rollouts(
                 if q is None:
                     continue
                 start = max(0, q + 1 - TRAIL_POINTS)
-                points = ["[" + ",".join(p[start : q + 1]) + "]" for p in trails]
+                points = [p[start : q + 1] for p in trails]
                 visit_ents, deletions = (
                     visit_parts(ns, t, q, spec.task, schedule, period, taus, branches)
                     if schedule else ([], [])
@@ -420,16 +421,16 @@ def start_log(fh: Any, spec: Any, meta: dict[str, str], log_start_ns: int) -> tu
 
     w = Writer(fh, compression=CompressionType.ZSTD, enable_data_crcs=True)
     w.start(profile="", library=f"pinstt {__version__}")
-    s_state = w.register_schema("pinstt.State", "jsonschema", _dump(STATE_SCHEMA))
-    s_scene = w.register_schema("foxglove.SceneUpdate", "jsonschema", _dump(scene_update_schema()))
-    s_sum = w.register_schema("pinstt.Summary", "jsonschema", _dump(SUMMARY_SCHEMA))
+    s_state = w.register_schema("pinstt.State", "jsonschema", _schema_data("state"))
+    s_scene = w.register_schema("foxglove.SceneUpdate", "jsonschema", _schema_data("scene"))
+    s_sum = w.register_schema("pinstt.Summary", "jsonschema", _schema_data("summary"))
     c_state = w.register_channel(STATE_TOPIC, "json", s_state)
     c_scene = w.register_channel(SCENE_TOPIC, "json", s_scene)
     c_sum = w.register_channel(SUMMARY_TOPIC, "json", s_sum)
     w.add_metadata(METADATA_NAME, meta)
     seq = 0
     if spec.task.grid_map is not None:
-        s_map = w.register_schema("foxglove.Grid", "jsonschema", _dump(grid_schema()))
+        s_map = w.register_schema("foxglove.Grid", "jsonschema", _schema_data("grid"))
         c_map = w.register_channel(MAP_TOPIC, "json", s_map)
         start = int(log_start_ns)
         w.add_message(c_map, start, _dump(map_grid(start, spec.task.grid_map)), start, seq)
@@ -485,6 +486,16 @@ def _trail_points(ro: Any, scene_idx: list[int], last: int) -> list[str]:
     cols = [texts(c) if all(map(math.isfinite, c)) else [json.dumps(v) for v in c]
             for c in xyz_columns(ro.x[0, at, : ro.n])]  # fmt: skip
     return [f'{{"x":{x},"y":{y},"z":{z}}}' for x, y, z in zip(*cols, strict=True)]
+
+
+@functools.cache
+def _schema_data(which: str) -> bytes:
+    """A channel's schema as the log embeds it (compact JSON), encoded once a process: the
+    vendored Foxglove files are read and the schemas encoded once, not once per log."""
+    schema = {"state": STATE_SCHEMA, "summary": SUMMARY_SCHEMA}.get(which)
+    if schema is None:
+        schema = scene_update_schema() if which == "scene" else grid_schema()
+    return _dump(schema)
 
 
 def _dump(obj: Any) -> bytes:

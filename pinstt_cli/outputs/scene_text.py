@@ -305,22 +305,25 @@ class SceneText:
             self._block = (q0, done)
         return done[q - q0]
 
-    def message(self, ns: int, q: int, trails: list[str], visit_ents: list[dict],
+    def message(self, ns: int, q: int, trails: list[list[str]], visit_ents: list[dict],
                 deletions: list[dict]) -> str:  # fmt: skip
-        """The q-th scene (log time ns); ``trails``: per agent, the JSON text of rollout 0's
-        trail points."""
-        parts: list[str] = []
+        """The q-th scene (log time ns); ``trails``: per agent, the JSON texts of rollout 0's
+        trail points. Made by one join: a trail's points (most of a scene's bytes) are copied
+        once into the message."""
+        head = _stamp_text(ns)
+        out = ['{"deletions":', dumps(deletions) if deletions else "[]", ',"entities":[']
         for a, ents in enumerate(self._texts(ns, q)):
             ro, _sub, prefix, pal = self.agents[a]
-            parts.extend(ents)
+            if a:
+                out.append(",")
+            out.append(head + ("," + head).join(ents))  # each entity's text after its timestamp
             trail = self._trail(ns, a, ro, prefix, pal, a == 0)  # the points: spliced text
-            if trail.exact:
-                parts.append(trail.splice([trails[a]]))
+            if trail.exact and len(trail.pieces) == 2:  # one slot: the points' list
+                out += ["," + head + trail.pieces[0] + "[", ",".join(trails[a]),
+                        "]" + trail.pieces[1]]  # fmt: skip
             else:  # a prefix holding a stand-in's text: the points decoded and encoded again
-                parts.append(trail.tail_of([json.loads(trails[a])]))
-        head = _stamp_text(ns)
-        ents = head + ("," + head).join(parts)  # each entity's text after its timestamp
-        if visit_ents:
-            ents += "," + ",".join(dumps(e) for e in visit_ents)
-        dels = dumps(deletions) if deletions else "[]"
-        return '{"deletions":' + dels + ',"entities":[' + ents + "]}"
+                points = json.loads("[" + ",".join(trails[a]) + "]")
+                out.append("," + head + trail.tail_of([points]))
+        out.extend("," + dumps(e) for e in visit_ents)
+        out.append("]}")
+        return "".join(out)
