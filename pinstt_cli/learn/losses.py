@@ -344,6 +344,9 @@ def _rows(p: LossProblem, a: int, b: int) -> LossProblem:
 
 def _obstacle_argument(c: torch.Tensor, r: torch.Tensor, p: LossProblem, a: int, b: int):
     """margin + r - d(c, U_j) for the points a..b-1 and every obstacle: (b - a, K)."""
+    if a == 0 and b == p.margin.shape[0]:  # every point (one chunk, the common case): the
+        # same values without the per-point fields sliced and the problem copied each epoch
+        return p.margin[:, None] + r[:, None] - obstacle_distance(c, p)
     return p.margin[a:b, None] + r[a:b, None] - obstacle_distance(c[a:b], _rows(p, a, b))
 
 

@@ -122,8 +122,10 @@ class Team:
                         res[0].backward()
                     res = _per_point(_detached(res))
                 here = self.pairs.state(k)
-                kept = None if here is None else (here[0].detach(), here[1].detach())
-                self.cache[k] = (_detached(res), ok, kept)
+                if len(self.trainers) > 1:  # one robot's is never read (met ends the loop;
+                    # a refinement invalidates): not detached term by term each epoch
+                    kept = None if here is None else (here[0].detach(), here[1].detach())
+                    self.cache[k] = (_detached(res), ok, kept)
             else:
                 res, ok, here = self.cache[k]
             per.append(res)

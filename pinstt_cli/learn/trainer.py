@@ -194,6 +194,7 @@ class Trainer:
         self.sizes = [1, *self.hidden, n + 1]
         params = init_parameters(self.sizes, seed, dtype, device)
         self.shapes = [tuple(q.shape) for q in params]
+        self.sizes_flat = [math.prod(shape) for shape in self.shapes]
         self.theta = torch.cat([q.reshape(-1) for q in params]).requires_grad_(True)
         self.exact = tube.boundary == "exact"
         self.bc = Boundary.from_spec(spec, base)  # base: a route's spline (hard tasks)
@@ -312,11 +313,11 @@ class Trainer:
         return int(new.size + tighten.sum())
 
     def effective(self) -> tuple[list[Any], list[Any]]:
-        views, at = [], 0
-        for shape in self.shapes:
-            size = math.prod(shape)
-            views.append(self.theta[at : at + size].view(shape))
-            at += size
+        # one split of theta, not a slice per tensor: its backward concatenates the pieces'
+        # gradients in one node, where each slice's padded its own to theta's size with
+        # zeros to be summed (x + 0 = x: the same gradient in fewer operations an epoch)
+        pieces = self.theta.split(self.sizes_flat)
+        views = [q.view(shape) for q, shape in zip(pieces, self.shapes, strict=True)]
         ws, bs = views[0::2], views[1::2]
         ws[-1] = ws[-1] * self.out_scale[:, None]
         bs[-1] = bs[-1] * self.out_scale

@@ -3,6 +3,7 @@ the workspace margin, the straight-line check and polyline thinning (see the pac
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Callable
@@ -270,15 +271,25 @@ def _grid_clearance(grid: _Grid, shapes: _Shapes, cap: float) -> np.ndarray:
 
 
 def _corner_lower_bound(grid: _Grid, clr: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """A lower bound of the clearance at points x (S, n) from 1-Lipschitz node values."""
+    """A lower bound of the clearance at points x (S, n) from 1-Lipschitz node values: the
+    best over the 2^n corners of each point's cell of clr(node) - ||x - node||.
+
+    The corners are taken in one (2^n, S, n) array (each entry the same operations as one
+    corner at a time, and the max is exact, so the same floats in a few numpy calls: the
+    route searches' shortcut checks call this thousands of times on a few points)."""
     shp = np.array(grid.shape)
     i0 = np.clip(np.floor((x - grid.origin) / grid.h).astype(int), 0, shp - 2)
-    best = np.full(len(x), -np.inf)
-    for corner in itertools.product((0, 1), repeat=grid.n):
-        idx = i0 + np.array(corner)
-        val = clr[tuple(idx.T)] - np.linalg.norm(x - grid.coords(idx), axis=-1)
-        best = np.maximum(best, val)
-    return best
+    idx = i0[None] + _corners(grid.n)[:, None, :]
+    val = clr[tuple(np.moveaxis(idx, -1, 0))] - np.linalg.norm(x - grid.coords(idx), axis=-1)
+    return val.max(axis=0) if len(x) else np.full(0, -np.inf)
+
+
+@functools.cache
+def _corners(n: int) -> np.ndarray:
+    """The 2^n corner offsets of a cell, (2^n, n), in itertools.product order."""
+    out = np.array(list(itertools.product((0, 1), repeat=n)), dtype=int)
+    out.setflags(write=False)
+    return out
 
 
 def _segment_samples(p: np.ndarray, q: np.ndarray, spacing: float) -> np.ndarray:
