@@ -223,3 +223,31 @@ def test_an_early_drawer_not_used_is_ended(tmp_path: Path, arg, says) -> None:
     assert res.returncode == 2, res.stderr
     assert says in res.stdout + res.stderr
     assert "Traceback" not in res.stderr
+
+
+def test_a_drawer_whose_parent_dies_ends(tmp_path: Path) -> None:
+    """A parent gone without a word (killed: no handler runs) closes the drawer's pipe: the
+    drawer ends after its warm-up. Before, the drawer held its own copy of the parent's end
+    of that pipe, and waited on it for ever."""
+    import subprocess
+    import sys
+    import time
+
+    code = (
+        "import os\n"
+        "from pinstt_cli.pipeline.drawer import Drawer\n"
+        "d = Drawer.start()\n"
+        "print(d._proc.pid, flush=True)\n"
+        "os._exit(0)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)  # fmt: skip
+    pid = int(res.stdout.split()[0])
+    for _ in range(1200):  # up to a minute, in steps (a bound, not a timing)
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.05)
+    os.kill(pid, 9)
+    raise AssertionError(f"the drawer {pid} outlived its parent")

@@ -25,6 +25,7 @@ command line's own imports (typer, rich, the commands) too; :func:`take_early` h
 
 from __future__ import annotations
 
+import contextlib
 import os
 from typing import Any
 
@@ -47,7 +48,8 @@ class Drawer:
         args_recv, args_send = ctx.Pipe(duplex=False)
         rep_recv, rep_send = ctx.Pipe(duplex=False)
         # not a daemon: a daemonic process may not fork, and the drawer forks one worker
-        proc = ctx.Process(target=_draw, args=(args_recv, rep_send), daemon=False)
+        ours = (args_send, rep_recv)  # closed in the drawer: this process's death is its EOF
+        proc = ctx.Process(target=_draw, args=(args_recv, rep_send, ours), daemon=False)
         # the objects of both processes moved out of the collector's reach while both live
         # (the gc module's documented use of freeze() before fork): no copied pages
         gc.freeze()
@@ -120,11 +122,15 @@ def _end_early() -> None:
         _EARLY.pop().close()
 
 
-def _draw(recv: Any, send: Any) -> None:
+def _draw(recv: Any, send: Any, parents: tuple[Any, ...] = ()) -> None:
     """The drawer: warm up, read the arguments, send ``(True, Report)``, or ``(False, None)``
     when it raised (this process then builds it and raises the error). No arguments (the
-    parent closed its end: bad input, an error): it ends. A Ctrl-C reaches this process too
-    (the terminal's process group): it ends quietly, the parent reports it."""
+    parent closed its end or died: bad input, an error): it ends; so it first closes its
+    copies of the parent's ends (``parents``), which would keep its own pipe open for ever. A
+    Ctrl-C reaches this process too (the terminal's process group): it ends quietly, the
+    parent reports it."""
+    for end in parents:
+        end.close()
     try:
         try:
             from ..outputs.figures.style import warm_up
@@ -145,7 +151,8 @@ def _draw(recv: Any, send: Any) -> None:
         try:
             send.send(result)
         except Exception:  # noqa: BLE001 - a report that does not pickle: built there
-            send.send((False, None))
+            with contextlib.suppress(OSError):  # (the parent gone: no one to tell)
+                send.send((False, None))
     except KeyboardInterrupt:
         os._exit(130)  # no traceback from multiprocessing's bootstrap
     finally:
