@@ -115,7 +115,11 @@ def test_stopped_robots_with_a_heading_and_a_moving_obstacle(tmp_path, monkeypat
          "motion": {"oscillate": {"axis": 0, "amplitude": 0.5, "period": 1.0}}}]  # fmt: skip
     spec = spec_from_dict(data)
     ro = simulate(straight_tube(spec), spec, rollouts=4, seed=3, record_every=2)
-    assert (ro.last < ro.t.size - 1).any()  # a robot stopped: drawn red after
+    stops = sorted(ro.last.tolist())  # stopped robots: drawn red after
+    assert stops[-1] < ro.t.size - 1 and stops[0] < stops[-1] // 2, stops
+    # blocks of stops[0] samples: a rollout stops at a block's first sample, the others inside
+    # a block or before it (then left out of it)
+    monkeypatch.setattr(mcap_log, "STATE_BLOCK", 4 * stops[0])
     assert _check(tmp_path, ro, spec) > BLOCK_SCENES  # every sample logged
     _check(tmp_path, ro, spec, log_rate=50.0)
 

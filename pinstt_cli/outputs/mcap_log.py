@@ -456,14 +456,19 @@ def _state_texts(
     ro: Any, logged: list[int], last: list[int], ids: list[int], vec: Any, agent: str = ""
 ) -> list[list[bytes]]:
     """Per recorded sample of ``logged``, its state messages (one per rollout still running;
-    ``agent``: the field that names the agent, a JSON fragment, "" for one robot's)."""
+    ``agent``: the field that names the agent, a JSON fragment, "" for one robot's). Only the
+    rollouts still running at the first of them are taken from the arrays."""
     if not logged:
         return []
+    rows = [row for row in range(ro.count) if last[row] >= logged[0]]
+    if not rows:
+        return [[] for _ in logged]
     idx = np.asarray(logged, dtype=np.intp)
+    at = np.ix_(np.asarray(rows, dtype=np.intp), idx)
     n = ro.n
-    xs, us = ro.x[:, idx].tolist(), ro.u[:, idx].tolist()
-    size = idx.size  # e1 and clearance of rollout row r at the j-th sample: [r * size + j]
-    e1s, cls = _texts(ro.e1[:, idx].reshape(-1)), _texts(ro.clearance[:, idx].reshape(-1))
+    xs, us = ro.x[at].tolist(), ro.u[at].tolist()
+    size = idx.size  # e1 and clearance of the p-th of rows at the j-th sample: [p * size + j]
+    e1s, cls = _texts(ro.e1[at].reshape(-1)), _texts(ro.clearance[at].reshape(-1))
     ts, radii = _texts(ro.t[idx]), _texts(ro.radius[idx])
     centers = [vec(c) for c in ro.center[idx].tolist()]
     out = []
@@ -471,9 +476,9 @@ def _state_texts(
         tpart = f'{{"t":{ts[j]},{agent}"rollout":'
         cpart = f',"center":{centers[j]},"radius":{radii[j]},"e1":'
         out.append([
-            f'{tpart}{ids[row]},"x":{vec(x)},"y":{vec(x[:n])},"u":{vec(us[row][j])}'
-            f'{cpart}{e1s[row * size + j]},"clearance":{cls[row * size + j]}}}'.encode()
-            for row in range(ro.count) if i <= last[row] for x in (xs[row][j],)
+            f'{tpart}{ids[row]},"x":{vec(x)},"y":{vec(x[:n])},"u":{vec(us[p][j])}'
+            f'{cpart}{e1s[p * size + j]},"clearance":{cls[p * size + j]}}}'.encode()
+            for p, row in enumerate(rows) if i <= last[row] for x in (xs[p][j],)
         ])  # fmt: skip
     return out
 
