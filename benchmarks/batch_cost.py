@@ -47,6 +47,7 @@ PARTS = (  # (module, function, label): each timed where the pipeline looks it u
     ("pinstt_cli.outputs.mcap_log", "write_rollouts", "  write_rollouts()"),
     ("pinstt_cli.pipeline.stages", "_report_stage", "report stage"),
     ("pinstt_cli.learn.checkpoint", "load_tube", "load_tube (record's tube hash)"),
+    ("pinstt_cli.learn.checkpoint", "checkpoint_sha256", "checkpoint_sha256 (record's tube hash)"),
 )
 
 
@@ -67,7 +68,9 @@ def instrument(acc: dict[str, float]) -> None:
         setattr(mod, name, timed)
 
     for modname, name, label in PARTS:
-        wrap(importlib.import_module(modname), name, label)
+        mod = importlib.import_module(modname)
+        if hasattr(mod, name):  # an older tree may lack a part
+            wrap(mod, name, label)
     stages = importlib.import_module("pinstt_cli.pipeline.stages")
     for key in list(stages._STAGE_FUNCS):  # the runner calls them through this table
         stages._STAGE_FUNCS[key] = getattr(stages, f"_{key}_stage")

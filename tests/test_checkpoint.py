@@ -284,3 +284,32 @@ def test_pinstt_verify_refuses_corrupt_checkpoint(tmp_path):
     assert res.exit_code == 2
     assert "not a valid pinstt tube checkpoint" in res.output
     assert not (tmp_path / "c.json").exists()
+
+
+@pytest.mark.parametrize("source", ["random", "stl-five-stage", "fleet-swap-8"])
+def test_checkpoint_sha256_is_the_loaded_tubes_hash(tmp_path, trained, source):
+    """What save_tube remembers of a file is what loading it gives (a tube with a base curve
+    and a fleet too), and a file whose bytes change is read and checked again."""
+    tube = _tube() if source == "random" else trained(source).tube
+    path = save_tube(tube, tmp_path / "tube.pt")
+    remembered = checkpoint.checkpoint_sha256(path)
+    checkpoint._CONTENT_BY_BYTES.clear()
+    assert remembered == checkpoint.checkpoint_sha256(path) == load_tube(path).sha256
+    assert remembered == tube.sha256
+
+
+def test_checkpoint_sha256_of_a_changed_file_is_its_own(tmp_path):
+    path = save_tube(_tube(), tmp_path / "tube.pt")
+    before = checkpoint.checkpoint_sha256(path)  # remembered
+    obj = tube_to_dict(_tube())
+    obj["weights"][0][0, 0] += 1e-3
+    _write(_resign(obj), path)  # another valid tube under the same name (a stale record's)
+    assert checkpoint.checkpoint_sha256(path) == load_tube(path).sha256 != before
+    _write(tube_to_dict(_tube()) | {"payload_sha256": "0" * 64}, path)  # tampered
+    with pytest.raises(ArtifactError, match="checksum mismatch"):
+        checkpoint.checkpoint_sha256(path)
+    path.write_bytes(b"")
+    with pytest.raises(ArtifactError, match="empty"):
+        checkpoint.checkpoint_sha256(path)
+    with pytest.raises(ArtifactError, match="no such file"):
+        checkpoint.checkpoint_sha256(tmp_path / "none.pt")

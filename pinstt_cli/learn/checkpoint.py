@@ -87,6 +87,8 @@ def file_sha256(path: str | Path) -> str:
 
 def _plain(obj: Any, where: str = "metadata") -> Any:
     """Plain, torch.load(weights_only=True)-safe data: numpy scalars and tuples converted."""
+    if type(obj) is float:  # most of a training record (its histories): kept as it is
+        return obj
     if obj is None or isinstance(obj, bool | str):
         return obj
     if isinstance(obj, int | np.integer):
@@ -96,7 +98,8 @@ def _plain(obj: Any, where: str = "metadata") -> Any:
     if isinstance(obj, dict):
         return {str(k): _plain(v, f"{where}.{k}") for k, v in obj.items()}
     if isinstance(obj, list | tuple):
-        return [_plain(v, f"{where}[]") for v in obj]
+        inner = f"{where}[]"
+        return [v if type(v) is float else _plain(v, inner) for v in obj]
     if isinstance(obj, np.ndarray):
         return _plain(obj.tolist(), where)
     raise TypeError(f"{where}: {type(obj).__name__} cannot be stored in a checkpoint")
@@ -116,7 +119,7 @@ def timeless(record: Any) -> Any:
     if isinstance(record, dict):
         return {k: timeless(v) for k, v in record.items() if k not in TIMING_KEYS}
     if isinstance(record, list):
-        return [timeless(v) for v in record]
+        return [v if type(v) is float else timeless(v) for v in record]
     return record
 
 
@@ -227,9 +230,38 @@ def save_tube(tube: Tube | FleetTube, path: str | Path) -> Path:
     obj = checkpoint_dict(tube)
     buf = io.BytesIO()
     torch.save(obj, buf)
+    raw = buf.getvalue()
     with atomic_open(path, "wb") as fh:
-        fh.write(buf.getvalue())
+        fh.write(raw)
+    _remember(hashlib.sha256(raw).hexdigest(), tube.sha256)
     return Path(path)
+
+
+# tube.sha256 of the checkpoints this process wrote or read, by the sha256 of their bytes (a
+# function of the bytes; any other file, tampered or stale, misses and is checked in full)
+_CONTENT_BY_BYTES: dict[str, str] = {}
+_REMEMBERED = 256  # a batch worker's recent runs; the oldest dropped first
+
+
+def _remember(bytes_sha: str, content_sha: str) -> None:
+    _CONTENT_BY_BYTES.pop(bytes_sha, None)
+    _CONTENT_BY_BYTES[bytes_sha] = content_sha
+    while len(_CONTENT_BY_BYTES) > _REMEMBERED:
+        del _CONTENT_BY_BYTES[next(iter(_CONTENT_BY_BYTES))]
+
+
+def checkpoint_sha256(path: str | Path) -> str:
+    """``load_tube(path).sha256`` (the tube's content hash, what certificates name), without
+    building the tube again when this process wrote or read these very bytes: the file is
+    read and its bytes hashed each time, so a changed file is never given an old hash.
+    Raises ArtifactError as :func:`load_tube` does."""
+    raw = _read_checkpoint(Path(path))
+    key = hashlib.sha256(raw).hexdigest()
+    sha = _CONTENT_BY_BYTES.get(key)
+    if sha is None:
+        sha = tube_from_bytes(raw, source=str(path)).sha256
+        _remember(key, sha)
+    return sha
 
 
 def load_tube(path: str | Path, spec: Spec | None = None) -> Any:
@@ -241,7 +273,11 @@ def load_tube(path: str | Path, spec: Spec | None = None) -> Any:
     Raises ArtifactError (exit 2) with the reason for anything that is not a valid pinstt
     tube; never executes code from the file.
     """
-    p = Path(path)
+    return tube_from_bytes(_read_checkpoint(Path(path)), source=str(path), spec=spec)
+
+
+def _read_checkpoint(p: Path) -> bytes:
+    """A checkpoint's bytes; ArtifactError when missing, a folder, too large or unreadable."""
     if not p.exists():
         raise ArtifactError(f"{p}: no such file")
     if p.is_dir():
@@ -255,7 +291,7 @@ def load_tube(path: str | Path, spec: Spec | None = None) -> Any:
         raw = p.read_bytes()
     except OSError as exc:
         raise ArtifactError(f"{p}: cannot read: {exc.strerror or exc}") from None
-    return tube_from_bytes(raw, source=str(p), spec=spec)
+    return raw
 
 
 def tube_from_bytes(raw: bytes, source: str = "<checkpoint>", spec: Spec | None = None) -> Any:

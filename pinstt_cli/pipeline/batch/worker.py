@@ -145,10 +145,10 @@ def _tube_sha256(out_dir: str, train: dict[str, Any]) -> str | None:
     if "tube.pt" not in train.get("outputs", {}):
         return None
     from ...errors import ArtifactError
-    from ...learn.checkpoint import load_tube
+    from ...learn.checkpoint import checkpoint_sha256
 
-    try:
-        return load_tube(os.path.join(out_dir, "tube.pt")).sha256
+    try:  # the file read and hashed; built and checked again unless this process wrote it
+        return checkpoint_sha256(os.path.join(out_dir, "tube.pt"))
     except ArtifactError:
         return None
 
