@@ -35,16 +35,16 @@ def run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 
 @pytest.fixture
 def answers(monkeypatch: pytest.MonkeyPatch) -> list[bool]:
-    """One entry per Drawer.build: whether the drawer gave the report."""
+    """One entry per Drawer.result asked for: whether the drawer gave the report."""
     seen: list[bool] = []
-    real = drawer.Drawer.build
+    real = drawer.Drawer.result
 
-    def build(self, **kwargs):  # noqa: ANN001, ANN202
-        rep = real(self, **kwargs)
+    def result(self):  # noqa: ANN001, ANN202
+        rep = real(self)
         seen.append(rep is not None)
         return rep
 
-    monkeypatch.setattr(drawer.Drawer, "build", build)
+    monkeypatch.setattr(drawer.Drawer, "result", result)
     return seen
 
 
@@ -251,3 +251,46 @@ def test_a_drawer_whose_parent_dies_ends(tmp_path: Path) -> None:
         time.sleep(0.05)
     os.kill(pid, 9)
     raise AssertionError(f"the drawer {pid} outlived its parent")
+
+
+def test_a_certificate_the_proof_does_not_give_is_built_here(
+    tmp_path: Path, answers, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The drawer builds the report of the certificate as its file says while it is proved
+    again here; a file edited into "certified" (consistent, re-hashed) is refused by the
+    proof, so the drawer's report is not used (never asked for) and the one built here says
+    "not certified for this tube", as with one process."""
+    import json
+
+    from verify_helpers import make_spec as verify_spec
+    from verify_helpers import straight_tube as verify_tube
+
+    from pinstt_cli.proof.certificate import payload_sha256
+    from pinstt_cli.proof.verification import verify
+
+    stand_in_png(monkeypatch)
+    rock = {"name": "rock", "ball": {"center": [5.0, 0.0], "radius": 0.6}}
+    tube = verify_tube(verify_spec(obstacles=[rock]))
+    cert = verify(tube)
+    assert cert.status == "violated"
+    tube_path = save_tube(tube, tmp_path / "tube.pt")
+    data = json.loads(cert.to_json())
+    rows = [{**c, "status": "proved", "min_margin": abs(c["min_margin"] or 1.0)}
+            for c in data["constraints"]]  # fmt: skip
+    speeds = [{**v, "status": "proved"} for v in data["speed_limits"]]
+    forged = {**data, "status": "certified", "counterexample": None, "constraints": rows,
+              "unproved_pieces": [], "reason": None, "speed_limits": speeds}  # fmt: skip
+    forged.pop("payload_sha256")
+    forged["payload_sha256"] = payload_sha256(forged)
+    cert_path = tmp_path / "forged.json"
+    cert_path.write_text(json.dumps(forged))
+    reports = {}
+    for workers in (2, 1):
+        out = tmp_path / f"w{workers}"
+        reports[workers], _ = generate_report(tube=tube_path, certificate=cert_path, out_dir=out,
+                                              animate=False, workers=workers)  # fmt: skip
+        _clean()
+    assert answers == []  # the guess was wrong: the drawer's report never asked for
+    assert reports[2] == reports[1]
+    assert any("not certified for this tube" in w for w in reports[2].warnings)
+    assert _files(tmp_path / "w2") == _files(tmp_path / "w1")

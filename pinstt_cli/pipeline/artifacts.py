@@ -409,9 +409,9 @@ def generate_report(
         workers = drawer.workers
     workers = figure_workers() if workers is None else workers
     # with a core free and figures to draw (a manifest may mean nothing to draw): a forked
-    # process imports matplotlib while this one loads and proves, then builds the report
-    # (.drawer); a fork that fails: matplotlib imported while a forked process proves the
-    # certificate again (.beside)
+    # process imports matplotlib while this one loads, then builds the report while this one
+    # proves (.drawer); a fork that fails: matplotlib imported while a forked process proves
+    # the certificate again (.beside)
     drawing = figures and workers > 1 and not (out / FIGURES / MANIFEST).is_file()
     if drawer is not None and not (figures and workers > 1):
         drawer.close()
@@ -425,40 +425,82 @@ def generate_report(
             run_dir, tube=tube, certificate=certificate, rollout=rollout, spec=spec
         )
         check_outputs(out, (HTML, MARKDOWN), figures)
-        if drawer is None and drawing:
+        guess: tuple[str | None, dict[str, Any]] | None = None
+        if drawer is not None:
+            # the drawer builds, while the certificate is proved again here, the report of
+            # the certificate (and run.json) as their files say; it is used only if the
+            # proofs leave every input as guessed (below), else built here
+            guess = _report_inputs(art, out, animate, figures, workers, snapshot=True)
+            drawer.send(**guess[1])
+            recheck_certificate(art)
+        elif drawing:
             from ..outputs.figures.style import warm_up
 
             recheck_certificate(art, meanwhile=warm_up)
         else:
             recheck_certificate(art)
         reprove_infeasibility(art)
-        key = figures_key(art, animate) if figures else None
-        inputs = {
-            "spec": art.spec,
-            "tube": art.tube,
-            "certificate": art.certificate,
-            "certificate_problem": art.certificate_problem,
-            "rollouts": art.rollouts,
-            "run": art.run,
-            "missing": art.missing,
-            "warnings": art.warnings,
-            "sources": art.sources,
-            "animate": animate,
-            "figures": figures,
-            "reuse": reusable_figures(out / FIGURES, key) if key is not None else None,
-            "workers": workers,
-        }
-        if drawer is not None:  # the writers' templates compiled here first: it still warms up
-            prepare_writers()
-        rep = drawer.build(**inputs) if drawer is not None else None
+        key, inputs = _report_inputs(art, out, animate, figures, workers, known=guess)
+        rep = None
+        if drawer is not None:
+            prepare_writers()  # the templates compiled here while the drawer draws
+            if guess is not None and _same_inputs(guess[1], inputs):
+                rep = drawer.result()
     finally:
         if drawer is not None:
             drawer.close()
-    if rep is None:  # no drawer, or it gave no report: built here (its error raised here)
+    if rep is None:  # no drawer, another guess, or no report: built here (its error raised here)
         from ..outputs.report import build_report
 
         rep = build_report(**inputs)
     return rep, write_report(rep, out, key)
+
+
+def _report_inputs(
+    art: Artifacts,
+    out: Path,
+    animate: bool,
+    figures: bool,
+    workers: int,
+    snapshot: bool = False,
+    known: tuple[str | None, dict[str, Any]] | None = None,
+) -> tuple[str | None, dict[str, Any]]:
+    """(the figures' key, ``build_report``'s arguments) of ``art`` now. ``snapshot``: the
+    lists and run.json data copied (the re-checks change them in place; the certificate
+    they replace); ``known``: an earlier answer, whose reusable figures stand for this key
+    when it is the same."""
+    import copy
+
+    key = figures_key(art, animate) if figures else None
+    if known is not None and known[0] == key:
+        reuse = known[1]["reuse"]
+    else:
+        reuse = reusable_figures(out / FIGURES, key) if key is not None else None
+    inputs = {
+        "spec": art.spec,
+        "tube": art.tube,
+        "certificate": art.certificate,
+        "certificate_problem": art.certificate_problem,
+        "rollouts": art.rollouts,
+        "run": copy.deepcopy(art.run) if snapshot else art.run,
+        "missing": list(art.missing) if snapshot else art.missing,
+        "warnings": list(art.warnings) if snapshot else art.warnings,
+        "sources": dict(art.sources) if snapshot else art.sources,
+        "animate": animate,
+        "figures": figures,
+        "reuse": reuse,
+        "workers": workers,
+    }
+    return key, inputs
+
+
+def _same_inputs(guess: dict[str, Any], inputs: dict[str, Any]) -> bool:
+    """Every argument the same object or equal (the spec, the tube and the rollouts are the
+    same objects; a NaN anywhere else only makes the report be built again)."""
+    return guess.keys() == inputs.keys() and all(
+        guess[k] is inputs[k] or (type(guess[k]) is type(inputs[k]) and guess[k] == inputs[k])
+        for k in inputs
+    )
 
 
 def prepare_writers() -> None:

@@ -37,6 +37,8 @@ class Drawer:
     def __init__(self, proc: Any, send: Any, recv: Any, workers: int) -> None:
         self._proc, self._send, self._recv = proc, send, recv
         self.workers = workers
+        self._thread: Any = None  # writing the arguments (send)
+        self._sent = False
 
     @classmethod
     def start(cls, workers: int = 2) -> Drawer | None:
@@ -66,14 +68,40 @@ class Drawer:
 
     def build(self, **kwargs: Any) -> Any:
         """``build_report(**kwargs)`` built by the drawer, or None (then build it here)."""
-        from multiprocessing.connection import wait
+        self.send(**kwargs)
+        return self.result()
+
+    def send(self, **kwargs: Any) -> None:
+        """Give the drawer ``build_report``'s arguments: pickled here, now (what they hold may
+        change after), written by a thread (the pipe takes them as the drawer reads, once it
+        has warmed up), so that this process goes on meanwhile."""
+        import threading
+        from multiprocessing.reduction import ForkingPickler
 
         try:
-            self._send.send(kwargs)
-        except Exception:  # noqa: BLE001 - an argument that does not pickle, a dead drawer
-            return None
+            data = bytes(ForkingPickler.dumps(kwargs))
+        except Exception:  # noqa: BLE001 - an argument that does not pickle: built here
+            data = None
+        self._thread = threading.Thread(target=self._write, args=(data,), daemon=True)
+        self._thread.start()
+
+    def _write(self, data: bytes | None) -> None:
+        try:
+            if data is not None:
+                self._send.send_bytes(data)
+                self._sent = True
+        except OSError:  # the drawer is gone
+            pass
         finally:
             self._send.close()
+
+    def result(self) -> Any:
+        """The report the drawer built from what :meth:`send` gave, or None."""
+        from multiprocessing.connection import wait
+
+        self._thread.join()
+        if not self._sent:
+            return None
         try:
             wait([self._recv, self._proc.sentinel])
             if not self._recv.poll():  # ended without an answer
@@ -87,11 +115,13 @@ class Drawer:
         """End the drawer (at once if it still runs) and thaw the collector."""
         import gc
 
-        self._send.close()
-        self._recv.close()
-        if self._proc.is_alive():  # not asked (an error here), or an interruption
+        if self._proc.is_alive():  # not asked, or not waited for (an error, an interruption)
             self._proc.terminate()
         self._proc.join()
+        if self._thread is not None:  # its write fails once the drawer is gone
+            self._thread.join()
+        self._send.close()
+        self._recv.close()
         gc.unfreeze()
 
 
