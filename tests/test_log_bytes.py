@@ -17,7 +17,7 @@ from sim_helpers import sim_dict, sim_spec, straight_tube
 from test_fleet import _fleet_yaml, _straight_fleet
 
 from pinstt_cli import geometry
-from pinstt_cli.outputs import mcap_log
+from pinstt_cli.outputs import mcap_log, scene_text
 from pinstt_cli.outputs.foxglove_scene import (
     SCENE_PALETTE,
     agent_palette,
@@ -66,12 +66,12 @@ def _scene(ns: int, t: float, i: int, q: int, ros, spec, scene_idx, rows) -> byt
     return json.dumps(scene, separators=(",", ":"), allow_nan=False).encode()
 
 
-def _expected(ro, spec, log_rate):
+def _expected(ro, spec, log_rate, scene_rate):
     """(topic, log time, data) of every state and scene message, in the writer's order."""
     ros = ro.agent_rollouts
     first = ros[0]
     finite = all(bool(np.isfinite(r.x).all() and np.isfinite(r.u).all()) for r in ros)
-    scene_idx = _scene_indices(first.t, 25.0)
+    scene_idx = _scene_indices(first.t, scene_rate)
     logged = set(range(first.t.size) if log_rate is None else _scene_indices(first.t, log_rate))
     rows = list(range(min(3, ro.count)))
     names = [f'"agent":{json.dumps(n)},' for n in ro.agents] if len(ros) > 1 else [""]
@@ -89,15 +89,17 @@ def _expected(ro, spec, log_rate):
     return out
 
 
-def _check(tmp_path, ro, spec, log_rate=None) -> int:
-    path = write_rollouts(tmp_path / "r.mcap", ro, None, spec=spec, log_rate=log_rate)
+def _check(tmp_path, ro, spec, log_rate=None, scene_rate=25.0) -> int:
+    path = write_rollouts(
+        tmp_path / "r.mcap", ro, None, spec=spec, log_rate=log_rate, scene_rate=scene_rate
+    )
     got, seqs = [], []
     with open(path, "rb") as fh:
         for _s, ch, m in make_reader(fh).iter_messages(log_time_order=False):
             seqs.append(m.sequence)
             if ch.topic in ("/pinstt/state", "/pinstt/scene"):
                 got.append((ch.topic, m.log_time, m.data))
-    want = _expected(ro, spec, log_rate)
+    want = _expected(ro, spec, log_rate, scene_rate)
     assert seqs == list(range(len(seqs)))  # the file's order is the writing order
     assert len(got) == len(want)
     for g, w in zip(got, want, strict=True):
@@ -132,9 +134,10 @@ def test_states_that_are_not_finite(tmp_path) -> None:
     _check(tmp_path, ro, spec)
 
 
-def test_a_fleet_of_two(tmp_path) -> None:
+def test_a_fleet_of_two(tmp_path, monkeypatch) -> None:
+    monkeypatch.setattr(scene_text, "BLOCK_SCENES", 16)  # 61 scenes at 10 Hz: 4 blocks
     extra = "  obstacles:\n    - {name: post, ball: {center: [0, 4], radius: 0.5}}\n"
     spec = load_spec_text(_fleet_yaml([([-5, 1], [5, 1], 0.3), ([5, -1], [-5, -1], 0.3)],
                                       extra=extra))  # fmt: skip
     fro = simulate(_straight_fleet(spec), spec, rollouts=2, dt=0.01, record_every=2)
-    assert _check(tmp_path, fro, spec, log_rate=50.0) > BLOCK_SCENES
+    assert _check(tmp_path, fro, spec, log_rate=50.0, scene_rate=10.0) > 3 * 16
