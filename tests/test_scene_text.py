@@ -209,3 +209,23 @@ def test_moving_obstacles_bytes_pinned() -> None:
     scenes = SceneText([(ro, spec, "", SCENE_PALETTE)], obs, [0], 0.1, [0.25], [0])
     text = scenes.message(ns, 0, [[]], [], [])
     assert PINNED[0] + "," + PINNED[1] in text
+
+
+def test_texts_and_fill_all_are_repr_and_fill() -> None:
+    """texts: each float's repr (the awkward ones: -0.0, subnormal, huge, 1e16, 0.1 + 0.2);
+    fill_all: fill of each scene's numbers, an exact template's and an inexact one's alike,
+    and the same error for a value that is not finite."""
+    import pytest
+
+    from pinstt_cli.outputs.scene_text import Template, _stand_in, texts
+
+    vals = [-0.0, 5e-324, 1.7976931348623157e308, 1e16, 0.1 + 0.2, -2.5, 3.0, 1e-07]
+    assert texts(vals) == [repr(v) for v in vals] and texts([]) == []
+    cols = [vals, vals[::-1]]
+    exact = Template(lambda v: json.dumps({"a": v[1], "b": [v[0], v[1]]}), 2)
+    inexact = Template(lambda v: json.dumps([repr(_stand_in(0)), v[0], v[1]]), 2)
+    assert exact.exact and not inexact.exact
+    for tpl in (exact, inexact):
+        assert tpl.fill_all(cols) == [tpl.fill(list(nums)) for nums in zip(*cols, strict=True)]
+        with pytest.raises(ValueError):
+            tpl.fill_all([[1.0, math.inf], [2.0, 3.0]])
