@@ -314,12 +314,12 @@ def _yaml_problem(exc: yaml.MarkedYAMLError, text: str) -> tuple[int | None, str
 def parse_yaml(text: str, source: str) -> tuple[Any, dict[tuple[Any, ...], int]]:
     """Parse one YAML document safely; return (data, line map).
 
-    libyaml's C parser composes the document when it can (:func:`_c_loader`), about ten times
-    faster than PyYAML's pure-Python scanner; whatever it refuses or cannot read (any error,
+    libyaml's C parser composes the document when it can (:func:`_c_loader`), about five times
+    faster than PyYAML's pure-Python loader; whatever it refuses or cannot read (any error,
     a duplicate key, an alias bomb, collections nested deeper than :data:`_C_MAX_DEPTH`) is
-    read again by the pure-Python loader, so every message is exactly what it was, and what
-    the C path accepts is what the pure-Python one accepts, with the same data and lines
-    (tests/test_yaml_reader.py)."""
+    read again by the pure-Python loader, so every message is exactly what it was; on the
+    texts the C path takes, tests/test_yaml_reader.py finds both loaders accepting the same
+    texts with the same data and lines."""
     loader = _c_loader(text)
     if loader is not None:
         try:
