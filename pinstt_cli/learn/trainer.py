@@ -272,7 +272,7 @@ class Trainer:
             parts = bc.base_parts(s.detach().cpu().numpy())
             ten = [torch.as_tensor(x, dtype=t.dtype, device=t.device) for x in parts]
             a.update(base_c=ten[0], base_r=ten[1], slope_c=ten[2], slope_r=ten[3])
-            return a
+            return _joined(a)
         sc = s[:, None]
         cs = torch.as_tensor(bc.c_start, dtype=t.dtype, device=t.device)
         ct = torch.as_tensor(bc.c_target, dtype=t.dtype, device=t.device)
@@ -282,7 +282,7 @@ class Trainer:
             slope_c=ct - cs,
             slope_r=bc.r_target - bc.r_start,
         )
-        return a
+        return _joined(a)
 
     def zero_output(self) -> None:
         """Set the last layer to zero: the tube starts exactly on its base (a fleet's warm
@@ -339,12 +339,12 @@ class Trainer:
         if not self.exact:
             return forward(ws, bs, act, self.bc, a["t"], True)
         out, dout = network(ws, bs, act, a["s"], True)
-        nc, nr, dnc, dnr = out[:, :-1], out[:, -1], dout[:, :-1], dout[:, -1]
-        c = a["base_c"] + a["g_col"] * nc
-        r = a["base_r"] + a["g"] * nr
-        dc = a["slope_c"] + a["dg_col"] * nc + a["g_col"] * dnc
-        dr = a["slope_r"] + a["dg"] * nr + a["g"] * dnr
-        return c, r, dc / self.bc.horizon, dr / self.bc.horizon
+        # centre and radius columns at once ((T, n+1): each entry the operations of
+        # tube.forward on its column, c = B_c + g N_c, r = B_r + g N_r and their derivatives,
+        # in its order), then split: the same floats and gradients in fewer operations
+        val = a["base"] + a["g_col"] * out
+        der = (a["slope"] + a["dg_col"] * out + a["g_col"] * dout) / self.bc.horizon
+        return val[:, :-1], val[:, -1], der[:, :-1], der[:, -1]
 
     def _acceleration_violation(self, p: Any) -> Any:
         """relu(||d²c/dt²|| - A) at the collocation points (tube_acceleration's formulas)."""
@@ -407,6 +407,21 @@ class Trainer:
         to_np = [w.detach().to("cpu", self.torch.float64).numpy().copy() for w in ws]
         to_npb = [b.detach().to("cpu", self.torch.float64).numpy().copy() for b in bs]
         return Tube(self.spec, tuple(to_np), tuple(to_npb), self.activation, metadata, self.bc.base)
+
+
+def _joined(a: dict[str, Any]) -> dict[str, Any]:
+    """An :meth:`Trainer.ansatz_at` with its base and slope also as (T, n+1) columns
+    (centre, then radius; the straight line's slope one (n+1,) row) for :meth:`Trainer.forward`."""
+    import torch
+
+    base_r, slope_r = a["base_r"], a["slope_r"]
+    a["base"] = torch.cat([a["base_c"], base_r[:, None]], dim=1)
+    if not torch.is_tensor(slope_r):  # the straight line's: one row for every time
+        tail = torch.tensor([slope_r], dtype=a["slope_c"].dtype, device=a["slope_c"].device)
+        a["slope"] = torch.cat([a["slope_c"], tail])
+    else:
+        a["slope"] = torch.cat([a["slope_c"], slope_r[:, None]], dim=1)
+    return a
 
 
 def _with_knots(times: np.ndarray, base: BaseCurve, horizon: float) -> np.ndarray:
