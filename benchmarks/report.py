@@ -5,6 +5,7 @@
     .venv/bin/python benchmarks/report.py --work /tmp/rb  # keep the run folders (reused)
     .venv/bin/python benchmarks/report.py --code A --baseline B   # two source trees, A/B
     .venv/bin/python benchmarks/report.py --bytecode      # pinstt's modules compiled first
+    .venv/bin/python benchmarks/report.py --two-processes # figures on two processes, any load
 
 Cases (run folders made once with ``pinstt run`` / ``pinstt simulate`` and reused from
 ``--work``): ``demo`` (specs/omnibot-dynamic.yaml, the GIF included), ``fleet16`` (16 single
@@ -60,6 +61,12 @@ FLOOR = (
 CASES = ("demo", "fleet16", "map2000", "rollouts1000", "rollouts1000-v5")
 TARGET = {"demo": 2.0, "fleet16": 4.0, "map2000": 4.0, "rollouts1000": 4.0,
           "rollouts1000-v5": 4.0}  # fmt: skip
+# `pinstt report` with its figures on two processes whatever the machine's load says
+# (--two-processes): pipeline.artifacts.figure_workers made to say 2 before the command line
+# is imported (cli.early asks it there), argv[0] the program's name, as the console script has
+TWO = ("import sys; sys.argv = ['pinstt', *sys.argv[1:]]; "
+       "from pinstt_cli.pipeline import artifacts; artifacts.figure_workers = lambda: 2; "
+       "from pinstt_cli.cli import main; main()")  # fmt: skip
 # a log as schema_version 5 wrote it (no states attachment): pinstt simulate without it
 _NO_ATTACHMENT = ("from pinstt_cli.outputs import state_arrays; "
                   "state_arrays.encode = lambda *a: None; "
@@ -147,7 +154,12 @@ def compiled_copy(tree: Path | None, work: Path, name: str) -> Path:
 
 
 def process_times(
-    folder: Path, out: Path, repeat: int, baseline: Path | None = None, code: Path | None = None
+    folder: Path,
+    out: Path,
+    repeat: int,
+    baseline: Path | None = None,
+    code: Path | None = None,
+    two: bool = False,
 ):
     """(floor, report, baseline) lists of (wall, CPU) seconds, alternating; every report draws
     (a fresh output folder); the baseline: the same command with ``baseline``'s pinstt_cli."""
@@ -161,7 +173,8 @@ def process_times(
                 continue
             dest = out / f"r{k}{'-base' if into is base else ''}"
             shutil.rmtree(dest, ignore_errors=True)
-            into.append(_timed(*PINSTT, "report", str(folder), "-o", str(dest), code=tree))
+            cmd = [sys.executable, "-c", TWO] if two else PINSTT
+            into.append(_timed(*cmd, "report", str(folder), "-o", str(dest), code=tree))
     return floors, reports, base
 
 
@@ -228,6 +241,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline", type=Path, default=None,
                     help="a source tree holding another pinstt_cli (e.g. `git archive REV "
                     "pinstt_cli | tar -x -C DIR`), timed alternately as a column")  # fmt: skip
+    ap.add_argument("--two-processes", action="store_true",
+                    help="every report's figures on two processes, whatever the load (a "
+                    "busy machine's A/B of the two-process path)")  # fmt: skip
     ap.add_argument("--bytecode", action="store_true",
                     help="time compiled copies of the trees (as installed)")  # fmt: skip
     args = ap.parse_args(argv)
@@ -240,7 +256,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print(
         f"pinstt's modules: {'compiled first (--bytecode)' if args.bytecode else 'as found'}; "
-        f"PYTHONDONTWRITEBYTECODE={os.environ.get('PYTHONDONTWRITEBYTECODE', '')!r}"
+        f"PYTHONDONTWRITEBYTECODE={os.environ.get('PYTHONDONTWRITEBYTECODE', '')!r}; "
+        f"figures on {'two processes (--two-processes)' if args.two_processes else 'the load rule'}"
     )
     print("\n| case | floor s | report s | ratio | target | met | floor CPU s | report CPU s | "
           "CPU ratio | load | baseline s | baseline ratio | baseline CPU s | "
@@ -248,7 +265,12 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for c in cases:
         floors, reports, base = process_times(
-            folders[c], args.work / "out" / c, args.repeat, args.baseline, args.code
+            folders[c],
+            args.work / "out" / c,
+            args.repeat,
+            args.baseline,
+            args.code,
+            args.two_processes,
         )
         f, r = (statistics.median(w for w, _ in x) for x in (floors, reports))
         fc, rc = (statistics.median(u for _, u in x) for x in (floors, reports))
