@@ -258,13 +258,13 @@ class FunnelController:
         e_inner or None when N = 1, the first stage that failed or 0). The same operations
         in the same order as :meth:`control` on one row (the same numbers; a test compares)."""
         n = self.n
-        d = [a - b for a, b in zip(x[:n], c, strict=True)]
+        d = [a - b for a, b in zip(x[:n], c)]  # noqa: B905 - n each (as FloatRollout._next)
         e1 = float_norm(d) / r if r > 0.0 else math.inf
         bad = 0 if e1 < 1.0 else 1  # also NaN and a tube radius r <= 0
         g = self._m1 * math.atanh(e1 if bad == 0 else 0.0)
         cmd = [g * v for v in d]
         if velocity is not None:
-            cmd = [a + b for a, b in zip(cmd, velocity, strict=True)]
+            cmd = [a + b for a, b in zip(cmd, velocity)]  # noqa: B905
         if bad:
             cmd = [0.0] * n
         e_inner = None
@@ -274,7 +274,7 @@ class FunnelController:
             decay = math.exp(-self._mu[j] * t)
             gamma = [(pk - q) * decay + q for pk in p[j]]
             xk = x[(k - 1) * n : k * n]
-            e = [(a - b) / gm for a, b, gm in zip(xk, cmd, gamma, strict=True)]
+            e = [(a - b) / gm for a, b, gm in zip(xk, cmd, gamma)]  # noqa: B905
             ea = abs(e[0])
             for v in e[1:]:
                 ea = fmax(ea, abs(v))
@@ -284,5 +284,5 @@ class FunnelController:
             e_inner = ea if e_inner is None else fmax(e_inner, ea)
             m = self._m[j]
             cmd = [(m * math.atanh(v)) / (gm * (1.0 - v * v))
-                   for v, gm in zip(e, gamma, strict=True)]  # fmt: skip
+                   for v, gm in zip(e, gamma)]  # noqa: B905  # fmt: skip
         return cmd, e1, e_inner, bad

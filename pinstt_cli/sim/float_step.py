@@ -90,20 +90,24 @@ class FloatRollout:
         return cs.command[0].tolist(), float(cs.e1[0]), ei, bad, u[0].tolist()
 
     def _next(self, j: int, u: list[float], w0: list, wm: list, w1: list) -> list[float]:
-        """RK4 with the input held over [t_j, t_j+1), as the array loop's sums."""
+        """RK4 with the input held over [t_j, t_j+1), as the array loop's sums.
+
+        The zips take no ``strict=True``: its keyword costs about a third of each short
+        comprehension here, a tenth of a step; every list is the state's length (a plant's
+        ``rhs_floats`` of another length would end the rollout at its buffers' write)."""
         rhs, x, t = self.rhs, self.x, self.t[j]
         h = self.t[j + 1] - t
         th, hh = t + 0.5 * h, 0.5 * h
         try:
             k1 = rhs(t, x, u, w0)
-            k2 = rhs(th, [xi + hh * k for xi, k in zip(x, k1, strict=True)], u, wm)
-            k3 = rhs(th, [xi + hh * k for xi, k in zip(x, k2, strict=True)], u, wm)
-            k4 = rhs(t + h, [xi + h * k for xi, k in zip(x, k3, strict=True)], u, w1)
+            k2 = rhs(th, [xi + hh * k for xi, k in zip(x, k1)], u, wm)  # noqa: B905
+            k3 = rhs(th, [xi + hh * k for xi, k in zip(x, k2)], u, wm)  # noqa: B905
+            k4 = rhs(t + h, [xi + h * k for xi, k in zip(x, k3)], u, w1)  # noqa: B905
         except _ARITH:  # an infinite stage state (cos(inf)): numpy's NaN, not finite
             return [math.nan] * len(x)
         h6 = h / 6.0
         return [xi + h6 * (a + d + 2.0 * (b + c))
-                for xi, a, b, c, d in zip(x, k1, k2, k3, k4, strict=True)]  # fmt: skip
+                for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]  # noqa: B905  # fmt: skip
 
     def run(self, a: int, b: int, w_at: np.ndarray, w_mid: np.ndarray | None,
             bufs: tuple[np.ndarray, ...]) -> None:  # fmt: skip
