@@ -135,7 +135,7 @@ def test_generated_texts_read_alike(pieces: list[str], nested: bool) -> None:
     same(("a:\n  " if nested else "") + "".join(pieces))
 
 
-@FUZZ
+@settings(FUZZ, max_examples=200)
 @given(
     st.sampled_from(EXAMPLES),
     st.lists(
