@@ -227,14 +227,16 @@ def test_an_early_drawer_not_used_is_ended(tmp_path: Path, arg, says) -> None:
 
 def test_a_drawer_whose_parent_dies_ends(tmp_path: Path) -> None:
     """A parent gone without a word (killed: no handler runs) closes the drawer's pipe: the
-    drawer ends after its warm-up. Before, the drawer held its own copy of the parent's end
-    of that pipe, and waited on it for ever."""
+    drawer ends after its warm-up (none here). Before, the drawer held its own copy of the
+    parent's end of that pipe, and waited on it for ever."""
     import subprocess
     import sys
     import time
 
     code = (
         "import os\n"
+        "from pinstt_cli.outputs.figures import style\n"
+        "style.warm_up = lambda: None\n"  # (matplotlib's import: not what is tested)
         "from pinstt_cli.pipeline.drawer import Drawer\n"
         "d = Drawer.start()\n"
         "print(d._proc.pid, flush=True)\n"
