@@ -1,6 +1,7 @@
 """Cheaper forms of training's and the route search's arithmetic give the same floats, bit for
 bit, as the forms they replaced (written out here as the reference): the trainer's weights
-taken from theta by one split (its gradient), the obstacle term without the per-point fields
+taken from theta by one split and the ansatz on the (T, n+1) block (their gradients, the
+weights after Adam steps), the obstacle term without the per-point fields
 sliced (one chunk), and the route search's corner lower bound with the 2^n corners at once."""
 
 from __future__ import annotations
@@ -39,6 +40,21 @@ def _sliced(tr) -> tuple[list, list]:
     return ws, bs
 
 
+def _forward_by_columns(tr, at=None):
+    """Trainer.forward as it was: the centre and radius columns each on its own."""
+    from pinstt_cli.tube import network
+
+    ws, bs = tr.effective()
+    a = tr.ansatz if at is None else at
+    out, dout = network(ws, bs, tr.activation, a["s"], True)
+    nc, nr, dnc, dnr = out[:, :-1], out[:, -1], dout[:, :-1], dout[:, -1]
+    c = a["base_c"] + a["g_col"] * nc
+    r = a["base_r"] + a["g"] * nr
+    dc = a["slope_c"] + a["dg_col"] * nc + a["g_col"] * dnc
+    dr = a["slope_r"] + a["dg"] * nr + a["g"] * dnr
+    return c, r, dc / tr.bc.horizon, dr / tr.bc.horizon
+
+
 def _obstacle_sliced(c, r, p):
     """The obstacle argument as it was: the per-point fields sliced to rows 0..M-1."""
     m = p.obs_pos.shape[0]
@@ -55,7 +71,8 @@ def _team(name: str = "warehouse-boxes") -> Team:
 def test_split_weights_give_the_sliced_gradient_and_steps(name):
     team_a, team_b = _team(name), _team(name)
     tr_b = team_b.trainers[0]
-    tr_b.effective = lambda: _sliced(tr_b)  # the reference form on the second team
+    tr_b.effective = lambda: _sliced(tr_b)  # the reference forms on the second team
+    tr_b.forward = lambda at=None: _forward_by_columns(tr_b, at)
     for _ in range(12):  # Adam steps from the straight line: the same weights at every step
         for team in (team_a, team_b):
             ev = team.evaluate()
