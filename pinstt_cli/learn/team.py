@@ -111,7 +111,7 @@ class Team:
     def evaluate(self) -> Evaluation:
         """The loss at the current weights: the moving agents evaluated anew, the others
         from the cache."""
-        per, met, states = [], [], []
+        per, met, states, fresh = [], [], [], []
         for k, tr in enumerate(self.trainers):
             if self.moving[k] or self.cache[k] is None:
                 res = tr.evaluate()
@@ -122,10 +122,7 @@ class Team:
                         res[0].backward()
                     res = _per_point(_detached(res))
                 here = self.pairs.state(k)
-                if len(self.trainers) > 1:  # one robot's is never read (met ends the loop;
-                    # a refinement invalidates): not detached term by term each epoch
-                    kept = None if here is None else (here[0].detach(), here[1].detach())
-                    self.cache[k] = (_detached(res), ok, kept)
+                fresh.append(k)
             else:
                 res, ok, here = self.cache[k]
             per.append(res)
@@ -135,6 +132,11 @@ class Team:
         moving = np.array([not ok for ok in met])
         self.pairs.mark(pair_terms, moving)
         self.moving = moving
+        for k in fresh:  # the cache is read only for an agent that does not move: only its
+            # evaluation is kept (detached), not every moving agent's every epoch
+            here = states[k]
+            kept = None if here is None else (here[0].detach(), here[1].detach())
+            self.cache[k] = None if moving[k] else (_detached(per[k]), met[k], kept)
         return Evaluation(self._total(per, pair_terms), per, met, pair_terms)
 
     def _total(self, per: list[tuple[Any, ...]], pair_terms: dict[str, Any]) -> Any:
