@@ -137,9 +137,10 @@ def main(argv: list[str] | None = None) -> int:
     shutil.rmtree(tmp / "runs", ignore_errors=True)
     specs = bench.generate(tmp / "specs", max(args.of, args.specs))[:: args.every][: args.specs]
     from pinstt_cli.pipeline.batch.jobs import Job
-    from pinstt_cli.pipeline.batch.worker import run_job, warm_up
+    from pinstt_cli.pipeline.batch.worker import keep_frozen, run_job, warm_up
 
     warm_up()
+    keep_frozen()  # as worker_main does
     acc: dict[str, float] = {}
     instrument(acc)
     jobs = [Job(spec_path=str(p), out_dir=str(tmp / "runs" / p.stem), key=p.stem,
@@ -155,6 +156,7 @@ def main(argv: list[str] | None = None) -> int:
     for j in jobs:
         before, c = dict(acc), time.process_time()
         recs.append(run_job(j))
+        keep_frozen()
         per.append((j.key, time.process_time() - c,
                     {k: v - before.get(k, 0.0) for k, v in acc.items()}))  # fmt: skip
     if prof is not None:

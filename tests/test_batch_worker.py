@@ -72,3 +72,25 @@ def test_keep_frozen_freezes_once_and_leaves_a_frozen_heap_alone(
     assert frozen > 0
     worker.keep_frozen()  # frozen already: nothing collected, nothing more frozen
     assert gc.get_freeze_count() == frozen
+
+
+def test_warm_up_and_a_dask_task_leave_the_heap_to_the_collector(
+    monkeypatch: pytest.MonkeyPatch, restore_gc_and_signals: None, tmp_path: Any
+) -> None:
+    """A Dask worker runs warm_up (and dask_task) in a process pinstt does not own: on an
+    in-process cluster the caller's own; nothing there may be frozen (garbage made before
+    would never be collected, its finalizers never run). Only worker_main freezes."""
+    import torch
+
+    from pinstt_cli.pipeline.batch import dask_run
+
+    monkeypatch.setattr(torch, "set_num_threads", lambda n: None)
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        monkeypatch.setenv(var, "1")
+    monkeypatch.setattr(worker, "run_job", lambda job: {"key": job.key})
+    gc.unfreeze()
+    worker.warm_up()
+    assert gc.get_freeze_count() == 0
+    job = {"spec_path": "a.yaml", "out_dir": "out", "key": "a"}
+    assert dask_run.dask_task(job, str(tmp_path)) == {"key": "a"}
+    assert gc.get_freeze_count() == 0

@@ -197,7 +197,6 @@ def warm_up() -> None:
     import torch
 
     torch.set_num_threads(int(os.environ.get("OMP_NUM_THREADS", "1")))
-    keep_frozen()
 
 
 def keep_frozen() -> None:
@@ -212,7 +211,11 @@ def keep_frozen() -> None:
     frozen or not) and every result is the same. One collection first, so no garbage is
     frozen. A fork during a job's report (``pipeline.beside``, ``outputs.report.render``)
     freezes the heap and then unfreezes all of it, the warm-up's objects too: the loop calls
-    this after each job, so they are frozen again (the count is then 0)."""
+    this after each job, so they are frozen again (the count is then 0).
+
+    Only :func:`worker_main`, a process pinstt owns, freezes; :func:`warm_up` does not, since
+    a Dask worker runs it too (once per task), in a process that is not pinstt's (and, on an
+    in-process cluster, the caller's own), whose garbage must stay collectable."""
     if gc.get_freeze_count() == 0:
         gc.collect()
         gc.freeze()
@@ -230,6 +233,7 @@ def worker_main(conn: Any) -> None:
     signal.signal(signal.SIGTERM, _terminate)
     try:
         warm_up()
+        keep_frozen()
         conn.send(("ready", os.getpid()))
         while True:
             msg = conn.recv()
