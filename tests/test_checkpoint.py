@@ -288,14 +288,28 @@ def test_pinstt_verify_refuses_corrupt_checkpoint(tmp_path):
 
 @pytest.mark.parametrize("source", ["random", "stl-five-stage", "fleet-swap-8"])
 def test_checkpoint_sha256_is_the_loaded_tubes_hash(tmp_path, trained, source):
-    """What save_tube remembers of a file is what loading it gives (a tube with a base curve
-    and a fleet too), and a file whose bytes change is read and checked again."""
+    """What checkpoint_sha256 remembers of a file is what loading it gives (a tube with a
+    base curve and a fleet too), and a file whose bytes change is read and checked again."""
     tube = _tube() if source == "random" else trained(source).tube
     path = save_tube(tube, tmp_path / "tube.pt")
     remembered = checkpoint.checkpoint_sha256(path)
+    assert checkpoint._CONTENT_BY_BYTES  # remembered by its bytes
+    assert remembered == checkpoint.checkpoint_sha256(path)  # from memory
     checkpoint._CONTENT_BY_BYTES.clear()
     assert remembered == checkpoint.checkpoint_sha256(path) == load_tube(path).sha256
     assert remembered == tube.sha256
+
+
+def test_checkpoint_sha256_refuses_a_saved_tube_that_loading_refuses(tmp_path):
+    """A tube this process built and saved with NaN weights (a diverged training) gets no
+    hash: checkpoint_sha256 refuses it as load_tube does (saving remembers nothing)."""
+    tube = _tube()
+    tube.weights[0][0, 0] = float("nan")
+    path = save_tube(tube, tmp_path / "tube.pt")
+    with pytest.raises(ArtifactError, match="not finite"):
+        load_tube(path)
+    with pytest.raises(ArtifactError, match="not finite"):
+        checkpoint.checkpoint_sha256(path)
 
 
 def test_checkpoint_sha256_of_a_changed_file_is_its_own(tmp_path):

@@ -230,15 +230,15 @@ def save_tube(tube: Tube | FleetTube, path: str | Path) -> Path:
     obj = checkpoint_dict(tube)
     buf = io.BytesIO()
     torch.save(obj, buf)
-    raw = buf.getvalue()
     with atomic_open(path, "wb") as fh:
-        fh.write(raw)
-    _remember(hashlib.sha256(raw).hexdigest(), tube.sha256)
+        fh.write(buf.getvalue())
+    # not remembered for checkpoint_sha256: only bytes that loading accepted are (a tube this
+    # process built may still be one load_tube refuses, e.g. a diverged training's NaN weights)
     return Path(path)
 
 
-# tube.sha256 of the checkpoints this process wrote or read, by the sha256 of their bytes (a
-# function of the bytes; any other file, tampered or stale, misses and is checked in full)
+# tube.sha256 of the checkpoints this process read and accepted, by the sha256 of their bytes
+# (a function of the bytes; any other file, tampered or stale, misses and is checked in full)
 _CONTENT_BY_BYTES: dict[str, str] = {}
 _REMEMBERED = 256  # a batch worker's recent runs; the oldest dropped first
 
@@ -252,8 +252,9 @@ def _remember(bytes_sha: str, content_sha: str) -> None:
 
 def checkpoint_sha256(path: str | Path) -> str:
     """``load_tube(path).sha256`` (the tube's content hash, what certificates name), without
-    building the tube again when this process wrote or read these very bytes: the file is
-    read and its bytes hashed each time, so a changed file is never given an old hash.
+    building the tube again when this process read and accepted these very bytes before: the
+    file is read and its bytes hashed each time, so a changed file is never given an old
+    hash, and a file loading refuses is never given one.
     Raises ArtifactError as :func:`load_tube` does."""
     raw = _read_checkpoint(Path(path))
     key = hashlib.sha256(raw).hexdigest()
