@@ -154,3 +154,31 @@ def test_tracking_control_on_floats_equals_the_array_form():
                                                v[0].tolist(), a[0].tolist())  # fmt: skip
         assert cmd == cs.command[0].tolist() and e1 == float(cs.e1[0])
         assert ei == float(cs.e_inner[0]) and bad == (0 if cs.bad is None else 1)
+
+
+def test_a_float_rhs_of_another_length_than_the_state_is_caught():
+    """What the strict zips checked, checked once a step: a plant's rhs_floats that gives a
+    list shorter or longer than the state raises ValueError (the first stages' inside the
+    step's try: the rollout ends as a non-finite state, as it did), never truncated
+    silently."""
+    from pinstt_cli.sim.float_step import FloatRollout
+
+    def stepper(rhs):
+        fr = object.__new__(FloatRollout)
+        fr.rhs, fr.x, fr.t = rhs, [0.0, 1.0], [0.0, 0.1]
+        return fr
+
+    good = stepper(lambda t, x, u, w: [u[0], u[1]])
+    assert good._next(0, [1.0, 2.0], [0.0], [0.0], [0.0]) == pytest.approx([0.1, 1.2])
+    short = stepper(lambda t, x, u, w: [u[0]])
+    assert all(math.isnan(v) for v in short._next(0, [1.0, 2.0], [0.0], [0.0], [0.0]))
+    long_ = stepper(lambda t, x, u, w: [u[0], u[1], 0.0])
+    assert all(math.isnan(v) for v in long_._next(0, [1.0, 2.0], [0.0], [0.0], [0.0]))
+    calls = []
+
+    def late(t, x, u, w):  # right for the first three stages, one too many at the fourth
+        calls.append(t)
+        return [u[0], u[1]] + ([0.0] if len(calls) == 4 else [])
+
+    with pytest.raises(ValueError, match="another length"):
+        stepper(late)._next(0, [1.0, 2.0], [0.0], [0.0], [0.0])

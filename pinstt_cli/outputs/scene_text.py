@@ -51,7 +51,9 @@ def dumps(obj: Any) -> str:
 
 def texts(values: list[float]) -> list[str]:
     """Each float's ``repr`` (json's text of a finite float), in one pass: the text of the
-    list cut at its separators (a float's repr holds no ", "; ``values``: Python floats)."""
+    list cut at its separators (a float's repr holds no ", "). ``values`` must be Python
+    floats (an array's ``.tolist()``, as every caller passes): a numpy scalar's str is
+    ``np.float64(...)``, not JSON."""
     return str(values)[1:-1].split(", ") if values else []
 
 

@@ -93,8 +93,10 @@ class FloatRollout:
         """RK4 with the input held over [t_j, t_j+1), as the array loop's sums.
 
         The zips take no ``strict=True``: its keyword costs about a third of each short
-        comprehension here, a tenth of a step; every list is the state's length (a plant's
-        ``rhs_floats`` of another length would end the rollout at its buffers' write)."""
+        comprehension here, a tenth of a step. What it checked is checked once a step instead:
+        a plant's ``rhs_floats`` that gives a list of another length than the state raises
+        ValueError, as the strict zips did (the first three stages' inside the ``try``: the
+        rollout ends as a non-finite state, as before; the fourth's outside it)."""
         rhs, x, t = self.rhs, self.x, self.t[j]
         h = self.t[j + 1] - t
         th, hh = t + 0.5 * h, 0.5 * h
@@ -102,9 +104,13 @@ class FloatRollout:
             k1 = rhs(t, x, u, w0)
             k2 = rhs(th, [xi + hh * k for xi, k in zip(x, k1)], u, wm)  # noqa: B905
             k3 = rhs(th, [xi + hh * k for xi, k in zip(x, k2)], u, wm)  # noqa: B905
+            if not len(x) == len(k1) == len(k2) == len(k3):
+                raise ValueError("rhs_floats gave a list of another length than the state")
             k4 = rhs(t + h, [xi + h * k for xi, k in zip(x, k3)], u, w1)  # noqa: B905
         except _ARITH:  # an infinite stage state (cos(inf)): numpy's NaN, not finite
             return [math.nan] * len(x)
+        if len(k4) != len(x):
+            raise ValueError("rhs_floats gave a list of another length than the state")
         h6 = h / 6.0
         return [xi + h6 * (a + d + 2.0 * (b + c))
                 for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]  # noqa: B905  # fmt: skip
