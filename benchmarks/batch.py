@@ -11,7 +11,8 @@ in one run so the load is shared:
   profiler off as docs/scaling.md advises; `--dask-profile` leaves it on), alternating with the
   local batch `--rounds` times (medians), so both meet the same load;
 * `pinstt batch` over `--big` specs (the same generators, more seeds), with each worker's peak RSS;
-* a held-out folder: bad specs (exit 2 recorded), a spec whose training outlasts `--timeout`.
+* a held-out folder: bad specs (exit 2 recorded), a spec whose training outlasts `--timeout`
+  (a fleet of 240 against 4 s).
 
 Every way must give the same statuses and the same tube content hashes (tube.sha256) per spec;
 the table says whether they do. Reports use --no-figures on every side (tables only), so what is
@@ -197,10 +198,17 @@ def heldout(tmp: Path, workers: int) -> list[str]:
     (folder / "bad-field.yaml").write_text(
         (ROOT / "specs" / "omnibot-dynamic.yaml").read_text().replace("horizon:", "horizn:", 1)
     )
-    big = ht.generate("warehouse", 0, columns=14, rows=10)  # about 1000 boxes: long to train
+    big = ht.generate("warehouse", 0, columns=14, rows=10)  # about 1000 boxes: 1-2 s, ok
     big.spec["name"] = "slow-warehouse"
     ht.write_spec(big, folder / "slow-warehouse.yaml")
-    wall, doc = batch(folder, tmp / "heldout-runs", workers, ["--timeout", "20"])
+    # the spec that outlasts the timeout: a fleet of 240 (about 10 s of training in a warm
+    # worker, where every other spec here takes under 2 s); the 1000-box warehouse, the
+    # timeout's spec until training got faster, now certifies within it
+    import fleet_tasks as ft
+
+    text, _ = ft.generate("scale", 0, agents=240)
+    (folder / "slow-fleet-240.yaml").write_text(text)
+    wall, doc = batch(folder, tmp / "heldout-runs", workers, ["--timeout", "4"])
     lines = [f"held-out folder: {len(doc['runs'])} runs in {wall:.1f} s (load {load()}), "
              f"batch exit {doc['exit_code']}"]  # fmt: skip
     for r in sorted(doc["runs"], key=lambda r: r["spec_path"]):
