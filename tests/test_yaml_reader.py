@@ -19,10 +19,22 @@ from pinstt_cli.errors import SpecError
 from pinstt_cli.spec import yaml_reader as yr
 
 ROOT = Path(__file__).resolve().parent.parent
+
+
+def _text(path: Path) -> str | None:
+    """The file's text, or None when it is not UTF-8 (refused before any YAML is parsed:
+    tests/data's bad encodings, whose refusal tests/test_spec*.py check)."""
+    try:
+        return path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError:
+        return None
+
+
 FILES = sorted(
     p
     for p in ROOT.rglob("*.yaml")
     if not {".venv", "runs", ".hypothesis"} & set(p.relative_to(ROOT).parts)
+    and _text(p) is not None
 )
 EXAMPLES = sorted((ROOT / "specs").glob("*.yaml"))
 
@@ -51,12 +63,7 @@ def test_the_c_path_is_taken_for_the_example_specs() -> None:
 
 @pytest.mark.parametrize("path", FILES, ids=lambda p: str(p.relative_to(ROOT)))
 def test_every_yaml_file_of_the_repository_reads_alike(path: Path) -> None:
-    raw = path.read_bytes()
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        pytest.skip("not UTF-8: refused before any YAML is parsed")
-    same(text)
+    same(_text(path))
 
 
 def test_the_benchmarks_generated_specs_read_alike(tmp_path: Path) -> None:
