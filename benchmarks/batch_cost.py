@@ -136,11 +136,14 @@ def main(argv: list[str] | None = None) -> int:
     tmp = args.dir or Path(tempfile.mkdtemp(prefix="pinstt-batch-cost-"))
     shutil.rmtree(tmp / "runs", ignore_errors=True)
     specs = bench.generate(tmp / "specs", max(args.of, args.specs))[:: args.every][: args.specs]
+    from pinstt_cli.pipeline.batch import worker
     from pinstt_cli.pipeline.batch.jobs import Job
-    from pinstt_cli.pipeline.batch.worker import keep_frozen, run_job, warm_up
+    from pinstt_cli.pipeline.batch.worker import run_job, warm_up
 
+    # as worker_main does (a tree from before the freeze, timed as a baseline: nothing)
+    keep_frozen = getattr(worker, "keep_frozen", lambda: None)
     warm_up()
-    keep_frozen()  # as worker_main does
+    keep_frozen()
     acc: dict[str, float] = {}
     instrument(acc)
     jobs = [Job(spec_path=str(p), out_dir=str(tmp / "runs" / p.stem), key=p.stem,
