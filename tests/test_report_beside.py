@@ -13,13 +13,12 @@ import time
 from pathlib import Path
 
 import pytest
-from verify_helpers import make_spec, straight_tube
+from verify_helpers import forged_certified, make_spec, straight_tube
 
 from pinstt_cli.learn.checkpoint import save_tube
 from pinstt_cli.pipeline import artifacts
 from pinstt_cli.pipeline import beside as beside_module
 from pinstt_cli.pipeline.beside import beside
-from pinstt_cli.proof.certificate import payload_sha256
 from pinstt_cli.proof.verification import verify
 
 
@@ -121,13 +120,7 @@ def test_the_certificate_proved_again_beside_as_here(rocky, tmp_path: Path, fork
     artifacts.recheck_certificate(here)
     assert art.certificate_problem is None and art.certificate == here.certificate
     assert art.certificate["status"] == "violated" and warmed == ([1] if forked else [])
-    rows = [{**c, "status": "proved", "min_margin": abs(c["min_margin"] or 1.0)}
-            for c in data["constraints"]]  # fmt: skip
-    speeds = [{**v, "status": "proved"} for v in data["speed_limits"]]
-    forged = {**data, "status": "certified", "counterexample": None, "constraints": rows,
-              "unproved_pieces": [], "reason": None, "speed_limits": speeds}  # fmt: skip
-    forged.pop("payload_sha256")
-    forged["payload_sha256"] = payload_sha256(forged)
+    forged = forged_certified(data)
     path = tmp_path / "forged.json"
     path.write_text(json.dumps(forged))
     art = artifacts.load_artifacts(tube=tube_path, certificate=path)

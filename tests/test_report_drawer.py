@@ -264,10 +264,10 @@ def test_a_certificate_the_proof_does_not_give_is_built_here(
     "not certified for this tube", as with one process."""
     import json
 
+    from verify_helpers import forged_certified
     from verify_helpers import make_spec as verify_spec
     from verify_helpers import straight_tube as verify_tube
 
-    from pinstt_cli.proof.certificate import payload_sha256
     from pinstt_cli.proof.verification import verify
 
     stand_in_png(monkeypatch)
@@ -277,13 +277,7 @@ def test_a_certificate_the_proof_does_not_give_is_built_here(
     assert cert.status == "violated"
     tube_path = save_tube(tube, tmp_path / "tube.pt")
     data = json.loads(cert.to_json())
-    rows = [{**c, "status": "proved", "min_margin": abs(c["min_margin"] or 1.0)}
-            for c in data["constraints"]]  # fmt: skip
-    speeds = [{**v, "status": "proved"} for v in data["speed_limits"]]
-    forged = {**data, "status": "certified", "counterexample": None, "constraints": rows,
-              "unproved_pieces": [], "reason": None, "speed_limits": speeds}  # fmt: skip
-    forged.pop("payload_sha256")
-    forged["payload_sha256"] = payload_sha256(forged)
+    forged = forged_certified(data)
     cert_path = tmp_path / "forged.json"
     cert_path.write_text(json.dumps(forged))
     reports = {}

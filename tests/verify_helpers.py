@@ -80,3 +80,19 @@ def straight_tube(spec: Spec, metadata: dict[str, Any] | None = None) -> Tube:
         ws.append(np.zeros((o, k)) if last else rng.normal(size=(o, k)))
         bs.append(np.zeros(o) if last else rng.normal(size=o))
     return Tube(spec, tuple(ws), tuple(bs), spec.tube.activation, metadata or {})
+
+
+def forged_certified(data: dict[str, Any]) -> dict[str, Any]:
+    """A violated certificate's JSON data edited into a "certified" one that agrees with
+    itself and carries its own payload hash: what a forger writes (the file alone cannot
+    tell; only the proof run again catches it)."""
+    from pinstt_cli.proof.certificate import payload_sha256
+
+    rows = [{**c, "status": "proved", "min_margin": abs(c["min_margin"] or 1.0)}
+            for c in data["constraints"]]  # fmt: skip
+    speeds = [{**v, "status": "proved"} for v in data["speed_limits"]]
+    forged = {**data, "status": "certified", "counterexample": None, "constraints": rows,
+              "unproved_pieces": [], "reason": None, "speed_limits": speeds}  # fmt: skip
+    forged.pop("payload_sha256")
+    forged["payload_sha256"] = payload_sha256(forged)
+    return forged
