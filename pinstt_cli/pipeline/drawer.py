@@ -66,11 +66,6 @@ class Drawer:
         rep_send.close()
         return cls(proc, args_send, rep_recv, workers)
 
-    def build(self, **kwargs: Any) -> Any:
-        """``build_report(**kwargs)`` built by the drawer, or None (then build it here)."""
-        self.send(**kwargs)
-        return self.result()
-
     def send(self, **kwargs: Any) -> None:
         """Give the drawer ``build_report``'s arguments: pickled here, now (what they hold may
         change after), written by a thread (the pipe takes them as the drawer reads, once it
