@@ -267,14 +267,14 @@ def write_rollouts(
         for b0 in range(0, len(shown), per_block):
             block = shown[b0 : b0 + per_block]
             logged = [i for i in block if state_set is None or i in state_set]
-            texts = [_state_texts(r, logged, lasts[a], ids, vec, fleet.agents[a].field)
-                     for a, r in enumerate(ros)]  # fmt: skip
+            msgs = [_state_texts(r, logged, lasts[a], ids, vec, fleet.agents[a].field)
+                    for a, r in enumerate(ros)]  # fmt: skip
             at = {i: j for j, i in enumerate(logged)}
             for i in block:
                 t = times[i]
                 ns = int(log_start_ns) + _ns(t)
                 if i in at:
-                    for agent in texts:
+                    for agent in msgs:
                         for msg in agent[at[i]]:
                             w.add_message(c_state, ns, msg, ns, seq)
                             seq += 1
@@ -493,14 +493,19 @@ def _trail_points(ro: Any, scene_idx: list[int], last: int) -> list[str]:
     return [f'{{"x":{x},"y":{y},"z":{z}}}' for x, y, z in zip(*cols, strict=True)]
 
 
+_SCHEMAS = {  # a channel's schema, by what _schema_data is asked
+    "state": lambda: STATE_SCHEMA,
+    "summary": lambda: SUMMARY_SCHEMA,
+    "scene": scene_update_schema,
+    "grid": grid_schema,
+}
+
+
 @functools.cache
 def _schema_data(which: str) -> bytes:
     """A channel's schema as the log embeds it (compact JSON), encoded once a process: the
     vendored Foxglove files are read and the schemas encoded once, not once per log."""
-    schema = {"state": STATE_SCHEMA, "summary": SUMMARY_SCHEMA}.get(which)
-    if schema is None:
-        schema = scene_update_schema() if which == "scene" else grid_schema()
-    return _dump(schema)
+    return _dump(_SCHEMAS[which]())
 
 
 def _dump(obj: Any) -> bytes:
