@@ -190,10 +190,14 @@ def test_rerun_resumes_and_redoes_only_what_is_missing(real_batch, cluster) -> N
     args = (str(specs), "--out", str(out), "--sweep", "task.horizon=0.3,2", "--no-figures",
             "--scheduler", cluster.scheduler_address)  # fmt: skip
     (out / "tiny" / H2 / "report.md").unlink()
+    before = read_index(out / "index.jsonl")
     code, doc = batch(*args)
     assert code == 2 and len(doc["runs"]) == 4
-    rerun = [r for r in doc["runs"] if r["finished_at"] != _by_key(first)[r["key"]]["finished_at"]]
+    # what ran again is what the rerun appended to the index (its records' finished_at, to
+    # the second, may equal the first run's: both can end within one second)
+    rerun = read_index(out / "index.jsonl")[len(before) :]
     assert [r["out_dir"] for r in rerun] == [str(out / "tiny" / H2)]
+    assert {r["key"] for r in doc["runs"]} == set(_by_key(first))  # the same four jobs
     stages = load_run(out / "tiny" / H2 / "run.json").stages
     assert [s.skipped for s in stages] == [True, True, True, False]  # only the report again
     assert len(read_index(out / "index.jsonl")) == 5  # appended, never rewritten
