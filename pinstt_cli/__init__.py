@@ -19,7 +19,6 @@ from typing import Any
 
 from ._version import __version__
 from .errors import ArtifactError, InputError, PinsttError, SpecError
-from .spec import Spec, load_spec
 
 __all__ = [
     "__version__",
@@ -54,6 +53,10 @@ __all__ = [
 
 # name -> module that defines it; loaded on first access (PEP 562)
 _LAZY = {
+    # the spec too (pydantic's models, numpy: 0.3 s), so that `pinstt report` forks its
+    # drawer before any of it is imported (cli.early)
+    "Spec": "spec",
+    "load_spec": "spec",
     "Tube": "tube",
     "load_tube": "learn.checkpoint",
     "save_tube": "learn.checkpoint",

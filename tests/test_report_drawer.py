@@ -290,3 +290,31 @@ def test_a_certificate_the_proof_does_not_give_is_built_here(
     assert reports[2] == reports[1]
     assert any("not certified for this tube" in w for w in reports[2].warnings)
     assert _files(tmp_path / "w2") == _files(tmp_path / "w1")
+
+
+def test_one_blas_thread_before_numpy_unless_chosen() -> None:
+    """`pinstt report` starts OpenBLAS with one thread (its threads' start cost the drawer's
+    core about 0.1 s of CPU a process), set before numpy is first imported: importing the
+    package imports no numpy; a value the user set is kept; with numpy already imported
+    nothing is changed (too late to mean anything)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.argv = ['pinstt', 'report', sys.argv[1]]\n"
+        "import pinstt_cli\n"
+        "assert 'numpy' not in sys.modules, 'numpy imported with the package'\n"
+        "import pinstt_cli.cli, os\n"
+        "print(os.environ.get('OPENBLAS_NUM_THREADS'))\n"
+        "os.environ.pop('OPENBLAS_NUM_THREADS', None)\n"
+        "pinstt_cli.cli.early.one_blas_thread()\n"
+        "print(os.environ.get('OPENBLAS_NUM_THREADS'))\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    for chosen, says in ((None, ["1", "None"]), ("4", ["4", "None"])):
+        res = subprocess.run(
+            [sys.executable, "-c", code, "/nonexistent-run"], capture_output=True, text=True,
+            timeout=120, env=env if chosen is None else {**env, "OPENBLAS_NUM_THREADS": chosen},
+        )  # fmt: skip
+        assert res.returncode == 0, res.stderr
+        assert res.stdout.split() == says

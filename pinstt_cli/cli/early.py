@@ -27,12 +27,25 @@ def start_report_drawer(argv: list[str] | None = None) -> None:
     argv = sys.argv if argv is None else argv
     if not draws(argv):
         return
-    from ..pipeline.artifacts import figure_workers
+    one_blas_thread()
+    from ..pipeline.artifacts import figure_workers  # numpy, pydantic, the spec: inherited
     from ..pipeline.drawer import start_early
 
     workers = figure_workers()
     if workers > 1:
         start_early(workers)
+
+
+def one_blas_thread() -> None:
+    """OpenBLAS with one thread in this process and those it forks, unless the user chose
+    (``OPENBLAS_NUM_THREADS``): read when numpy loads it, so before numpy is imported, which
+    nothing here has done yet (``pinstt_cli`` imports its spec lazily). A report's products
+    are small (the proof's are single-threaded anyway: ``proof.blas``); what OpenBLAS's threads
+    cost is their start, about 0.1 s of CPU on the other core for each process that imports
+    numpy, the core the drawer draws on (benchmarks/report.py: 0.3 s less CPU, 0.15 s less wall
+    for the demo's report)."""
+    if "numpy" not in sys.modules:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
 def draws(argv: list[str]) -> bool:
