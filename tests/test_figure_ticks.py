@@ -105,3 +105,42 @@ def test_rows_of_ticks_draw_the_same_pixels_as_matplotlibs_ticks(monkeypatch) ->
                      (4, "y"), (5, "x"), (5, "y")]  # fmt: skip
     monkeypatch.setattr(tick_rows, "rows_of_ticks", lambda fig: None)
     assert style.png(_panels()) == rows
+
+
+@pytest.mark.parametrize(
+    ("label", "plain"),
+    [
+        ("$\\mathdefault{10^{2}}$", "10\u00b2"),
+        ("$\\mathdefault{10^{0}}$", "10\u2070"),
+        ("$\\mathdefault{10^{-13}}$", "10\u207b\u00b9\u00b3"),
+        ("$\\mathdefault{2\\times10^{1}}$", "2\u00d710\u00b9"),
+        ("$\\mathdefault{2.5\\times10^{-1}}$", "2.5\u00d710\u207b\u00b9"),
+        ("", ""),
+        ("$\\mathdefault{e^{2}}$", "$\\mathdefault{e^{2}}$"),  # another form: as it is
+        ("100", "100"),
+    ],
+)
+def test_plain_power_labels(label: str, plain: str) -> None:
+    assert style.plain_power(label) == plain
+
+
+def test_a_log_axis_labels_without_mathtext() -> None:
+    """The loss figure's log axis: matplotlib's labels (the same ticks, major and minor, the
+    same labelled ones), written in plain text: no TeX left to parse."""
+    from pinstt_cli.outputs.figures import series
+
+    for loss in ([66, 82, 35, 48, 45, 33, 18, 12, 7, 17, 1.3, 0.0], [3.0, 2.5, 2.2, 2.0]):
+        fig = series.loss_curve({"epoch": list(range(len(loss))), "loss": loss}, True)
+        style.png(fig)
+        axis = fig.axes[0].yaxis
+        ref = style.new_figure(6.0, 3.2).add_subplot(1, 1, 1)
+        pos = [v for v in loss if v > 0]
+        ref.semilogy(range(len(pos)), pos)
+        ref.set_ylim(fig.axes[0].get_ylim())
+        ref.figure.canvas.draw()
+        for which in ("major", "minor"):
+            mine = [t.get_text() for t in axis.get_ticklabels(which=which)]
+            theirs = [t.get_text() for t in ref.yaxis.get_ticklabels(which=which)]
+            assert mine == [style.plain_power(s) for s in theirs]
+            assert not any("$" in s for s in mine)
+        assert any(s for s in (t.get_text() for t in axis.get_ticklabels()))

@@ -11,7 +11,7 @@ import numpy as np
 from ...geometry import Obstacles, workspace_margin_names, workspace_margins
 from ...spec import Spec
 from ..labels import MOST, is_map_box
-from .style import OBSTACLE, TARGET, TRAJ, dense_times, new_figure, stride
+from .style import OBSTACLE, TARGET, TRAJ, dense_times, new_figure, plain_log_labels, stride
 from .visit_regions import visits_over_time
 
 
@@ -309,6 +309,7 @@ def loss_curve(history: dict[str, list[float]], converged: bool | None = None) -
     pos = loss > 0
     if pos.any():
         ax.semilogy(ep[pos], loss[pos], "-o", ms=2.5, color="#1f4e79", lw=1.2)
+        plain_log_labels(ax.yaxis)
     zero = np.flatnonzero(loss == 0)
     if zero.size:
         e0 = ep[zero[0]]

@@ -163,6 +163,52 @@ def png(fig: Any, dpi: int = DPI) -> bytes:
     return buf.getvalue()
 
 
+# a power's digits and minus sign as superscripts (DejaVu Sans, matplotlib's font, has them)
+_SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076"
+                             "\u2077\u2078\u2079")  # fmt: skip
+
+
+def plain_log_labels(axis: Any) -> None:
+    """A log ``axis``' tick labels (major and minor) as plain text, ``10²``, ``2×10⁻¹``, in
+    place of the mathtext matplotlib writes for them (``$\\mathdefault{10^{2}}$``): the same
+    characters in the same font, without parsing TeX (the parser was more than half of the
+    loss figure's drawing, its first use in a process another 0.05 s). A label of another
+    form is left as matplotlib writes it."""
+    from matplotlib.ticker import Formatter
+
+    class Plain(Formatter):
+        """matplotlib's formatter of the axis (which ticks it labels, how), its labels as
+        :func:`plain_power` writes them."""
+
+        def __init__(self, inner: Any) -> None:
+            self.inner = inner
+
+        def __call__(self, x: float, pos: Any = None) -> str:
+            return plain_power(self.inner(x, pos))
+
+        def set_locs(self, locs: Any) -> None:
+            self.inner.set_locs(locs)
+
+        def set_axis(self, axis: Any) -> None:
+            super().set_axis(axis)
+            self.inner.set_axis(axis)
+
+    axis.set_major_formatter(Plain(axis.get_major_formatter()))
+    axis.set_minor_formatter(Plain(axis.get_minor_formatter()))
+
+
+def plain_power(label: str) -> str:
+    """``$\\mathdefault{M\\times10^{E}}$`` (M optional) as ``M×10ᴱ`` in superscript digits;
+    any other label as it is."""
+    import re
+
+    m = re.fullmatch(r"\$\\mathdefault\{(?:(\d+(?:\.\d+)?)\\times)?10\^\{(-?\d+)\}\}\$", label)
+    if m is None:
+        return label
+    mant, exp = m.groups()
+    return (f"{mant}\u00d7" if mant else "") + "10" + exp.translate(_SUPERSCRIPT)
+
+
 def dense_times(horizon: float, count: int = DENSE) -> np.ndarray:
     return np.linspace(0.0, horizon, count)
 
