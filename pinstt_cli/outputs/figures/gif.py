@@ -16,13 +16,26 @@ def _keys(frames: np.ndarray) -> np.ndarray:
     pixel (R in its low byte): three shifts and masks of 32-bit words instead of three
     channels widened one by one."""
     if frames.shape[-1] == 4 and frames.flags.c_contiguous:
-        v = frames.view("<u4")[..., 0]
-        k = (v >> 3) & 0x1F
-        k |= (v >> 6) & 0x3E0
-        k |= (v >> 9) & 0x7C00
-        return k.astype(np.uint16)
+        return _keys_rgba(frames).astype(np.uint16)
     q = (frames[..., :3] >> 3).astype(np.uint16)
     return q[..., 0] | (q[..., 1] << 5) | (q[..., 2] << 10)
+
+
+def _keys_rgba(frame: np.ndarray, out: np.ndarray | None = None,
+               tmp: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+    """:func:`_keys` of a C-contiguous RGBA ``frame`` as uint32, into ``out`` and with ``tmp``
+    (uint32 arrays of the frame's shape less its channels) when given: each operation in
+    place, no temporary array made per operation (half the time of the expression)."""
+    v = frame.view("<u4")[..., 0]
+    if out is None or tmp is None:
+        out, tmp = np.empty(v.shape, np.uint32), np.empty(v.shape, np.uint32)
+    np.right_shift(v, 3, out=out)
+    out &= 0x1F
+    for shift, mask in ((6, 0x3E0), (9, 0x7C00)):
+        np.right_shift(v, shift, out=tmp)
+        tmp &= mask
+        out |= tmp
+    return out
 
 
 def palette_for(sample: np.ndarray, colours: int) -> tuple[np.ndarray, list[int]]:
@@ -54,10 +67,11 @@ def lookup_table(palette: np.ndarray, exact: list[int]) -> np.ndarray:
     levels = (np.arange(32) * 8 + 4).astype(np.int32)  # the centre of each 5-bit bin
     # key order: b5 (high), g5, r5 (low)
     b, g, r = np.meshgrid(levels, levels, levels, indexing="ij")
-    grid = np.stack([r, g, b], -1).reshape(-1, 3).astype(np.float64)
-    pal = palette.astype(np.float64)
-    # |g - p|^2 = |g|^2 - 2 g.p + |p|^2 as one product; integers below 2^53, so exact (the
-    # same nearest entry, ties to the first, as the differences squared and summed)
+    grid = np.stack([r, g, b], -1).reshape(-1, 3).astype(np.float32)
+    pal = palette.astype(np.float32)
+    # |g - p|^2 = |g|^2 - 2 g.p + |p|^2 as one product; every term and sum an integer below
+    # 2^24, so exact in float32 (the same nearest entry, ties to the first, as the
+    # differences squared and summed; half the memory of float64)
     dist = (pal * pal).sum(1)[None] - 2.0 * (grid @ pal.T)
     table = dist.argmin(1).astype(np.uint8)
     for j in exact:
@@ -66,26 +80,35 @@ def lookup_table(palette: np.ndarray, exact: list[int]) -> np.ndarray:
     return table
 
 
+SAMPLE = 200_000  # about how many pixels of all frames the palette is chosen from
+
+
 def gif_bytes(frames: np.ndarray, colours: int = 64, duration: int = 100) -> bytes:
     """An animated GIF of RGB or RGBA ``frames`` (F, H, W, 3 or 4) uint8 (alpha ignored),
     ``duration`` ms each, looping.
 
     One palette for every frame: ``colours`` colours chosen by Pillow's median cut from a
-    sample of about 400 000 pixels of all frames (:func:`palette_for`), each pixel mapped to
+    sample of about :data:`SAMPLE` pixels of all frames (:func:`palette_for`; 400 000 cost
+    twice the time for a mean error of 0.07 instead of 0.08 of 255 on the demo's frames, and
+    50 000 missed colours: 0.56), each pixel mapped to
     a palette colour through a table over RGB at 5 bits per channel (:func:`lookup_table`;
     quantizing each frame on its own took most of the animation's time). Without dithering:
     flat colours stay flat."""
     from PIL import Image
 
     f, h, w, _ = frames.shape
-    step = max(1, int(math.sqrt(f * h * w / 400_000)))
+    step = max(1, int(math.sqrt(f * h * w / SAMPLE)))
     sample = frames[:, ::step, ::step, :3].reshape(-1, 3)
     palette, exact = palette_for(sample, colours)
     table = lookup_table(palette, exact)
     flat = palette.astype(np.uint8).reshape(-1).tolist()
     images = []
+    rgba = frames.shape[-1] == 4 and frames.flags.c_contiguous
+    if rgba:
+        out, tmp = np.empty((h, w), np.uint32), np.empty((h, w), np.uint32)
     for k in range(f):  # a frame at a time: its temporaries stay in the cache
-        im = Image.fromarray(table[_keys(frames[k])], mode="P")
+        keys = _keys_rgba(frames[k], out, tmp) if rgba else _keys(frames[k])
+        im = Image.fromarray(np.take(table, keys), mode="P")
         im.putpalette(flat)
         images.append(im)
     buf = io.BytesIO()
