@@ -912,3 +912,44 @@ def test_docs_spec_md_lists_every_field_with_its_default() -> None:
     known = {p for p, _, _ in _field_paths(Spec)}
     stale = [p for p in rows if p not in known]
     assert not stale, f"docs/spec.md documents fields the models do not have: {stale}"
+
+
+def test_model_defaults_made_without_validation_are_the_validated_ones() -> None:
+    """The model defaults made by model_construct() (spec.fields._Model: nothing built at
+    import) equal the models validated from nothing, field by field and dumped."""
+    from pydantic import BaseModel
+
+    from pinstt_cli.spec import model, plant_models
+
+    seen = 0
+    for module in (model, plant_models):
+        for cls in vars(module).values():
+            if not (isinstance(cls, type) and issubclass(cls, BaseModel)):
+                continue
+            for name, info in cls.model_fields.items():
+                default = info.default
+                if isinstance(default, BaseModel):
+                    seen += 1
+                    fresh = type(default)()
+                    assert default == fresh, (cls.__name__, name)
+                    assert default.model_dump() == fresh.model_dump(), (cls.__name__, name)
+    assert seen >= 7
+
+
+def test_importing_the_spec_builds_no_model() -> None:
+    """defer_build: importing the spec builds no validator (it is built at the first spec
+    loaded), and a spec loaded then validates and hashes as before."""
+    import subprocess
+    import sys
+
+    code = (
+        "import pinstt_cli.spec as s\n"
+        "print(s.Spec.__pydantic_complete__)\n"
+        "spec = s.load_spec('specs/omnibot-dynamic.yaml')\n"
+        "again = s.spec_from_dict(s.spec_to_dict(spec))\n"
+        "print(s.Spec.__pydantic_complete__, s.spec_sha256(spec) == s.spec_sha256(again))\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, cwd=Path(__file__).resolve().parent.parent)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split() == ["False", "True", "True"]

@@ -19,7 +19,12 @@ Name = Annotated[str, Field(strict=True, min_length=1, max_length=200)]
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # defer_build: each model's validator and serializer are built when first used, not at
+    # import: built then for Spec once, its nested models with it, instead of once for each of
+    # 29 models at import (0.05 s less to import the spec: `pinstt report` forks its drawer
+    # after it). A model default is made by ``model_construct()`` (its fields' defaults, which
+    # validate; ``FunnelSpec``'s check passes): calling the model would build it at import.
+    model_config = ConfigDict(extra="forbid", frozen=True, defer_build=True)
 
 
 class FieldErrors(ValueError):

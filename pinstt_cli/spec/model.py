@@ -517,14 +517,14 @@ class TubeConfig(_Model):
     activation: Literal["tanh", "softplus", "sin"] = "tanh"
     collocation_points: Annotated[int, Field(strict=True, ge=2)] | Literal["auto"] = "auto"
     margin: NonNegReal = 0.02
-    lipschitz: LipschitzSpec = LipschitzSpec()
+    lipschitz: LipschitzSpec = LipschitzSpec.model_construct()
     epochs: PosInt = 5000
     learning_rate: PosReal = 0.05
     seed: NonNegInt = 0
     device: Literal["cpu", "cuda"] = "cpu"
     dtype: Literal["float64", "float32"] = "float64"
     boundary: Literal["exact", "penalty"] = "exact"
-    weights: LossWeights = LossWeights()
+    weights: LossWeights = LossWeights.model_construct()
     lbfgs: Annotated[bool, Field(strict=True)] = False
     refinement_rounds: NonNegInt = 10
     escalate: Annotated[bool, Field(strict=True)] = True  # restart escalated on a stall
@@ -537,10 +537,10 @@ class Spec(_Model):
     name: Name | None = None
     description: str = ""
     task: TaskSpec
-    tube: TubeConfig = TubeConfig()
+    tube: TubeConfig = TubeConfig.model_construct()
     system: SystemSpec
-    controller: ControllerSpec = ControllerSpec()
-    simulation: SimulationSpec = SimulationSpec()
+    controller: ControllerSpec = ControllerSpec.model_construct()
+    simulation: SimulationSpec = SimulationSpec.model_construct()
 
     @model_validator(mode="after")
     def _footprint_to_task(self) -> Spec:

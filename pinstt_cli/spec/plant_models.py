@@ -35,7 +35,7 @@ class SystemSpec(_Model):
 
     plant: Name
     initial_state: Vector | None = None
-    disturbance: DisturbanceSpec = DisturbanceSpec()
+    disturbance: DisturbanceSpec = DisturbanceSpec.model_construct()
     parameters: dict[str, Any] = Field(default_factory=dict)
     input_limits: Annotated[tuple[PosReal, ...], Field(min_length=1)] | None = None
     # an addition to spec v1 (absent from the canonical form when null; 0 is null): the robot
@@ -77,7 +77,9 @@ class ControllerSpec(_Model):
     """
 
     gains: Annotated[tuple[PosReal, ...], Field(min_length=1)] | None = None
-    funnel: FunnelSpec | Annotated[tuple[FunnelSpec, ...], Field(min_length=1)] = FunnelSpec()
+    funnel: FunnelSpec | Annotated[tuple[FunnelSpec, ...], Field(min_length=1)] = (
+        FunnelSpec.model_construct()  # not built at import (fields._Model)
+    )
 
 
 class SimulationSpec(_Model):

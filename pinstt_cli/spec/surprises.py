@@ -50,7 +50,7 @@ class SurpriseSpec(_Model):
     """One surprise: ``obstacle`` + ``from`` + ``motion`` (a declared obstacle switches
     motion), or ``name`` + ``appears`` + ``ball``/``box`` (+ optional ``motion``, a new one)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True,
+    model_config = ConfigDict(extra="forbid", frozen=True, defer_build=True, populate_by_name=True,
                               serialize_by_alias=True)  # fmt: skip
 
     obstacle: Name | None = None
