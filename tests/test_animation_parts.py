@@ -90,7 +90,7 @@ def test_the_frames_strip_is_each_time_drawn_alone() -> None:
         return np.asarray(Image.open(io.BytesIO(png)))
 
     h, w = 350, 360
-    assert sheet.shape == (2 * h, 3 * w, 4)
+    assert sheet.shape == (2 * h, 3 * w, 3)  # opaque: written as RGB (style.png_bytes)
     for k in (0, count - 1):  # the first and the last panel
         r, c = divmod(k, 3)
         assert np.array_equal(sheet[r * h : (r + 1) * h, c * w : (c + 1) * w], alone(times[k]))

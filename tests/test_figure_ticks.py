@@ -144,3 +144,28 @@ def test_a_log_axis_labels_without_mathtext() -> None:
             assert mine == [style.plain_power(s) for s in theirs]
             assert not any("$" in s for s in mine)
         assert any(s for s in (t.get_text() for t in axis.get_ticklabels()))
+
+
+def test_png_bytes_are_rgb_when_opaque_and_keep_any_transparency() -> None:
+    """style.png_bytes: the same pixels; RGB when every pixel is opaque (a figure), RGBA when
+    one is not; the resolution as savefig writes it, no other metadata."""
+    import io
+
+    from PIL import Image
+
+    rng = np.random.default_rng(3)
+    rgba = rng.integers(0, 256, (7, 5, 4), dtype=np.uint8)
+    rgba[..., 3] = 255
+    img = Image.open(io.BytesIO(style.png_bytes(rgba)))
+    assert img.mode == "RGB" and np.array_equal(np.asarray(img), rgba[..., :3])
+    assert [round(v) for v in img.info["dpi"]] == [style.DPI, style.DPI]
+    assert not {k for k in img.info if k not in ("dpi",)}
+    rgba[2, 3, 3] = 17
+    img = Image.open(io.BytesIO(style.png_bytes(rgba)))
+    assert img.mode == "RGBA" and np.array_equal(np.asarray(img), rgba)
+    fig = _figure()
+    mine = Image.open(io.BytesIO(style.png(fig)))  # placed, its ticks in rows, drawn, written
+    ref = io.BytesIO()
+    fig.savefig(ref, format="png", dpi=style.DPI)  # the same figure, by matplotlib's savefig
+    theirs = np.asarray(Image.open(ref).convert("RGB"))
+    assert mine.mode == "RGB" and np.array_equal(np.asarray(mine), theirs)

@@ -6,7 +6,6 @@ axes of ticks and labels; benchmarks/report.py)."""
 
 from __future__ import annotations
 
-import io
 import math
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -14,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from .blit import blit_frames
-from .style import PNG_COMPRESS
+from .style import png_bytes
 
 
 def frame_strip(
@@ -28,8 +27,6 @@ def frame_strip(
     is one plane, three to a row (two or four times: side by side); several planes: a row per
     time with its planes side by side. Every panel carries its axes' ticks and labels and its
     title ``t = ... s`` (a 3-D task's with the plane's label)."""
-    from PIL import Image
-
     wide = len(shown)
     tiles = blit_frames(shown, static, moving, times, (panel[0] * wide, panel[1]))
     count, h, w, _ = tiles.shape
@@ -39,6 +36,4 @@ def frame_strip(
     for k in range(count):
         r, c = divmod(k, cols)
         sheet[r * h : (r + 1) * h, c * w : (c + 1) * w] = tiles[k]
-    buf = io.BytesIO()
-    Image.fromarray(sheet, "RGBA").save(buf, format="PNG", compress_level=PNG_COMPRESS)
-    return buf.getvalue()
+    return png_bytes(sheet)
