@@ -28,7 +28,10 @@ def start_report_drawer(argv: list[str] | None = None) -> None:
     if not draws(argv):
         return
     one_blas_thread()
+    from ..outputs import lean_matplotlib
     from ..pipeline.artifacts import figure_workers  # numpy, pydantic, the spec: inherited
+
+    lean_matplotlib.arm()  # the drawer (forked below) imports matplotlib lean
     from ..pipeline.drawer import start_early
 
     workers = figure_workers()

@@ -79,8 +79,10 @@ def report(
     """
     if run_dir is None and tube is None and certificate is None and rollout is None:
         raise InputError("nothing to report: give a RUN_DIR or --tube/--certificate/--rollout")
+    from ..outputs import lean_matplotlib
     from ..pipeline import generate_report
 
+    lean_matplotlib.arm()  # if drawn here (no drawer: one core free), matplotlib imported lean
     rep, files = generate_report(
         run_dir,
         tube=tube,

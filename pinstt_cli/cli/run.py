@@ -61,9 +61,12 @@ def run(
 
     Example: pinstt run specs/omnibot-dynamic.yaml
     """
+    from ..outputs import lean_matplotlib
     from ..pipeline import run_pipeline
     from ..spec import load_spec
     from .train import _progress_bar
+
+    lean_matplotlib.arm()  # the report stage's figures: matplotlib imported lean
 
     console = output_console(as_json)
 
