@@ -5,7 +5,7 @@ matplotlib writes, for every artist class it defines (``Artist.__init_subclass__
 signature and a docstring of its ``set()`` method listing every settable property, each
 setter's docstring parsed for its accepted values (``matplotlib.artist.kwdoc``), and fills
 ``%(Line2D:kwdoc)s`` in other docstrings with the same text. That is about a third of importing
-``matplotlib.figure`` (0.58 -> 0.42 s on the 2-core machine, benchmarks/report.py), and on
+``matplotlib.figure`` (0.58 -> 0.42 s, medians of 6 imports on the 2-core machine), and on
 ``pinstt report``'s critical path: its drawer imports matplotlib before it draws. Only
 ``help()`` reads that text; drawing never does.
 
@@ -17,6 +17,14 @@ by one setting only the flag ``__init_subclass__`` reads. The figures are the sa
 already, or when a matplotlib lacks either name (it is imported as it is). The command line
 arms it for ``report`` and ``run``; a program calling pinstt's API keeps matplotlib's
 docstrings.
+
+The same finder loads ``fontTools.agl`` (the Adobe glyph list, about 4 000 names made into
+dictionaries when it runs) lazily (``importlib.util.LazyLoader``: the module runs when one
+of its attributes is first read): matplotlib imports it for TeX's DVI files, read only with
+``text.usetex``, so drawing off-screen never runs it (tested); with ``text.usetex`` set it
+runs when first read, as it would have at import (0.015 s). Other modules were tried and are
+run while drawing: ``matplotlib.widgets`` (each canvas makes a ``widgets.LockDraw``) and
+``matplotlib.dviread`` (imported again by name, which reads its ``__spec__`` on Python 3.11).
 """
 
 from __future__ import annotations
@@ -25,14 +33,16 @@ import sys
 from typing import Any
 
 _UPDATE = "_update_set_signature_and_docstring"
+ARTIST = "matplotlib.artist"
+LAZY = ("fontTools.agl",)  # run when first read
 
 
 def arm() -> bool:
     """Make this process's first import of matplotlib lean (see the module). False when it is
     too late (``matplotlib.artist`` imported) or armed already."""
-    if "matplotlib.artist" in sys.modules or any(isinstance(f, _Finder) for f in sys.meta_path):
+    if ARTIST in sys.modules or any(isinstance(f, _Finder) for f in sys.meta_path):
         return False
-    sys.meta_path.insert(0, _Finder())
+    sys.meta_path.insert(0, _Finder({ARTIST, *LAZY} - set(sys.modules)))
     return True
 
 
@@ -59,18 +69,30 @@ def _flag_only(cls: Any) -> None:
 
 
 class _Finder:
-    """Finds ``matplotlib.artist`` by the other finders, its loader wrapped so that
-    :func:`lean` runs right after the module; then leaves ``sys.meta_path``."""
+    """Finds ``matplotlib.artist`` and the :data:`LAZY` modules by the other finders, the
+    artist's loader wrapped so that :func:`lean` runs right after the module, the others in a
+    ``LazyLoader``; leaves ``sys.meta_path`` once each has been found."""
+
+    def __init__(self, names: set[str]) -> None:
+        self.names = names
 
     def find_spec(self, name: str, path: Any = None, target: Any = None) -> Any:
-        if name != "matplotlib.artist":
+        if name not in self.names:
             return None
         import importlib.util
 
+        self.names.discard(name)
         sys.meta_path[:] = [f for f in sys.meta_path if f is not self]
-        spec = importlib.util.find_spec(name)
-        if spec is not None and spec.loader is not None and hasattr(spec.loader, "exec_module"):
-            spec.loader = _Then(spec.loader)
+        try:
+            spec = importlib.util.find_spec(name)
+        finally:
+            if self.names:
+                sys.meta_path.insert(0, self)
+        if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
+            return spec
+        spec.loader = (
+            _Then(spec.loader) if name == ARTIST else importlib.util.LazyLoader(spec.loader)
+        )
         return spec
 
 
