@@ -30,7 +30,7 @@ Two tables:
   report process compiles pinstt's ~105 modules from source, which the floor's packages
   (compiled when installed) do not.
 * **pool**: in process, the figures drawn on one process and on two (forked), alternating;
-  ``pinstt report`` uses two only when a core is free (pipeline.artifacts.figure_workers).
+  ``pinstt report`` uses two only when a core is free (pipeline.cores.figure_workers).
 * **profile**: one report built in process, each figure's build (the figure's artists) and save
   (PNG encoding, with its layout and drawing), the GIF, and everything outside the figures
   (loading the artifacts, re-checking the certificate, tables, templates, writing).
@@ -62,10 +62,11 @@ CASES = ("demo", "fleet16", "map2000", "rollouts1000", "rollouts1000-v5")
 TARGET = {"demo": 2.0, "fleet16": 4.0, "map2000": 4.0, "rollouts1000": 4.0,
           "rollouts1000-v5": 4.0}  # fmt: skip
 # `pinstt report` with its figures on two processes whatever the machine's load says
-# (--two-processes): pipeline.artifacts.figure_workers made to say 2 before the command line
-# is imported (cli.early asks it there), argv[0] the program's name, as the console script has
+# (--two-processes): pipeline.cores.figure_workers made to say 2 before the command line is
+# imported (cli.early asks it there; pipeline.artifacts imports it after), argv[0] the
+# program's name, as the console script has
 TWO = ("import sys; sys.argv = ['pinstt', *sys.argv[1:]]; "
-       "from pinstt_cli.pipeline import artifacts; artifacts.figure_workers = lambda: 2; "
+       "from pinstt_cli.pipeline import cores; cores.figure_workers = lambda: 2; "
        "from pinstt_cli.cli import main; main()")  # fmt: skip
 # a log as schema_version 5 wrote it (no states attachment): pinstt simulate without it
 _NO_ATTACHMENT = ("from pinstt_cli.outputs import state_arrays; "

@@ -112,26 +112,26 @@ def test_figures_drawn_on_two_processes_are_the_same_bytes(made_once) -> None:
 def test_two_figure_processes_only_with_a_core_free_now(tmp_path, monkeypatch) -> None:
     """figure_workers: 2 when, at this moment, at most cores - 1 tasks are runnable (this
     process included), whatever the one-minute load average says; else 1; one core: 1."""
-    from pinstt_cli.pipeline import artifacts
+    from pinstt_cli.pipeline import cores
 
     loadavg = tmp_path / "loadavg"
     loadavg.write_text("1.70 1.20 0.90 1/523 4242\n")
-    assert artifacts._running_now(path=str(loadavg)) == 1
+    assert cores._running_now(path=str(loadavg)) == 1
     loadavg.write_text("0.10 0.20 0.30 3/523 4242\n")
-    assert artifacts._running_now(path=str(loadavg)) == 3
-    assert artifacts._running_now(path=str(tmp_path / "none")) is None
-    monkeypatch.setattr(artifacts.os, "sched_getaffinity", lambda pid: {0, 1})
-    monkeypatch.setattr(artifacts.os, "getloadavg", lambda: (1.7, 1.2, 0.9))
+    assert cores._running_now(path=str(loadavg)) == 3
+    assert cores._running_now(path=str(tmp_path / "none")) is None
+    monkeypatch.setattr(cores.os, "sched_getaffinity", lambda pid: {0, 1})
+    monkeypatch.setattr(cores.os, "getloadavg", lambda: (1.7, 1.2, 0.9))
     for running, workers in ((1, 2), (2, 1), (5, 1)):
-        monkeypatch.setattr(artifacts, "_running_now", lambda running=running: running)
-        assert artifacts.figure_workers() == workers
-    monkeypatch.setattr(artifacts, "_running_now", lambda: None)  # no /proc: the load average
-    assert artifacts.figure_workers() == 1
-    monkeypatch.setattr(artifacts.os, "getloadavg", lambda: (0.4, 0.5, 0.5))
-    assert artifacts.figure_workers() == 2
-    monkeypatch.setattr(artifacts.os, "sched_getaffinity", lambda pid: {0})
-    monkeypatch.setattr(artifacts, "_running_now", lambda: 1)
-    assert artifacts.figure_workers() == 1
+        monkeypatch.setattr(cores, "_running_now", lambda running=running: running)
+        assert cores.figure_workers() == workers
+    monkeypatch.setattr(cores, "_running_now", lambda: None)  # no /proc: the load average
+    assert cores.figure_workers() == 1
+    monkeypatch.setattr(cores.os, "getloadavg", lambda: (0.4, 0.5, 0.5))
+    assert cores.figure_workers() == 2
+    monkeypatch.setattr(cores.os, "sched_getaffinity", lambda pid: {0})
+    monkeypatch.setattr(cores, "_running_now", lambda: 1)
+    assert cores.figure_workers() == 1
 
 
 def test_the_report_process_ends_without_teardown_yet_says_everything(

@@ -188,8 +188,9 @@ def test_the_early_drawer_builds_the_report(
     count taken later would count the drawer: here, one process): generate_report takes it,
     the same report as built here."""
     from pinstt_cli.cli import early
+    from pinstt_cli.pipeline import cores
 
-    monkeypatch.setattr(artifacts, "figure_workers", lambda: 2)
+    monkeypatch.setattr(cores, "figure_workers", lambda: 2)
     early.start_report_drawer(["pinstt", "report", str(run)])
     assert len(drawer._EARLY) == 1
     monkeypatch.setattr(artifacts, "figure_workers", lambda: 1)
@@ -212,8 +213,8 @@ def test_an_early_drawer_not_used_is_ended(tmp_path: Path, arg, says) -> None:
 
     code = (
         "import sys; sys.argv = ['pinstt', 'report', sys.argv[1]]\n"
-        "from pinstt_cli.pipeline import artifacts, drawer\n"
-        "artifacts.figure_workers = lambda: 2\n"
+        "from pinstt_cli.pipeline import cores, drawer\n"
+        "cores.figure_workers = lambda: 2\n"
         "from pinstt_cli.cli import main\n"
         "assert len(drawer._EARLY) == 1\n"
         "main()\n"
@@ -318,3 +319,31 @@ def test_one_blas_thread_before_numpy_unless_chosen() -> None:
         )  # fmt: skip
         assert res.returncode == 0, res.stderr
         assert res.stdout.split() == says
+
+
+def test_the_drawer_is_forked_before_the_artifacts_loading_is_imported(tmp_path: Path) -> None:
+    """cli.early forks the drawer with what both processes need imported (numpy, the spec,
+    the tube: inherited) and not what only this one does (the artifacts' loading, the stages,
+    the YAML writer, typer): the drawer's path to drawing is shorter by them."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.argv = ['pinstt', 'report', sys.argv[1]]\n"
+        "from pinstt_cli.pipeline import cores, drawer\n"
+        "cores.figure_workers = lambda: 2\n"
+        "seen = []\n"
+        "start = drawer.Drawer.start\n"
+        "def noted(workers=2):\n"
+        "    seen.append(sorted(m for m in ('numpy', 'pinstt_cli.spec', 'pinstt_cli.tube',\n"
+        "        'pinstt_cli.pipeline.artifacts', 'pinstt_cli.pipeline.stages', 'typer')\n"
+        "        if m in sys.modules))\n"
+        "    return start(workers)\n"
+        "drawer.Drawer.start = noted\n"
+        "import pinstt_cli.cli\n"
+        "print(*seen[0])\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code, str(tmp_path / "nothing")],
+                         capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split() == ["numpy", "pinstt_cli.spec", "pinstt_cli.tube"]

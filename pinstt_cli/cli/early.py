@@ -5,7 +5,7 @@ A report that draws forks a process that imports matplotlib and then builds the 
 and its commands, its half-second import overlaps theirs as well as the loading of the
 artifacts. Only for the ``pinstt`` program itself (its console script or ``python -m
 pinstt_cli``) running ``report`` with figures (not ``--no-figures``, ``--help`` or shell
-completion), and only with a core free (:func:`~pinstt_cli.pipeline.artifacts.figure_workers`,
+completion), and only with a core free (:func:`~pinstt_cli.pipeline.cores.figure_workers`,
 decided here: the drawer would be counted later). The report command takes it
 (:func:`~pinstt_cli.pipeline.drawer.take_early`); one never taken (bad arguments) is ended at
 exit.
@@ -28,13 +28,15 @@ def start_report_drawer(argv: list[str] | None = None) -> None:
     if not draws(argv):
         return
     one_blas_thread()
+    # what the drawer needs as well (numpy, pydantic, the spec's models, the tube), imported
+    # once here; the rest (the artifacts' loading, YAML's writer, typer) after the fork
+    from .. import spec, tube  # noqa: F401
     from ..outputs import lean_matplotlib
-    from ..pipeline.artifacts import figure_workers  # numpy, pydantic, the spec: inherited
-
-    lean_matplotlib.arm()  # the drawer (forked below) imports matplotlib lean
+    from ..pipeline import cores
     from ..pipeline.drawer import start_early
 
-    workers = figure_workers()
+    lean_matplotlib.arm()  # the drawer (forked below) imports matplotlib lean
+    workers = cores.figure_workers()
     if workers > 1:
         start_early(workers)
 

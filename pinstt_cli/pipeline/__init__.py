@@ -31,32 +31,22 @@ another tube is flagged, never shown as if it were this tube's) and writes the r
 stage runner; ``lock.py``: the folder's run lock.
 """
 
-from .artifacts import (
-    Artifacts,
-    check_outputs,
-    generate_report,
-    load_artifacts,
-    read_rollouts,
-    write_report,
-)
-from .record import (
-    CERTIFICATE,
-    FIGURE_KEYS,
-    FIGURES,
-    HTML,
-    MARKDOWN,
-    MAX_RUN_JSON_BYTES,
-    ROLLOUT,
-    RUN_JSON,
-    RUN_SCHEMA_VERSION,
-    STAGES,
-    TUBE,
-    Log,
-    RunRecord,
-    StageRecord,
-    load_run,
-)
-from .stages import default_run_dir, run_pipeline
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+# name -> the module defining it, imported when first read (PEP 562): importing a light module
+# of the package (.cores, .drawer: `pinstt report` asks them before it forks its drawer) does
+# not import the stages and the artifacts
+_LAZY = {
+    **dict.fromkeys(("Artifacts", "check_outputs", "generate_report", "load_artifacts",
+                     "read_rollouts", "write_report"), "artifacts"),
+    **dict.fromkeys(("CERTIFICATE", "FIGURE_KEYS", "FIGURES", "HTML", "MARKDOWN",
+                     "MAX_RUN_JSON_BYTES", "ROLLOUT", "RUN_JSON", "RUN_SCHEMA_VERSION", "STAGES",
+                     "TUBE", "Log", "RunRecord", "StageRecord", "load_run"), "record"),
+    **dict.fromkeys(("default_run_dir", "run_pipeline"), "stages"),
+}  # fmt: skip
 
 __all__ = [
     "CERTIFICATE",
@@ -83,3 +73,9 @@ __all__ = [
     "run_pipeline",
     "write_report",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -14,6 +14,7 @@ from ..atomic import atomic_write_bytes, atomic_write_text, folder_syncs_deferre
 from ..errors import ArtifactError, InputError, PinsttError
 from ..learn.checkpoint import file_sha256
 from ..spec import Spec, load_spec, spec_from_dict, spec_sha256
+from .cores import figure_workers
 from .drawer import Drawer, take_early
 from .figure_reuse import MANIFEST, figures_key, reusable_figures, write_manifest
 from .record import (
@@ -508,48 +509,6 @@ def prepare_writers() -> None:
     from ..outputs.report.writers import prepare
 
     prepare()
-
-
-def figure_workers() -> int:
-    """2 (the figures drawn on two forked processes) when a core is free now: at least two
-    cores and, on each of three reads of the kernel's count of runnable tasks a few ms apart
-    (this process included), at most cores - 1 of them; else 1. On a busy machine a second
-    process only takes turns with the first (benchmarks/report.py measures both). The load
-    average, a one-minute mean, was the test before: it counts the work this process and the
-    commands just before it did (``pinstt run``'s training, a benchmark's previous process),
-    so on an idle machine it sat near 1 and the figures were drawn on one process. Without
-    /proc the load average decides."""
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        cores = os.cpu_count() or 1
-    if cores < 2:
-        return 1
-    running = _running_now()
-    if running is not None:
-        return 2 if running <= cores - 1 else 1
-    try:
-        load = os.getloadavg()[0]
-    except OSError:
-        return 1
-    return 2 if load <= cores - 1 else 1
-
-
-def _running_now(reads: int = 3, gap_s: float = 0.002, path: str = "/proc/loadavg") -> int | None:
-    """The most runnable tasks over ``reads`` reads of /proc/loadavg (its fourth field,
-    ``running/total``, counts this process), or None where it cannot be read."""
-    import time
-
-    most = 0
-    for k in range(reads):
-        if k:
-            time.sleep(gap_s)
-        try:
-            with open(path, encoding="ascii") as f:
-                most = max(most, int(f.read().split()[3].split("/")[0]))
-        except (OSError, ValueError, IndexError):
-            return None
-    return most
 
 
 def check_outputs(out: Path, names: tuple[str, ...], figures: bool) -> None:

@@ -19,11 +19,11 @@ from ..proof.blas import single_threaded_blas
 from ..spec import Spec, load_spec, spec_sha256
 from .artifacts import (
     check_outputs,
-    figure_workers,
     infeasible_summary,
     read_rollouts,
     write_report,
 )
+from .cores import figure_workers
 from .figure_reuse import figures_key, reusable_figures, reused_count
 from .lock import folder_lock
 from .record import (

@@ -6,7 +6,7 @@ runs every job (a PNG or a GIF each, the slowest first) on this process and ``wo
 forked ones, which inherit the callables and the imported matplotlib, and :func:`fill` puts
 the bytes into the report's sections. The figures are the same bytes as drawn in order in
 one process (Agg is deterministic). Whether a pool pays is the caller's choice
-(:func:`pinstt_cli.pipeline.artifacts.figure_workers`: only with a free core).
+(:func:`pinstt_cli.pipeline.cores.figure_workers`: only with a free core).
 """
 
 from __future__ import annotations
