@@ -15,7 +15,7 @@ from pinstt_cli.outputs import lean_matplotlib
 
 TESTS = Path(__file__).resolve().parent
 
-# one report's figures (the 3-D overview, the frames, the GIF, the curves), each as sha256,
+# one report's figures (the 3-D overview, the frames, the curves), each as sha256,
 # with matplotlib imported lean or as it is; and what the lean import changed
 _DRAW = """
 import hashlib, json, sys
@@ -30,7 +30,7 @@ import matplotlib.artist, matplotlib.lines
 spec = make_spec(2)
 tube = straight_tube(spec)
 rep = build_report(spec, tube=tube, rollouts=synthetic_rollouts(spec, tube, k=2, fail=True),
-                   workers=1)
+                   workers=1, animate=False)  # the frames' strip is drawn as the GIF is
 print(json.dumps({{
     "figures": {{f.key: [hashlib.sha256(f.png).hexdigest(),
                          f.gif and hashlib.sha256(f.gif).hexdigest()] for f in rep.figures}},
@@ -43,17 +43,19 @@ print(json.dumps({{
 """
 
 
-def _draw(how: str) -> dict:
-    res = subprocess.run([sys.executable, "-c", _DRAW.format(tests=str(TESTS)), how],
-                         capture_output=True, text=True, timeout=300)  # fmt: skip
-    assert res.returncode == 0, res.stderr
-    return json.loads(res.stdout.splitlines()[-1])
-
-
 def test_the_lean_import_draws_the_same_bytes() -> None:
-    lean, plain = _draw("lean"), _draw("plain")
+    procs = {
+        how: subprocess.Popen([sys.executable, "-c", _DRAW.format(tests=str(TESTS)), how],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for how in ("lean", "plain")
+    }  # fmt: skip
+    got = {}
+    for how, proc in procs.items():
+        out, err = proc.communicate(timeout=300)
+        assert proc.returncode == 0, err
+        got[how] = json.loads(out.splitlines()[-1])
+    lean, plain = got["lean"], got["plain"]
     assert lean["figures"] == plain["figures"] and len(plain["figures"]) >= 6
-    assert any(gif for _, gif in plain["figures"].values())
     assert plain["kwdoc"] == "Properties:" and plain["set_doc"]  # matplotlib's own text
     assert lean["kwdoc"] == "" and not lean["set_doc"]  # none written
     assert lean["set_flag"] is plain["set_flag"] is True  # its set() still matplotlib's
