@@ -338,3 +338,20 @@ def test_animation_is_a_gif_with_the_requested_frames() -> None:
 )
 def test_fmt(value: object, text: str) -> None:
     assert fmt(value) == text
+
+
+def test_a_spec_hash_given_is_the_one_shown() -> None:
+    """build_report(spec_hash=...): the caller's hash of the spec (pinstt report's drawer gets
+    its parent's) is the one the Spec table shows; the same report as without it when it is
+    the spec's; computed there otherwise."""
+    from pinstt_cli.spec import spec_sha256
+
+    spec = make_spec(2)
+    plain = build_report(spec, figures=False)
+    given = build_report(spec, figures=False, spec_hash=spec_sha256(spec))
+    assert given.markdown("figures") == plain.markdown("figures")
+    other = build_report(spec, figures=False, spec_hash="f" * 64)
+    rows = dict(
+        next(t for s in other.sections for t in s.tables if t.title == "Task and settings").rows
+    )
+    assert rows["spec sha256"] == "f" * 16

@@ -491,6 +491,9 @@ def _report_inputs(
         "figures": figures,
         "reuse": reuse,
         "workers": workers,
+        # the spec's hash, computed here (its serializer built here already): the drawer
+        # shows it without building its own (outputs.report.build_report)
+        "spec_hash": spec_sha256(art.spec),
     }
     return key, inputs
 

@@ -45,6 +45,7 @@ def build_report(
     figures: bool = True,
     reuse: dict[str, bytes] | None = None,
     workers: int = 1,
+    spec_hash: str | None = None,
 ) -> Report:
     """Figures and tables for the artifacts given (any subset; ``missing`` says what is not).
 
@@ -59,6 +60,9 @@ def build_report(
     -> bytes) of an earlier report of the same inputs, used instead of drawing them
     (:mod:`pinstt_cli.pipeline.figure_reuse` decides when they are the same). ``workers``
     > 1: the figures are drawn on that many forked processes (:mod:`.render`), the same bytes.
+    ``spec_hash``: ``spec_sha256(spec)`` when the caller has it (``pinstt report``'s drawer is
+    given the one its parent computed of the same spec: computing it again would build the
+    spec's serializer there, 0.05 s before its first figure); None: computed here.
     BLAS runs single-threaded meanwhile: the tubes' products are small ((2 001, 32) @ (32, 32)),
     and OpenBLAS's worker threads made each one six times slower on a busy machine.
     """
@@ -66,7 +70,8 @@ def build_report(
 
     with single_threaded_blas():
         return _build(spec, tube, certificate, certificate_problem, rollouts, run, missing,
-                      warnings, sources, animate, frames, figures, reuse, workers)  # fmt: skip
+                      warnings, sources, animate, frames, figures, reuse, workers,
+                      spec_hash)  # fmt: skip
 
 
 def _build(
@@ -84,6 +89,7 @@ def _build(
     figures: bool,
     reuse: dict[str, bytes] | None,
     workers: int,
+    spec_hash: str | None = None,
 ) -> Report:
     missing = list(missing)
     for what, have in (("tube", tube), ("certificate", certificate), ("rollouts", rollouts)):
@@ -111,7 +117,7 @@ def _build(
         sections.append(view.rollouts(inp))
     else:
         sections.append(Section("Rollouts", missing=why(missing, "rollouts")))
-    sections.append(Section("Spec", view.spec_tables(spec)))
+    sections.append(Section("Spec", view.spec_tables(spec, spec_hash)))
     if inp.jobs:
         from .render import fill, render_jobs
 

@@ -151,8 +151,8 @@ def rollouts(inp: Inputs) -> Section:
     return Section("Rollouts", (*tables.rollout_tables(ro), *extra), tuple(figs))
 
 
-def spec_tables(spec: Spec) -> tuple[Table, ...]:
-    return tables.spec_tables(spec)
+def spec_tables(spec: Spec, sha256: str | None = None) -> tuple[Table, ...]:
+    return tables.spec_tables(spec, sha256)
 
 
 # the headline's and the summary's parts

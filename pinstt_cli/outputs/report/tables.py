@@ -109,7 +109,7 @@ INPUT_NAMES = {
 
 # ----------------------------------------------------------------------------------------
 # Tables
-def spec_tables(spec: Spec) -> tuple[Table, ...]:
+def spec_tables(spec: Spec, sha256: str | None = None) -> tuple[Table, ...]:
     t = spec.task
     ws = t.workspace
     wsd = (
@@ -137,7 +137,7 @@ def spec_tables(spec: Spec) -> tuple[Table, ...]:
             f"{spec.tube.boundary} boundary, margin {fmt(spec.tube.margin)} m",
         ),
         ("simulation", f"dt {fmt(spec.simulation.dt)} s, {spec.simulation.rollouts} rollout(s)"),
-        ("spec sha256", spec_sha256(spec)[:16]),
+        ("spec sha256", (sha256 or spec_sha256(spec))[:16]),
     ]
     if t.grid_map is not None:
         pairs.insert(4, ("map", _map_text(t)))
