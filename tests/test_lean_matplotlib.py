@@ -44,9 +44,17 @@ print(json.dumps({{
 
 
 def test_the_lean_import_draws_the_same_bytes() -> None:
+    """matplotlib lean and OpenBLAS started with one thread (as `pinstt report` runs: its
+    tubes' products then take OpenBLAS's one-thread path from the start), against matplotlib
+    as it is and OpenBLAS's default threads: the same figure bytes."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    envs = {"lean": {**env, "OPENBLAS_NUM_THREADS": "1"}, "plain": env}
     procs = {
         how: subprocess.Popen([sys.executable, "-c", _DRAW.format(tests=str(TESTS)), how],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              env=envs[how])
         for how in ("lean", "plain")
     }  # fmt: skip
     got = {}
