@@ -79,6 +79,8 @@ def report(
     """
     if run_dir is None and tube is None and certificate is None and rollout is None:
         raise InputError("nothing to report: give a RUN_DIR or --tube/--certificate/--rollout")
+    from rich.table import Table  # noqa: F401 - print_summary's, imported while a drawer draws
+
     from ..outputs import lean_matplotlib
     from ..pipeline import generate_report
 

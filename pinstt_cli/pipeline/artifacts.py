@@ -442,11 +442,13 @@ def generate_report(
             recheck_certificate(art)
         reprove_infeasibility(art)
         key, inputs = _report_inputs(art, out, animate, figures, workers, known=guess)
-        rep = None
+        rep, written = None, None
         if drawer is not None:
             prepare_writers()  # the templates compiled here while the drawer draws
             if guess is not None and _same_inputs(guess[1], inputs):
                 rep = drawer.result()
+            if rep is not None:  # written while the drawer ends (closed below)
+                written = write_report(rep, out, key)
     finally:
         if drawer is not None:
             drawer.close()
@@ -454,7 +456,7 @@ def generate_report(
         from ..outputs.report import build_report
 
         rep = build_report(**inputs)
-    return rep, write_report(rep, out, key)
+    return rep, written if written is not None else write_report(rep, out, key)
 
 
 def _report_inputs(
