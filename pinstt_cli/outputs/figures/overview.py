@@ -33,7 +33,7 @@ def overview(spec: Spec, tube: Any, rollouts: Any = None) -> Any:
     snapshots coloured by time. 3-D: a 3-D view and the three projections xy, xz, yz."""
     if spec.dim == 2:
         fig = new_figure(11.5, 5.2, left=0.25, bottom=0.75, wspace=0.9)
-        ax3 = _axes_3d(fig, 1, 2, 1)
+        ax3 = fig.add_subplot(1, 2, 1, projection="3d")
         _space_time(ax3, spec, tube, rollouts)
         ax = fig.add_subplot(1, 2, 2)
         m = top_view(ax, spec, tube, rollouts)
@@ -44,7 +44,7 @@ def overview(spec: Spec, tube: Any, rollouts: Any = None) -> Any:
         return fig
     if spec.dim == 3:
         fig = new_figure(12.0, 9.5, left=0.6, bottom=0.85, wspace=1.0, hspace=0.9)
-        ax3 = _axes_3d(fig, 2, 2, 1)
+        ax3 = fig.add_subplot(2, 2, 1, projection="3d")
         _view_3d(ax3, spec, tube, rollouts)
         m = None
         for slot, (i, j) in zip((2, 3, 4), ((0, 1), (0, 2), (1, 2)), strict=True):
@@ -64,15 +64,6 @@ def overview(spec: Spec, tube: Any, rollouts: Any = None) -> Any:
     top_view(ax, spec, tube, rollouts)
     ax.set_title("projection onto the first two axes")
     return fig
-
-
-def _axes_3d(fig: Any, *grid: int) -> Any:
-    """A 3-D axes at ``grid`` (rows, columns, index) of ``fig``; mplot3d (the projection) is
-    imported here, by the one process that draws the overview, not by every one that draws
-    (:func:`.style.warm_up`)."""
-    import mpl_toolkits.mplot3d  # noqa: F401 - registers projection="3d"
-
-    return fig.add_subplot(*grid, projection="3d")
 
 
 def _space_time_1d(ax: Any, spec: Spec, tube: Any, rollouts: Any) -> None:

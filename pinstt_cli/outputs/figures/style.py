@@ -86,15 +86,15 @@ _WARM: list[bool] = []  # [True] once warm_up has run in this process (or its pa
 
 
 def warm_up() -> None:
-    """Import what drawing needs (matplotlib, Agg) and draw a tiny figure with text (the font
-    loaded, matplotlib's caches filled): before forking workers (:mod:`..report.render`), so
-    each does not do it again (0.4 s of CPU each). Once a process: ``pinstt report`` may warm
-    up early, beside the certificate's proof. The 3-D axes' module is left to the one process
-    that draws the overview (:func:`.overview._axes_3d`): the warm-up is on the path of every
-    figure, the overview on one process of two."""
+    """Import what drawing needs (matplotlib, Agg, the 3-D axes) and draw a tiny figure with
+    text (the font loaded, matplotlib's caches filled): before forking workers
+    (:mod:`..report.render`), so each does not do it again (0.4 s of CPU each). Once a
+    process: ``pinstt report`` may warm up early, beside the certificate's proof."""
     if _WARM:
         return
     _WARM.append(True)
+    import mpl_toolkits.mplot3d  # noqa: F401 - the overview's projection="3d"
+
     fig = new_figure(1.5, 1.2)
     fig.add_subplot(1, 1, 1).set_title("t = 0.00 s")
     png(fig)
