@@ -52,3 +52,32 @@ def test_gif_keeps_flat_colours_exactly_and_ignores_alpha() -> None:
         im.seek(k)
         got = np.asarray(im.convert("RGB"))
         assert (got == rgb[k]).all()
+
+
+def test_thin_lines_of_kept_colours_stay_exact_and_apart() -> None:
+    """Ten thin lines in the agents' colours over a background of many colours (which median
+    cut spends its entries on): each kept colour is drawn exactly, so no two agents share one
+    (the fleet's olive and orange agents once came out one colour)."""
+    import io
+
+    from PIL import Image
+
+    from pinstt_cli.outputs.figures import AGENT_COLOURS
+
+    rng = np.random.default_rng(5)
+    h = w = 120
+    y, x = np.mgrid[0:h, 0:w]
+    base = np.stack([x * 2, y * 2, (x + y) % 256], -1).astype(np.uint8)  # a smooth field
+    frames = np.repeat(base[None], 4, 0).copy()
+    rgb = [tuple(int(c[i : i + 2], 16) for i in (1, 3, 5)) for c in AGENT_COLOURS]
+    for f in range(4):
+        for k, col in enumerate(rgb):
+            row = 5 + 11 * k + f
+            frames[f, row, 10 + int(rng.integers(0, 20)) :: 3] = col  # a dotted 1-px line
+    gif = Image.open(io.BytesIO(G.gif_bytes(frames, keep=AGENT_COLOURS)))
+    for f in range(4):
+        gif.seek(f)
+        out = np.asarray(gif.convert("RGB"))
+        drawn = np.all(frames[f][..., None, :] == np.asarray(rgb)[None, None], -1)
+        for k, col in enumerate(rgb):
+            assert (out[drawn[..., k]] == col).all(), (f, AGENT_COLOURS[k])

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import io
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -38,11 +39,15 @@ def _keys_rgba(frame: np.ndarray, out: np.ndarray | None = None,
     return out
 
 
-def palette_for(sample: np.ndarray, colours: int) -> tuple[np.ndarray, list[int]]:
+def palette_for(
+    sample: np.ndarray, colours: int, keep: Sequence[str] = ()
+) -> tuple[np.ndarray, list[int]]:
     """``colours`` RGB colours (int32, (colours, 3)) for the RGB pixels ``sample`` (P, 3) and
     the entries that are exact: Pillow's median cut, then the 8 most frequent colours (the
-    white background, black text, the flat fills) put exactly in place of their nearest
-    entries (median cut gives averages, which tinted the white background)."""
+    white background, black text, the flat fills) and every colour of ``keep`` (``#rrggbb``)
+    found in the sample put exactly in place of their nearest free entries (median cut gives
+    averages, which tinted the white background, and may merge two thin lines' colours: a
+    fleet's olive and orange agents came out one colour)."""
     from PIL import Image
 
     img = Image.fromarray(np.ascontiguousarray(sample.reshape(-1, 1, 3)))
@@ -50,8 +55,14 @@ def palette_for(sample: np.ndarray, colours: int) -> tuple[np.ndarray, list[int]
     palette = np.asarray(pal_img.getpalette()[: 3 * colours], np.int32).reshape(-1, 3)
     px = sample.reshape(-1, 3).astype(np.int32)
     codes, counts = np.unique((px[:, 0] << 16) | (px[:, 1] << 8) | px[:, 2], return_counts=True)
+    wanted = [int(c) for c in codes[np.argsort(-counts)[:8]]]
+    present = {int(c) for c in codes}
+    for hexa in keep:
+        code = int(hexa.lstrip("#"), 16)
+        if code in present and code not in wanted:
+            wanted.append(code)
     free, exact = np.ones(len(palette), bool), []
-    for code in codes[np.argsort(-counts)[:8]]:
+    for code in wanted[: len(palette)]:
         rgb = np.array([code >> 16, (code >> 8) & 255, code & 255])
         d = ((palette - rgb) ** 2).sum(1) + np.where(free, 0, 1 << 30)
         j = int(d.argmin())
@@ -83,9 +94,12 @@ def lookup_table(palette: np.ndarray, exact: list[int]) -> np.ndarray:
 SAMPLE = 200_000  # about how many pixels of all frames the palette is chosen from
 
 
-def gif_bytes(frames: np.ndarray, colours: int = 64, duration: int = 100) -> bytes:
+def gif_bytes(
+    frames: np.ndarray, colours: int = 64, duration: int = 100, keep: Sequence[str] = ()
+) -> bytes:
     """An animated GIF of RGB or RGBA ``frames`` (F, H, W, 3 or 4) uint8 (alpha ignored),
-    ``duration`` ms each, looping.
+    ``duration`` ms each, looping; ``keep``: colours (``#rrggbb``) that stay exact where they
+    are drawn (:func:`palette_for`).
 
     One palette for every frame: ``colours`` colours chosen by Pillow's median cut from a
     sample of about :data:`SAMPLE` pixels of all frames (:func:`palette_for`; 400 000 cost
@@ -99,7 +113,7 @@ def gif_bytes(frames: np.ndarray, colours: int = 64, duration: int = 100) -> byt
     f, h, w, _ = frames.shape
     step = max(1, int(math.sqrt(f * h * w / SAMPLE)))
     sample = frames[:, ::step, ::step, :3].reshape(-1, 3)
-    palette, exact = palette_for(sample, colours)
+    palette, exact = palette_for(sample, colours, keep)
     table = lookup_table(palette, exact)
     flat = palette.astype(np.uint8).reshape(-1).tolist()
     images = []

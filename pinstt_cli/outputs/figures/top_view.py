@@ -18,6 +18,7 @@ from ..labels import labelled
 from .blit import KEEP, blit_frames, planes, stamped
 from .gif import gif_bytes
 from .style import (
+    AGENT_COLOURS,
     CMAP,
     MAP,
     OBSTACLE,
@@ -31,6 +32,9 @@ from .style import (
 from .visit_regions import visits_in_plane
 
 SNAPSHOTS = 14  # tube snapshots in the overview
+# an animation's flat colours kept exact in its palette (gif.palette_for): each agent's, the
+# obstacles', the start's, the target's, the trajectories'
+KEPT_COLOURS = (*AGENT_COLOURS, OBSTACLE, START, TARGET, TRAJ)
 
 
 # Drawing primitives on a 2-D axes showing axes (i, j) of the workspace
@@ -489,4 +493,4 @@ def planes_gif(
     wide = len(shown) > 1
     figsize = (size * (2.2 if wide else 1.0), size * (0.8 if wide else 1.0))
     times = np.linspace(0.0, spec.task.horizon, count)
-    return gif_bytes(blit_frames(shown, static, moving, times, figsize))
+    return gif_bytes(blit_frames(shown, static, moving, times, figsize), keep=KEPT_COLOURS)
