@@ -169,3 +169,25 @@ def test_png_bytes_are_rgb_when_opaque_and_keep_any_transparency() -> None:
     fig.savefig(ref, format="png", dpi=style.DPI)  # the same figure, by matplotlib's savefig
     theirs = np.asarray(Image.open(ref).convert("RGB"))
     assert mine.mode == "RGB" and np.array_equal(np.asarray(mine), theirs)
+    half = Image.open(io.BytesIO(style.png(_figure(), dpi=50)))  # another dpi: for it only
+    assert half.size == (200, 150) and [round(v) for v in half.info["dpi"]] == [50, 50]
+    again = _figure()
+    style.png(again, dpi=50)
+    assert again.dpi == style.DPI
+
+
+def test_a_log_axis_keeps_matplotlibs_labels_for_tex() -> None:
+    """With text.usetex (a user's matplotlibrc) the labels stay matplotlib's: TeX's preamble
+    sets up no superscript characters. Only the labels are asked for: no TeX is run."""
+    import matplotlib
+
+    from pinstt_cli.outputs.figures import series
+
+    fig = series.loss_curve({"epoch": [0, 1, 2], "loss": [80.0, 9.0, 0.7]}, True)
+    formatter = fig.axes[0].yaxis.get_major_formatter()
+    formatter.set_locs([0.1, 1.0, 10.0, 100.0])
+    plain = [formatter(v) for v in (0.1, 1.0, 100.0)]
+    with matplotlib.rc_context({"text.usetex": True}):
+        tex = [formatter(v) for v in (0.1, 1.0, 100.0)]
+    assert plain == ["10\u207b\u00b9", "10\u2070", "10\u00b2"]
+    assert tex == [formatter.inner(v) for v in (0.1, 1.0, 100.0)] and all("$" in t for t in tex)

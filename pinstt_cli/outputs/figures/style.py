@@ -149,7 +149,10 @@ def png(fig: Any, dpi: int = DPI) -> bytes:
     """The figure as PNG bytes (Agg; placed by :func:`place`, its ticks those in view
     (:func:`ticks_in_view`), a plain axis' drawn by one tick moved along it
     (:mod:`.tick_rows`), a fast zlib level); PNG bytes already drawn (the frames' strip) as
-    they are."""
+    they are. Drawn on the figure's canvas, not through ``savefig``: a matplotlibrc's
+    ``savefig.*`` settings (a facecolor, a tight bounding box) do not apply, so a report's
+    figures are laid out as pinstt places them whatever the user's matplotlib settings;
+    ``figure.*`` ones do (a transparent figure is written as RGBA)."""
     if isinstance(fig, bytes):
         return fig
     from . import tick_rows
@@ -157,10 +160,15 @@ def png(fig: Any, dpi: int = DPI) -> bytes:
     place(fig)
     ticks_in_view(fig)
     tick_rows.rows_of_ticks(fig)  # each plain axis' ticks: one tick moved along it
-    if fig.dpi != dpi:  # as savefig(dpi=...) does, for the drawing
+    was = fig.dpi
+    if was != dpi:  # as savefig(dpi=...) does, for the drawing only
         fig.set_dpi(dpi)
-    fig.canvas.draw()
-    return png_bytes(np.asarray(fig.canvas.buffer_rgba()), dpi)
+    try:
+        fig.canvas.draw()
+        return png_bytes(np.asarray(fig.canvas.buffer_rgba()), dpi)
+    finally:
+        if was != dpi:
+            fig.set_dpi(was)
 
 
 def png_bytes(rgba: np.ndarray, dpi: float = DPI) -> bytes:
@@ -189,7 +197,10 @@ def plain_log_labels(axis: Any) -> None:
     place of the mathtext matplotlib writes for them (``$\\mathdefault{10^{2}}$``): the same
     characters in the same font, without parsing TeX (the parser was more than half of the
     loss figure's drawing, its first use in a process another 0.05 s). A label of another
-    form is left as matplotlib writes it."""
+    form is left as matplotlib writes it, and so is every label when matplotlib draws its text
+    with TeX (``text.usetex``). The superscript digits are the font's own glyphs, a little
+    smaller than mathtext's raised digits (6 against 8 pixels at 9 pt)."""
+    import matplotlib
     from matplotlib.ticker import Formatter
 
     class Plain(Formatter):
@@ -200,7 +211,10 @@ def plain_log_labels(axis: Any) -> None:
             self.inner = inner
 
         def __call__(self, x: float, pos: Any = None) -> str:
-            return plain_power(self.inner(x, pos))
+            label = self.inner(x, pos)
+            # TeX (text.usetex, a user's matplotlibrc) has no superscript characters set up:
+            # its labels stay matplotlib's
+            return label if matplotlib.rcParams["text.usetex"] else plain_power(label)
 
         def set_locs(self, locs: Any) -> None:
             self.inner.set_locs(locs)
