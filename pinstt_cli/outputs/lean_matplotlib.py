@@ -49,10 +49,11 @@ def arm() -> bool:
 def lean(artist: Any) -> bool:
     """Patch the module ``matplotlib.artist`` just run (see the module); False when a name is
     missing (another matplotlib)."""
-    if not callable(getattr(artist, "kwdoc", None)) or not hasattr(artist.Artist, _UPDATE):
+    base = getattr(artist, "Artist", None)
+    if not callable(getattr(artist, "kwdoc", None)) or not hasattr(base, _UPDATE):
         return False
     artist.kwdoc = _no_property_text
-    setattr(artist.Artist, _UPDATE, classmethod(_flag_only))
+    setattr(base, _UPDATE, classmethod(_flag_only))
     return True
 
 

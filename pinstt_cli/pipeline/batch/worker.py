@@ -194,6 +194,11 @@ def warm_up() -> None:
 
     for name in WARM_MODULES:
         importlib.import_module(name)
+    from ...spec import Spec
+
+    # the spec's validator built here, once (its models are built when first used): not by
+    # the first jobs of a Dask worker's threads at once
+    Spec.model_rebuild()
     import torch
 
     torch.set_num_threads(int(os.environ.get("OMP_NUM_THREADS", "1")))
