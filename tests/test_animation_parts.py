@@ -21,7 +21,7 @@ tv = importlib.import_module("pinstt_cli.outputs.figures.top_view")  # the modul
 
 def _frames(monkeypatch: pytest.MonkeyPatch, make: object) -> np.ndarray:
     got = {}
-    monkeypatch.setattr(tv, "gif_bytes", lambda frames: got.setdefault("f", frames.copy()))
+    monkeypatch.setattr(tv, "gif_bytes", lambda frames, **_: got.setdefault("f", frames.copy()))
     make()
     return got["f"]
 
