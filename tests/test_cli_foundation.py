@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import jsonschema
@@ -13,6 +12,7 @@ import numpy as np
 import pytest
 import yaml
 from fleet_helpers import single_robot
+from process_helpers import run_python
 from typer.testing import CliRunner
 
 from pinstt_cli.cli import app
@@ -117,9 +117,7 @@ def test_schema_output_file(tmp_path: Path) -> None:
 # Start-up: no heavy imports, fast --help
 def _python(code: str) -> subprocess.CompletedProcess[str]:
     env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
-    return subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, env=env, timeout=60
-    )
+    return run_python(code, cwd=ROOT, env=env, timeout=60)
 
 
 COMMANDS = sorted(c.name or c.callback.__name__.replace("_", "-") for c in app.registered_commands)

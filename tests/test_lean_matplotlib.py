@@ -10,6 +10,7 @@ import types
 from pathlib import Path
 
 import pytest
+from process_helpers import run_python
 
 from pinstt_cli.outputs import lean_matplotlib
 
@@ -80,8 +81,7 @@ def test_a_lazy_module_runs_when_first_read() -> None:
         "agl = sys.modules['fontTools.agl']\n"
         "print(type(agl).__name__, agl.toUnicode('A'), type(agl).__name__)\n"
     )
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120)  # fmt: skip
+    res = run_python(code)
     assert res.returncode == 0, res.stderr
     assert res.stdout.split() == ["_LazyModule", "A", "module"]
 
@@ -125,7 +125,6 @@ def test_the_command_line_arms_it_for_report(tmp_path: Path, argv: list[str], ar
         "import pinstt_cli.cli\n"
         "print(api, any(isinstance(f, L._Finder) for f in sys.meta_path))\n"
     ).format(argv=[a.replace("RUN", str(tmp_path)) for a in argv])
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120)  # fmt: skip
+    res = run_python(code)
     assert res.returncode == 0, res.stderr
     assert res.stdout.split() == ["False", str(armed)]

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 from figure_helpers import stand_in_png
+from process_helpers import run_python
 from test_figure_reuse import TRAINING
 from test_report import make_spec, straight_tube
 
@@ -208,8 +209,6 @@ def test_an_early_drawer_not_used_is_ended(tmp_path: Path, arg, says) -> None:
     command line refuses (the drawer never taken: multiprocessing's exit handler would wait
     for a child it did not end, so the drawer is ended before) or a folder that is none (taken,
     then ended by generate_report)."""
-    import subprocess
-    import sys
 
     code = (
         "import sys; sys.argv = ['pinstt', 'report', sys.argv[1]]\n"
@@ -219,8 +218,7 @@ def test_an_early_drawer_not_used_is_ended(tmp_path: Path, arg, says) -> None:
         "assert len(drawer._EARLY) == 1\n"
         "main()\n"
     )
-    res = subprocess.run([sys.executable, "-c", code, arg or str(tmp_path / "nothing")],
-                         capture_output=True, text=True, timeout=120)  # fmt: skip
+    res = run_python(code, arg or tmp_path / "nothing")
     assert res.returncode == 2, res.stderr
     assert says in res.stdout + res.stderr
     assert "Traceback" not in res.stderr
@@ -230,8 +228,6 @@ def test_a_drawer_whose_parent_dies_ends(tmp_path: Path) -> None:
     """A parent gone without a word (killed: no handler runs) closes the drawer's pipe: the
     drawer ends after its warm-up (none here). Before, the drawer held its own copy of the
     parent's end of that pipe, and waited on it for ever."""
-    import subprocess
-    import sys
     import time
 
     code = (
@@ -243,8 +239,7 @@ def test_a_drawer_whose_parent_dies_ends(tmp_path: Path) -> None:
         "print(d._proc.pid, flush=True)\n"
         "os._exit(0)\n"
     )
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120)  # fmt: skip
+    res = run_python(code)
     pid = int(res.stdout.split()[0])
     for _ in range(1200):  # up to a minute, in steps (a bound, not a timing)
         try:
@@ -298,8 +293,6 @@ def test_one_blas_thread_before_numpy_unless_chosen() -> None:
     core about 0.1 s of CPU a process), set before numpy is first imported: importing the
     package imports no numpy; a value the user set is kept; with numpy already imported
     nothing is changed (too late to mean anything)."""
-    import subprocess
-    import sys
 
     code = (
         "import sys; sys.argv = ['pinstt', 'report', sys.argv[1]]\n"
@@ -313,10 +306,11 @@ def test_one_blas_thread_before_numpy_unless_chosen() -> None:
     )
     env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
     for chosen, says in ((None, ["1", "None"]), ("4", ["4", "None"])):
-        res = subprocess.run(
-            [sys.executable, "-c", code, "/nonexistent-run"], capture_output=True, text=True,
-            timeout=120, env=env if chosen is None else {**env, "OPENBLAS_NUM_THREADS": chosen},
-        )  # fmt: skip
+        res = run_python(
+            code,
+            "/nonexistent-run",
+            env=env if chosen is None else {**env, "OPENBLAS_NUM_THREADS": chosen},
+        )
         assert res.returncode == 0, res.stderr
         assert res.stdout.split() == says
 
@@ -325,8 +319,6 @@ def test_the_drawer_is_forked_before_the_artifacts_loading_is_imported(tmp_path:
     """cli.early forks the drawer with what both processes need imported (numpy, the spec,
     the tube: inherited) and not what only this one does (the artifacts' loading, the stages,
     the YAML writer, typer): the drawer's path to drawing is shorter by them."""
-    import subprocess
-    import sys
 
     code = (
         "import sys; sys.argv = ['pinstt', 'report', sys.argv[1]]\n"
@@ -343,7 +335,6 @@ def test_the_drawer_is_forked_before_the_artifacts_loading_is_imported(tmp_path:
         "import pinstt_cli.cli\n"
         "print(*seen[0])\n"
     )
-    res = subprocess.run([sys.executable, "-c", code, str(tmp_path / "nothing")],
-                         capture_output=True, text=True, timeout=120)  # fmt: skip
+    res = run_python(code, tmp_path / "nothing")
     assert res.returncode == 0, res.stderr
     assert res.stdout.split() == ["numpy", "pinstt_cli.spec", "pinstt_cli.tube"]

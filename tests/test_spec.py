@@ -14,6 +14,7 @@ import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from process_helpers import run_python
 from pydantic import BaseModel
 
 from pinstt_cli import geometry
@@ -939,8 +940,6 @@ def test_model_defaults_made_without_validation_are_the_validated_ones() -> None
 def test_importing_the_spec_builds_no_model() -> None:
     """defer_build: importing the spec builds no validator (it is built at the first spec
     loaded), and a spec loaded then validates and hashes as before."""
-    import subprocess
-    import sys
 
     code = (
         "import pinstt_cli.spec as s\n"
@@ -949,7 +948,6 @@ def test_importing_the_spec_builds_no_model() -> None:
         "again = s.spec_from_dict(s.spec_to_dict(spec))\n"
         "print(s.Spec.__pydantic_complete__, s.spec_sha256(spec) == s.spec_sha256(again))\n"
     )
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120, cwd=Path(__file__).resolve().parent.parent)  # fmt: skip
+    res = run_python(code, cwd=ROOT)
     assert res.returncode == 0, res.stderr
     assert res.stdout.split() == ["False", "True", "True"]
