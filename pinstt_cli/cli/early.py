@@ -47,8 +47,8 @@ def one_blas_thread() -> None:
     nothing here has done yet (``pinstt_cli`` imports its spec lazily). A report's products
     are small (the proof's are single-threaded anyway: ``proof.blas``); what OpenBLAS's threads
     cost is their start, about 0.1 s of CPU on the other core for each process that imports
-    numpy, the core the drawer draws on (benchmarks/report.py: 0.3 s less CPU, 0.15 s less wall
-    for the demo's report)."""
+    numpy, the core the drawer draws on (the demo's report, ten alternations of whole
+    processes: 2.30 against 2.72 s of CPU, 1.46 against 1.64 s of wall)."""
     if "numpy" not in sys.modules:
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 

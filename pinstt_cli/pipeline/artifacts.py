@@ -494,8 +494,13 @@ def _report_inputs(
         "reuse": reuse,
         "workers": workers,
         # the spec's hash, computed here (its serializer built here already): the drawer
-        # shows it without building its own (outputs.report.build_report)
-        "spec_hash": spec_sha256(art.spec),
+        # shows it without building its own (outputs.report.build_report); the guess's when
+        # it is of the same spec (the proofs do not change the spec)
+        "spec_hash": (
+            known[1]["spec_hash"]
+            if known is not None and known[1]["spec"] is art.spec
+            else spec_sha256(art.spec)
+        ),
     }
     return key, inputs
 
