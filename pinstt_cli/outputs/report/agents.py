@@ -122,12 +122,12 @@ def rollouts(inp: Inputs) -> Section:
 def spec_tables(spec: Spec, sha256: str | None = None) -> tuple[Table, ...]:
     """The spec's tables as for one robot (agent 0's settings), with the fleet's rows;
     ``sha256``: the spec's (:func:`~pinstt_cli.spec.spec_sha256`) when known."""
-    out = list(tables.spec_tables(agent_spec(spec, 0)))
+    # agent 0's table with the fleet's hash (its last row), not agent 0's own
+    out = list(tables.spec_tables(agent_spec(spec, 0), sha256 or spec_sha256(spec)))
     first = out[0]
-    rows = [r for r in first.rows if r[0] not in ("start S", "target T", "spec sha256")]
+    rows = [r for r in first.rows if r[0] not in ("start S", "target T")]
     rows.insert(4, ("agents", f"{len(spec.task.agents)}: " + ", ".join(spec.task.agent_names)))
     rows.insert(5, ("separation", f"{fmt(float(spec.task.separation_m))} m"))
-    rows.append(("spec sha256", (sha256 or spec_sha256(spec))[:16]))
     out[0] = Table(first.title, first.headers, tuple(rows), first.note)
     return tuple(out)
 
