@@ -5,10 +5,11 @@ PY     := $(VENV)/bin/python
 PINSTT := $(VENV)/bin/pinstt
 SPECS  := $(wildcard specs/*.yaml)
 STAMP  := $(VENV)/.installed
+COMPILED := $(VENV)/.compiled
 
 .PHONY: install demo examples report-png test lint format specs-check schema clean
 
-install: $(STAMP)
+install: $(STAMP) $(COMPILED)
 
 # The constraints file pins torch==2.13.0 (a CPU build here): pip never picks a newer torch.
 $(STAMP): pyproject.toml constraints.txt
@@ -20,9 +21,18 @@ $(STAMP): pyproject.toml constraints.txt
 	PYTHONWARNINGS="ignore:Editable installation" $(PY) -m pip install --quiet -c constraints.txt -e '.[dev]'
 	@touch $@
 
+# pinstt's modules compiled to bytecode (__pycache__/, ignored by git), as pip compiles a
+# regular install's: an editable install is not, and where PYTHONDONTWRITEBYTECODE is set (this
+# project's machines) every `pinstt` command would compile its modules from source again, about
+# 0.1 s of a report's 0.8 (docs/report.md). Redone, for the modules that changed, by any target
+# below; a module edited since is read from source (its bytecode no longer matches).
+$(COMPILED): $(STAMP) $(shell find pinstt_cli -name '*.py')
+	$(PY) -m compileall -q pinstt_cli
+	@touch $@
+
 # The paper's first case end to end: train -> verify -> simulate -> report (runs/omnibot-dynamic).
 DEMO := runs/omnibot-dynamic
-demo: $(STAMP)
+demo: $(COMPILED)
 	$(PINSTT) run specs/omnibot-dynamic.yaml --out $(DEMO)
 	@echo "open $(abspath $(DEMO)/report.html)"
 
@@ -30,13 +40,13 @@ demo: $(STAMP)
 EXAMPLES := $(patsubst specs/%.yaml,example-%,$(SPECS))
 .PHONY: $(EXAMPLES)
 examples: $(EXAMPLES)
-$(EXAMPLES): example-%: $(STAMP)
+$(EXAMPLES): example-%: $(COMPILED)
 	$(PINSTT) run specs/$*.yaml --out runs/$* --quiet
 
 # Render a report with headless Chromium (Debian: apt-get install chromium) to report.png.
 REPORT   ?= $(DEMO)
 CHROMIUM ?= $(shell command -v chromium || command -v chromium-browser || command -v google-chrome)
-report-png: $(STAMP)
+report-png: $(COMPILED)
 	@test -f $(REPORT)/report.html || $(MAKE) --no-print-directory demo
 	@if [ -z "$(CHROMIUM)" ]; then echo "report-png: skipped, chromium not found"; exit 0; fi; \
 	profile=$$(mktemp -d) && trap 'rm -rf "$$profile"' EXIT && \
@@ -50,14 +60,14 @@ report-png: $(STAMP)
 # twice (when the workers start and when they have collected); at the default verbosity it
 # prints "created: N/N workers" and "N workers [M items]" instead. --no-header drops the
 # platform and plugin lines that the default verbosity adds.
-test: $(STAMP)
+test: $(COMPILED)
 	$(PY) -m pytest -n auto --no-header
 
 # Benchmarks (not tests; minutes): every benchmarks/*.py stage table, then the scale families
 # (docs/performance.md). JSON goes to benchmarks/results/. `make bench BENCH_ARGS=--quick`.
 BENCH_ARGS ?=
 .PHONY: bench
-bench: $(STAMP)
+bench: $(COMPILED)
 	@set -e; for b in train verify simulate; do \
 	  if [ -f benchmarks/$$b.py ]; then echo "== benchmarks/$$b.py"; $(PY) benchmarks/$$b.py; fi; \
 	done
@@ -78,7 +88,7 @@ format: $(STAMP)
 	$(VENV)/bin/ruff format pinstt_cli tests benchmarks tools
 	$(VENV)/bin/ruff check --fix pinstt_cli tests benchmarks tools
 
-specs-check: $(STAMP)
+specs-check: $(COMPILED)
 	$(PINSTT) validate $(SPECS)
 
 # pinstt_cli/spec/field_docs.py (the schema's descriptions) is generated from docs/spec.md's
@@ -91,3 +101,4 @@ schema: $(STAMP)
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis runs
+	find pinstt_cli -name __pycache__ -type d -prune -exec rm -rf {} +
