@@ -55,6 +55,15 @@ def float_norm(v: list[float]) -> float:
     return math.sqrt(s)
 
 
+def float_atanh(v: float) -> float:
+    """atanh of one Python float by numpy's ``arctanh``, as :meth:`FunnelController.control`
+    takes it of an array (the same bits: numpy's loop on one value), not by ``math.atanh``:
+    where numpy has its own SIMD loops (AVX-512 machines) its arctanh differs from the C
+    library's in the last bit of about one value in five, and the rollout on floats then
+    differed from the array loop's (tests/test_float_step.py); about 0.5 us a call."""
+    return float(np.arctanh(v))
+
+
 @dataclass(frozen=True)
 class ControllerConfig:
     """Per-stage gains kappa_k (N,) and funnels (p, q, mu) of stages 2..N ((N - 1,) each)."""
@@ -261,7 +270,7 @@ class FunnelController:
         d = [a - b for a, b in zip(x[:n], c)]  # noqa: B905 - n each (as FloatRollout._next)
         e1 = float_norm(d) / r if r > 0.0 else math.inf
         bad = 0 if e1 < 1.0 else 1  # also NaN and a tube radius r <= 0
-        g = self._m1 * math.atanh(e1 if bad == 0 else 0.0)
+        g = self._m1 * float_atanh(e1 if bad == 0 else 0.0)
         cmd = [g * v for v in d]
         if velocity is not None:
             cmd = [a + b for a, b in zip(cmd, velocity)]  # noqa: B905
@@ -283,6 +292,6 @@ class FunnelController:
                 e = [0.0] * n
             e_inner = ea if e_inner is None else fmax(e_inner, ea)
             m = self._m[j]
-            cmd = [(m * math.atanh(v)) / (gm * (1.0 - v * v))
+            cmd = [(m * float_atanh(v)) / (gm * (1.0 - v * v))
                    for v, gm in zip(e, gamma)]  # noqa: B905  # fmt: skip
         return cmd, e1, e_inner, bad
