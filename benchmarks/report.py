@@ -25,10 +25,11 @@ Two tables:
   ``--code`` and ``--baseline`` (source trees, e.g. ``git archive REV pinstt_cli | tar -x -C
   DIR``) time two versions alternately, wall and CPU, against the same floor.
   ``--bytecode``: each tree timed from a copy under ``--work`` whose modules are compiled
-  first (``compileall``), as an installed package's are. Without it, where
-  ``PYTHONDONTWRITEBYTECODE`` is set and the tree has no ``__pycache__`` (this machine), every
-  report process compiles pinstt's ~105 modules from source, which the floor's packages
-  (compiled when installed) do not.
+  first (``compileall``), as an installed package's are. Without it each tree is timed as it
+  is: one ``make install`` compiled (``make`` compiles pinstt's modules), as a user's is; one
+  without ``__pycache__`` where ``PYTHONDONTWRITEBYTECODE`` is set (this machine) has every
+  report process compile pinstt's modules from source, which the floor's packages (compiled
+  when installed) do not (a ``git archive`` of another version, unless ``--bytecode``).
 * **pool**: in process, the figures drawn on one process and on two (forked), alternating;
   ``pinstt report`` uses two only when a core is free (pipeline.cores.figure_workers).
 * **profile**: one report built in process, each figure's build (the figure's artists) and save
