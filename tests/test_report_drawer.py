@@ -318,7 +318,8 @@ def test_one_blas_thread_before_numpy_unless_chosen() -> None:
 def test_the_drawer_is_forked_before_the_artifacts_loading_is_imported(tmp_path: Path) -> None:
     """cli.early forks the drawer with what both processes need imported (numpy, the spec,
     the tube: inherited) and not what only this one does (the artifacts' loading, the stages,
-    the YAML writer, typer): the drawer's path to drawing is shorter by them."""
+    PyYAML, typer): the drawer's path to drawing is shorter by them (the spec imports PyYAML
+    only to read or write a YAML text)."""
 
     code = (
         "import sys; sys.argv = ['pinstt', 'report', sys.argv[1]]\n"
@@ -328,7 +329,7 @@ def test_the_drawer_is_forked_before_the_artifacts_loading_is_imported(tmp_path:
         "start = drawer.Drawer.start\n"
         "def noted(workers=2):\n"
         "    seen.append(sorted(m for m in ('numpy', 'pinstt_cli.spec', 'pinstt_cli.tube',\n"
-        "        'pinstt_cli.pipeline.artifacts', 'pinstt_cli.pipeline.stages', 'typer')\n"
+        "        'pinstt_cli.pipeline.artifacts', 'pinstt_cli.pipeline.stages', 'typer', 'yaml')\n"
         "        if m in sys.modules))\n"
         "    return start(workers)\n"
         "drawer.Drawer.start = noted\n"

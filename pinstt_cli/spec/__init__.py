@@ -34,7 +34,6 @@ from .model import (
     WaypointsSpec,
     WorkspaceSpec,
 )
-from .yaml_reader import MAX_SPEC_BYTES, MAX_YAML_NODES
 
 __all__ = [
     "AgentSpec",
@@ -70,3 +69,13 @@ __all__ = [
     "spec_to_dict",
     "spec_to_yaml",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """The YAML reader's limits, read from :mod:`.yaml_reader` when first asked for (importing
+    it imports PyYAML, which importing the spec does not)."""
+    if name in ("MAX_SPEC_BYTES", "MAX_YAML_NODES"):
+        from . import yaml_reader
+
+        return getattr(yaml_reader, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -14,14 +14,13 @@ import json
 from pathlib import Path
 from typing import Any
 
-import yaml
 from pydantic import ValidationError
 
 from ..errors import SpecError
 from .checks import semantic_problems
+from .field_paths import by_line, path_str
 from .messages import line_for, pydantic_problems
 from .model import BoxSpec, Spec, WorkspaceSpec
-from .yaml_reader import by_line, parse_yaml, path_str, read_spec_text
 
 
 # ----------------------------------------------------------------------------------------
@@ -106,6 +105,8 @@ def spec_sha256(spec: Spec) -> str:
 
 
 def spec_to_yaml(spec: Spec) -> str:
+    import yaml  # imported where YAML is written or read, not with the spec
+
     return yaml.safe_dump(spec_to_dict(spec), sort_keys=False)
 
 
@@ -130,6 +131,8 @@ def load_spec(path: str | Path) -> Spec:
 
     The spec's ``name`` defaults to the file's stem.
     """
+    from .yaml_reader import parse_yaml, read_spec_text
+
     p = Path(path)
     text = read_spec_text(p)
     data, lines = parse_yaml(text, str(p))
@@ -141,6 +144,8 @@ def load_spec(path: str | Path) -> Spec:
 def load_spec_text(text: str, source: str = "<string>", base: str | Path | None = None) -> Spec:
     """Parse and validate spec text; a ``task.map.file`` is relative to ``base`` (default:
     the current directory)."""
+    from .yaml_reader import parse_yaml
+
     data, lines = parse_yaml(text, source)
     return _validate(data, source, lines, base=Path(base) if base is not None else None)
 

@@ -15,8 +15,8 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
+from .field_paths import path_part, path_str
 from .model import SPEC_VERSION, FieldErrors, Spec
-from .yaml_reader import path_part, path_str
 
 
 def line_for(lines: dict[tuple[Any, ...], int], loc: tuple[Any, ...]) -> int | None:

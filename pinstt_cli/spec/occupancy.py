@@ -33,7 +33,6 @@ import numpy as np
 from ..errors import SpecError
 from .map_image import Q, decode_image
 from .rectangles import cover, merge_cells
-from .yaml_reader import parse_yaml
 
 FREE, OCCUPIED, UNKNOWN = 0, 1, 2
 MAP_MODES = ("trinary", "scale", "raw")
@@ -97,6 +96,8 @@ def parse_map_yaml(raw: bytes, src: str) -> MapYaml:
     if not text.strip():
         raise SpecError([(src, None, "", "is empty (a map's YAML file names an image, ...)")])
     try:
+        from .yaml_reader import parse_yaml  # PyYAML: imported to read a file
+
         data, lines = parse_yaml(text, src)
     except SpecError as exc:
         if any(p[3].startswith("a spec must be") for p in exc.problems):

@@ -30,7 +30,6 @@ from ..errors import SpecError
 from ..plants import make_plant
 from .messages import line_for
 from .model import LipschitzSpec, Spec
-from .yaml_reader import parse_yaml
 
 CENTER_SHARE = 0.95  # of the room U - L_r - W: the speed condition with a 5 % margin
 RADIUS_SHARE = 0.05  # of U - W, for |dr/dt| when tube.lipschitz.radius is not written
@@ -197,6 +196,8 @@ def speed_warnings(spec: Spec, path: str | Path) -> list[str]:
         return []
     line = None
     try:
+        from .yaml_reader import parse_yaml  # PyYAML: imported to read a file
+
         _, lines = parse_yaml(Path(path).read_text(encoding="utf-8"), str(path))
         line = line_for(lines, ("tube", "lipschitz", "center"))
     except (OSError, UnicodeDecodeError, SpecError):
