@@ -24,10 +24,12 @@ $(STAMP): pyproject.toml constraints.txt
 # pinstt's modules compiled to bytecode (__pycache__/, ignored by git), as pip compiles a
 # regular install's: an editable install is not, and where PYTHONDONTWRITEBYTECODE is set (this
 # project's machines) every `pinstt` command would compile its modules from source again, about
-# 0.1 s of a report's 0.8 (docs/report.md). Redone, for the modules that changed, by any target
-# below; a module edited since is read from source (its bytecode no longer matches).
+# 0.1 s of a report's 0.8 (docs/report.md). Redone when a module changed, by any target
+# below that runs pinstt (every module, -f: 0.4 s). Checked by the source's hash, not its
+# time: a module edited since is read from source, even when the edit kept its size within the
+# second it was compiled in.
 $(COMPILED): $(STAMP) $(shell find pinstt_cli -name '*.py')
-	$(PY) -m compileall -q pinstt_cli
+	$(PY) -m compileall -q -f --invalidation-mode checked-hash pinstt_cli
 	@touch $@
 
 # The paper's first case end to end: train -> verify -> simulate -> report (runs/omnibot-dynamic).
@@ -94,7 +96,7 @@ specs-check: $(COMPILED)
 # pinstt_cli/spec/field_docs.py (the schema's descriptions) is generated from docs/spec.md's
 # field tables, docs/spec.schema.json from the models and those descriptions; tests fail when
 # either is stale.
-schema: $(STAMP)
+schema: $(COMPILED)
 	$(VENV)/bin/python -c "from pinstt_cli.spec.json_schema import field_docs_from_markdown as f, field_docs_module as m; open('pinstt_cli/spec/field_docs.py', 'w').write(m(f(open('docs/spec.md', encoding='utf-8').read())))"
 	$(VENV)/bin/ruff format -q pinstt_cli/spec/field_docs.py
 	$(PINSTT) schema -o docs/spec.schema.json
