@@ -29,14 +29,18 @@ run while drawing: ``matplotlib.widgets`` (each canvas makes a ``widgets.LockDra
 And it reads the fonts matplotlib draws with from memory (:func:`fonts_in_memory`):
 matplotlib gives FreeType a font file as a Python file object, which FreeType reads by a seek
 and a read at every glyph it loads, each a system call of a buffered file (about 15 000 of
-each in the demo's report, most of its processes' system time). ``font_manager._get_font``
-(the cache of open fonts) is made again around an ``ft2font`` whose ``FT2Font`` is given the
-file's bytes (``io.BytesIO``) instead of its path: the same glyphs, from memory (0.75 against
-0.79 s of the demo's report, 1.23 against 1.32 s of CPU, 20 alternations). A font so opened
-reads nothing from a file descriptor, so it may be kept across a fork (matplotlib empties its
-own cache in a forked child, whose file offsets its parent shares): a forked figure worker
-draws with its parent's open fonts. A font opened this way names no file (``FT2Font.fname`` is
-its ``BytesIO``), which only the PDF and PostScript writers read; pinstt draws with Agg.
+each in the demo's report). ``font_manager._get_font`` (the cache of open fonts) is made
+again around an ``ft2font`` whose ``FT2Font`` is given the file's bytes (``io.BytesIO``, each
+file read once a process) instead of its path: the same glyphs, no system call per glyph
+(0.75 against 0.79 s of the demo's report, 1.23 against 1.32 s of CPU, 20 alternations).
+matplotlib empties its own cache in a forked child (FreeType's state shared with the parent
+gave broken glyphs, matplotlib issue 13723; a file object also shares its file offset with
+the parent's); a font read from memory shares nothing with the parent once forked, so this
+cache is kept across a fork and a forked figure worker draws with its parent's open fonts
+(pinstt forks only while no other thread of the process is inside FreeType: the drawer's
+threads start after its worker is forked). A font opened this way names no file
+(``FT2Font.fname`` is its ``BytesIO``): matplotlib's PDF and PostScript writers, which embed
+the font from its file, would fail in such a process; pinstt draws PNGs with Agg only.
 """
 
 from __future__ import annotations
@@ -109,18 +113,25 @@ def fonts_in_memory(font_manager: Any) -> bool:
 
 class _FromMemory:
     """matplotlib's ``ft2font`` module as the remade ``_get_font`` sees it: ``FT2Font`` opens a
-    font given by its path from the file's bytes; every other name is the module's."""
+    font given by its path from the file's bytes, each file read once (its fonts of several
+    cache entries, e.g. the fallback font of each, share one bytes object: a ``BytesIO`` does
+    not copy the bytes it is given); every other name is the module's."""
 
     def __init__(self, module: Any) -> None:
         self._module = module
+        self._files: dict[str, bytes] = {}
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._module, name)
 
     def FT2Font(self, font: Any, *args: Any, **kwargs: Any) -> Any:  # noqa: N802 - its name
         if isinstance(font, (str, bytes, os.PathLike)):
-            with open(font, "rb") as f:
-                font = io.BytesIO(f.read())
+            path = os.fsdecode(font)
+            data = self._files.get(path)
+            if data is None:
+                with open(path, "rb") as f:
+                    data = self._files[path] = f.read()
+            font = io.BytesIO(data)
         return self._module.FT2Font(font, *args, **kwargs)
 
 
