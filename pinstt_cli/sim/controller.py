@@ -60,7 +60,8 @@ def float_atanh(v: float) -> float:
     takes it of an array (the same bits: numpy's loop on one value), not by ``math.atanh``:
     where numpy has its own SIMD loops (AVX-512 machines) its arctanh differs from the C
     library's in the last bit of about one value in five, and the rollout on floats then
-    differed from the array loop's (tests/test_float_step.py); about 0.5 us a call."""
+    differed from the array loop's (tests/test_float_step.py); about 0.1 us a call (0.02 us
+    by math.atanh)."""
     return float(np.arctanh(v))
 
 

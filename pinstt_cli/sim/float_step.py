@@ -8,11 +8,14 @@ the same step is written on Python floats: the controller's
 :meth:`~.controller.FunnelController.control_floats` (or the tracking law's), the plant's
 ``actuate_floats`` and ``rhs_floats`` (:meth:`~pinstt_cli.plants.base.Plant.float_forms`),
 each the same operations in the same order as its array form on one row. IEEE-754 makes
-+, -, *, / and sqrt correctly rounded in both, and numpy's float64 cos, sin, exp and arctanh
-give the C library's results that ``math`` gives (measured on this machine, x86-64 with
-AVX2; a numpy build whose own SIMD variants round otherwise would fail the test), so a
-rollout is the same numbers bit for bit as the array loop's (tests/test_float_step.py
-compares whole rollouts of every plant that has float forms). Every check of the array
++, -, *, / and sqrt correctly rounded in both; numpy's float64 cos and sin give the C
+library's results that ``math`` gives (measured on x86-64 with AVX2 and with AVX-512); the
+funnel law's decay is ``math.exp`` of the scalar time in both forms; and its atanh is
+numpy's on one float (:func:`~.controller.float_atanh`), since numpy's own SIMD arctanh
+differs from the C library's on AVX-512 machines (a numpy build whose other functions round
+otherwise would fail the test). So a rollout is the same numbers bit for bit as the array
+loop's (tests/test_float_step.py compares whole rollouts of every plant that has float
+forms). Every check of the array
 loop is made at every step, in the same order: the tube (stage 1) and the funnels (stages
 >= 2), the input limits (saturation counted, the command clipped), the finiteness of the new
 state; a rollout that fails stops at the same step with the same reason.
