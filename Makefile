@@ -96,7 +96,7 @@ specs-check: $(COMPILED)
 # pinstt_cli/spec/field_docs.py (the schema's descriptions) is generated from docs/spec.md's
 # field tables, docs/spec.schema.json from the models and those descriptions; tests fail when
 # either is stale.
-schema: $(COMPILED)
+schema: $(STAMP)
 	$(VENV)/bin/python -c "from pinstt_cli.spec.json_schema import field_docs_from_markdown as f, field_docs_module as m; open('pinstt_cli/spec/field_docs.py', 'w').write(m(f(open('docs/spec.md', encoding='utf-8').read())))"
 	$(VENV)/bin/ruff format -q pinstt_cli/spec/field_docs.py
 	$(PINSTT) schema -o docs/spec.schema.json

@@ -27,20 +27,21 @@ run while drawing: ``matplotlib.widgets`` (each canvas makes a ``widgets.LockDra
 ``matplotlib.dviread`` (imported again by name, which reads its ``__spec__`` on Python 3.11).
 
 And it reads the fonts matplotlib draws with from memory (:func:`fonts_in_memory`):
-matplotlib gives FreeType a font file as a Python file object, which FreeType reads by a seek
-and a read at every glyph it loads, each a system call of a buffered file (about 15 000 of
-each in the demo's report). ``font_manager._get_font`` (the cache of open fonts) is made
-again around an ``ft2font`` whose ``FT2Font`` is given the file's bytes (``io.BytesIO``, each
-file read once a process) instead of its path: the same glyphs, no system call per glyph
-(0.75 against 0.79 s of the demo's report, 1.23 against 1.32 s of CPU, 20 alternations).
-matplotlib empties its own cache in a forked child (FreeType's state shared with the parent
-gave broken glyphs, matplotlib issue 13723; a file object also shares its file offset with
-the parent's); a font read from memory shares nothing with the parent once forked, so this
-cache is kept across a fork and a forked figure worker draws with its parent's open fonts
-(pinstt forks only while no other thread of the process is inside FreeType: the drawer's
-threads start after its worker is forked). A font opened this way names no file
-(``FT2Font.fname`` is its ``BytesIO``): matplotlib's PDF and PostScript writers, which embed
-the font from its file, would fail in such a process; pinstt draws PNGs with Agg only.
+matplotlib gives FreeType a font file as a Python file object, which FreeType reads by seeks
+and a read at every glyph it loads, each a system call of a buffered file (the demo's report:
+17 200 reads and 33 300 seeks in all its processes, 2 200 and 2 000 with the fonts in memory,
+the imports'). ``font_manager._get_font`` (the cache of open fonts) is made again around an
+``ft2font`` whose ``FT2Font`` is given the file's bytes (``io.BytesIO``, each file read once a
+process) instead of its path: the same glyphs, no system call per glyph (0.75 against 0.79 s of
+the demo's report, 1.23 against 1.32 s of CPU, 20 alternations). matplotlib empties its own
+cache in a forked child (its fonts would share one FreeType library with the parent's, its
+comment says, and a file object shares its file offset with the parent's); a font read from
+memory shares nothing with the parent once forked (each process has its own copy of the
+library's memory), so this cache is kept across a fork and a forked figure worker draws with
+its parent's open fonts (pinstt forks only while no other thread of the process is inside
+FreeType: the drawer's threads start after its worker is forked). A font opened this way names
+no file (``FT2Font.fname`` is its ``BytesIO``): matplotlib's PDF and PostScript writers, which
+embed the font from its file, would fail in such a process; pinstt draws PNGs with Agg only.
 """
 
 from __future__ import annotations

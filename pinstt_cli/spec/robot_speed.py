@@ -194,10 +194,10 @@ def speed_warnings(spec: Spec, path: str | Path) -> list[str]:
     hit = speed_conflict(spec)
     if hit is None:
         return []
+    from .yaml_reader import parse_yaml  # PyYAML: imported to read a file
+
     line = None
     try:
-        from .yaml_reader import parse_yaml  # PyYAML: imported to read a file
-
         _, lines = parse_yaml(Path(path).read_text(encoding="utf-8"), str(path))
         line = line_for(lines, ("tube", "lipschitz", "center"))
     except (OSError, UnicodeDecodeError, SpecError):

@@ -21,7 +21,7 @@ from .jobs import Job
 
 WARM_MODULES = (  # imported once when a worker starts, before its first job
     "pinstt_cli.pipeline.stages",
-    "pinstt_cli.spec.yaml_reader",  # PyYAML: every job reads a spec (the spec imports it lazily)
+    "pinstt_cli.spec.yaml_reader",  # the YAML reader: every job reads a spec
     "pinstt_cli.learn.training",
     "pinstt_cli.proof.verification",
     "pinstt_cli.sim.simulation",
