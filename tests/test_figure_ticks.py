@@ -107,6 +107,30 @@ def test_rows_of_ticks_draw_the_same_pixels_as_matplotlibs_ticks(monkeypatch) ->
     assert style.png(_panels()) == rows
 
 
+def test_a_matplotlib_without_the_internals_keeps_its_own_ticks(monkeypatch) -> None:
+    """A matplotlib whose Axis lacks an internal a TickRow reads (``_tick_group_visible``) is
+    not supported, and its figures draw matplotlib's own ticks: no axis given a row, the same
+    PNG bytes, no AttributeError. (The check is made against a stand-in Axis class; removing
+    the name from matplotlib's own would break matplotlib itself.)"""
+    import matplotlib.axis
+
+    from pinstt_cli.outputs.figures import tick_rows
+
+    rows = style.png(_panels())
+    assert tick_rows.supported()  # this matplotlib: the rows draw its ticks
+    try:
+        with monkeypatch.context() as m:
+            m.setattr(matplotlib.axis, "Axis", type("Axis", (), {"get_figure": lambda s, root: s}))
+            tick_rows.supported.cache_clear()
+            assert not tick_rows.supported()  # remembered below, with matplotlib's Axis back
+        fig = _panels()
+        assert style.png(fig) == rows
+        assert not any(getattr(a, tick_rows._MOVED, False)
+                       for ax in fig.axes for a in (ax.xaxis, ax.yaxis))  # fmt: skip
+    finally:
+        tick_rows.supported.cache_clear()
+
+
 @pytest.mark.parametrize(
     ("label", "plain"),
     [

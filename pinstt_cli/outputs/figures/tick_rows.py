@@ -19,6 +19,7 @@ as drawing places it again, and then has its rows; the animations' and the strip
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 _MOVED = "pinstt_tick_row"  # attribute of an axis whose ticks a TickRow draws
@@ -32,9 +33,12 @@ def _artist_base() -> type:
 
 def rows_of_ticks(fig: Any) -> None:
     """Each plain 2-D axis' major ticks of ``fig`` drawn by a :class:`TickRow` (see the module);
-    others as they are. Call after the figure is placed and its ticks fixed, before drawing."""
+    others as they are. Call after the figure is placed and its ticks fixed, before drawing.
+    With a matplotlib that lacks what a row reads of its internals, nothing is changed."""
     from matplotlib.ticker import FixedLocator, NullLocator
 
+    if not supported():
+        return
     renderer = None
     for ax in fig.axes:
         if (
@@ -60,6 +64,24 @@ def rows_of_ticks(fig: Any) -> None:
             axis.set_major_locator(NullLocator())
             ax.add_artist(row)
             setattr(axis, _MOVED, True)
+
+
+@functools.cache
+def supported() -> bool:
+    """Whether this matplotlib has the internals a :class:`TickRow` reads (written against
+    matplotlib 3.11: ``Axis._tick_group_visible``, ``Spine._adjust_location``,
+    ``transforms._interval_contains_close``, ``get_figure(root=)``). Another matplotlib keeps
+    its own ticks: the same pixels, at matplotlib's cost, rather than an AttributeError."""
+    import inspect
+
+    from matplotlib import axis, spines, transforms
+
+    return (
+        hasattr(axis.Axis, "_tick_group_visible")
+        and hasattr(spines.Spine, "_adjust_location")
+        and hasattr(transforms, "_interval_contains_close")
+        and "root" in inspect.signature(axis.Axis.get_figure).parameters
+    )
 
 
 def _plain(axis: Any, side: str, fixed: type, null: type) -> bool:
