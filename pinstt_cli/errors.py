@@ -36,6 +36,11 @@ class SpecError(InputError):
         self.problems = list(problems)
         super().__init__("\n".join(self.format_problem(*p) for p in self.problems))
 
+    def __reduce__(self) -> tuple:
+        """Pickled as its problems (an exception is otherwise remade from its message, which
+        this constructor does not take): one sent between processes arrives whole."""
+        return _remake, (type(self), (self.problems,), {})
+
     @staticmethod
     def format_problem(file: str, line: int | None, field: str, message: str) -> str:
         where = f"{file}:{line}" if line is not None else file
@@ -68,6 +73,17 @@ class TaskInfeasible(PinsttError):
         self.reachable_boxes = reachable_boxes
         super().__init__(f"infeasible (proved): {reason}")
 
+    def __reduce__(self) -> tuple:
+        """Pickled as its reason and keywords (remade from its message alone, the reason would
+        read "infeasible (proved): ..." twice and the boxes and record would be lost)."""
+        kwargs = {
+            "blocking": self.blocking,
+            "record": self.record,
+            "blocked_boxes": self.blocked_boxes,
+            "reachable_boxes": self.reachable_boxes,
+        }
+        return _remake, (type(self), (self.reason,), kwargs)
+
 
 class TaskUndecided(PinsttError):
     """No tube was found and none is proved impossible (exit 1): an open end's candidates
@@ -78,3 +94,8 @@ class TaskUndecided(PinsttError):
 
 class ArtifactError(InputError):
     """A checkpoint, certificate or log that is corrupt, mismatched or of an unknown version."""
+
+
+def _remake(cls: type, args: tuple, kwargs: dict) -> Exception:
+    """An error of ``cls`` made again from its constructor's arguments (unpickling)."""
+    return cls(*args, **kwargs)
