@@ -95,9 +95,9 @@ def parse_map_yaml(raw: bytes, src: str) -> MapYaml:
         raise SpecError([(src, None, "", "is not UTF-8 text (a map's YAML file)")]) from None
     if not text.strip():
         raise SpecError([(src, None, "", "is empty (a map's YAML file names an image, ...)")])
-    try:
-        from .yaml_reader import parse_yaml  # PyYAML: imported to read a file
+    from .yaml_reader import parse_yaml  # PyYAML: imported to read a file
 
+    try:
         data, lines = parse_yaml(text, src)
     except SpecError as exc:
         if any(p[3].startswith("a spec must be") for p in exc.problems):

@@ -28,7 +28,7 @@ from typing import Any
 import yaml
 
 from ..errors import SpecError
-from .field_paths import by_line, path_part, path_str  # noqa: F401 - re-exported
+from .field_paths import by_line, path_part, path_str
 
 MAX_SPEC_BYTES = 1_000_000  # a spec is a few kB; refuse anything larger before parsing
 MAX_YAML_NODES = 100_000  # after alias expansion: defeats "billion laughs" bombs
